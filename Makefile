@@ -1,0 +1,58 @@
+# Thin wrapper over deploy/install-deps.sh, CMake presets and CTest.
+# Every target does its own setup, so any of them works as the first command on a
+# fresh Debian 12 machine (as root).
+SHELL := /bin/bash
+JOBS ?= $(shell nproc)
+FUZZ_SECONDS ?= 300        # per target, `make fuzz`
+CHECK_FUZZ_SECONDS ?= 20   # per target, inside `make check`
+
+.PHONY: all deps configure build test check check-asan check-tsan check-fuzz bench fuzz demo clean
+
+all: build
+
+deps:
+	./deploy/install-deps.sh
+
+configure: deps
+	cmake --preset release
+
+build: configure
+	cmake --build --preset release -j $(JOBS)
+
+test: build
+	ctest --preset release
+
+check-asan: deps
+	cmake --preset debug-asan
+	cmake --build --preset debug-asan -j $(JOBS)
+	ctest --preset debug-asan
+
+check-tsan: deps
+	cmake --preset tsan
+	cmake --build --preset tsan -j $(JOBS)
+	setarch "$$(uname -m)" -R ctest --preset tsan
+
+fuzz-build: deps
+	cmake --preset fuzz
+	cmake --build --preset fuzz -j $(JOBS)
+
+check-fuzz: fuzz-build
+	./tests/run_fuzzers.sh build/fuzz $(CHECK_FUZZ_SECONDS)
+
+# make check: every unit and integration test in the release preset, then the parser and
+# threading tests again under ASan+UBSan and TSan, then each fuzzer for a bounded time.
+check: test check-asan check-tsan check-fuzz
+	@echo "make check: all stages passed"
+
+bench: build
+	./bench/run_all.sh build/release
+
+fuzz: fuzz-build
+	./tests/run_fuzzers.sh build/fuzz $(FUZZ_SECONDS)
+
+demo: build
+	@echo "make demo arrives with the capture node (issue 4); see README.md." >&2
+	@exit 1
+
+clean:
+	rm -rf build

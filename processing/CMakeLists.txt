@@ -1,0 +1,1 @@
+# processing: see docs/ and DESIGN.md. Targets are added by the issues that build this module.

@@ -1,0 +1,1 @@
+# proto/: swimcap.proto, TCP framing, signed UDP datagrams (issue 2).
