@@ -10,6 +10,7 @@
 // SWIMCAP_REGISTER_CAMERA_BACKEND; the core never includes a backend header.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -42,6 +43,11 @@ enum class FieldOrder : std::uint8_t {
   kUnknown,
 };
 const char* FieldOrderName(FieldOrder order);
+/// Accepts the names FieldOrderName gives, and "tff"/"bff".
+Result<FieldOrder> ParseFieldOrder(const std::string& name);
+
+/// MJPEG and DV payloads have a variable size and are passed through untouched.
+bool IsCompressed(PixelFormat format);
 
 struct Format {
   PixelFormat pixel_format = PixelFormat::kMono8;
@@ -52,9 +58,15 @@ struct Format {
   FieldOrder field_order = FieldOrder::kProgressive;
 
   Duration FramePeriod() const;
+  /// Positive size and rate; even width for packed 4:2:2.
+  Status Check() const;
   std::string ToString() const;  ///< "yuv420p 720x576 25/1 fps bottom-first"
   bool operator==(const Format&) const = default;
 };
+
+/// Payload bytes of one uncompressed frame (tightly packed planes, chroma rounded up);
+/// 0 for compressed formats (MJPEG, DV) and for a non-positive size.
+std::size_t FrameBytes(const Format& format);
 
 struct DeviceInfo {
   std::string backend;  ///< registry name: "sim", "aravis", "v4l2", "dv1394"
