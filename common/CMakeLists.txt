@@ -1,6 +1,9 @@
 swimcap_add_library(common
-  SOURCES time.cpp result.cpp
-  PUBLIC_LIBS fmt::fmt Threads::Threads)
+  SOURCES time.cpp result.cpp camera.cpp
+  PUBLIC_LIBS fmt::fmt Threads::Threads Eigen3::Eigen
+  PRIVATE_LIBS opencv_core)
 
 swimcap_add_test(common/time SOURCES time_test.cpp LIBS swimcap::common)
 swimcap_add_test(common/result SOURCES result_test.cpp LIBS swimcap::common)
+swimcap_add_test(common/camera SOURCES camera_test.cpp LIBS swimcap::common opencv_core opencv_calib3d)
+add_subdirectory(clock)
