@@ -54,7 +54,12 @@ struct Intrinsics {
 /// Normalized image coordinates (x/z, y/z) -> distorted normalized coordinates.
 Eigen::Vector2d Distort(const Intrinsics& intrinsics, const Eigen::Vector2d& undistorted);
 /// Inverse of Distort by Gauss-Newton iteration; exact to ~1e-12 within the valid field.
+/// Returns NaN components where the iteration does not converge (outside the region where
+/// the distortion is invertible, e.g. beyond the fold of a strong barrel distortion).
 Eigen::Vector2d Undistort(const Intrinsics& intrinsics, const Eigen::Vector2d& distorted);
+/// As Undistort, but nullopt when the iteration does not converge (residual > 1e-12).
+std::optional<Eigen::Vector2d> UndistortChecked(const Intrinsics& intrinsics,
+                                                const Eigen::Vector2d& distorted);
 
 /// Which field of an interlaced frame. A field has height/2 rows; frame row of field row r
 /// is 2r + offset, with offset 0 for the top field and 1 for the bottom field.
@@ -68,14 +73,19 @@ struct CameraModel {
   /// World point -> pixel (with distortion). Returns nullopt behind the camera (z <= 0).
   /// Does not check the image bounds.
   std::optional<Eigen::Vector2d> Project(const Eigen::Vector3d& point_in_world) const;
-  /// Pixel -> unit ray direction in world coordinates (undistorted).
+  /// Pixel -> unit ray direction in world coordinates (undistorted). NaN where the
+  /// distortion cannot be inverted (see Undistort).
   Eigen::Vector3d BackProject(const Eigen::Vector2d& pixel) const;
   /// Camera centre in world coordinates.
   Eigen::Vector3d CentreInWorld() const;
+  /// True iff the pixel lies in [-0.5, width - 0.5) x [-0.5, height - 0.5).
   bool InImage(const Eigen::Vector2d& pixel) const;
 
   /// The same camera seen through one field of an interlaced frame: half height, fy/2 and
-  /// cy shifted so that projections land on field rows (field-native processing).
+  /// cy shifted so that projections land on field rows (field-native processing):
+  /// fy' = fy / 2, cy' = (cy - offset) / 2, height' = rows of that field (height / 2 for
+  /// even heights; top gets the extra row of an odd height). Field row r of a pixel is
+  /// then (frame_row - offset) / 2. kFrame returns the camera unchanged.
   CameraModel ForField(Field field) const;
 };
 
@@ -90,7 +100,15 @@ struct Rig {
 
 /// Rig files are OpenCV YAML (cv::FileStorage), so OpenCV tools can read them.
 /// See docs/file-formats.md "Rig file".
+/// Reading checks every field (types, sizes, positive focal lengths and image size,
+/// orthonormal rotations, finite numbers, unique camera names); errors name the file, the
+/// camera and the field.
 Result<Rig> ReadRigFile(const std::string& path);
+/// The same from the file's contents; `source_name` stands for the file in error messages.
+Result<Rig> ReadRigFromString(const std::string& contents, const std::string& source_name);
+/// Writes atomically (temporary file, fsync, rename): a crash never leaves half a rig file.
 Status WriteRigFile(const Rig& rig, const std::string& path);
+/// The YAML text WriteRigFile writes.
+Result<std::string> WriteRigToString(const Rig& rig);
 
 }  // namespace swimcap
