@@ -1,1 +1,35 @@
 # proto/: swimcap.proto, TCP framing, signed UDP datagrams (issue 2).
+# Generated code lands in <build>/proto/swimcap.pb.{h,cc} and is included as
+# "proto/swimcap.pb.h" (the build dir is on every swimcap library's include path; the
+# .pb.cc finds its "swimcap.pb.h" beside itself).
+
+protobuf_generate(
+  LANGUAGE cpp
+  PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/swimcap.proto
+  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}
+  OUT_VAR swimcap_proto_generated)
+
+# protoc output is not ours to fix: compile it without our warning flags.
+set_source_files_properties(${swimcap_proto_generated} PROPERTIES
+  GENERATED TRUE COMPILE_OPTIONS "-w")
+
+swimcap_add_library(proto
+  SOURCES ${swimcap_proto_generated} messages.cpp framing.cpp datagram.cpp
+  PUBLIC_LIBS swimcap::common protobuf::libprotobuf
+  PRIVATE_LIBS OpenSSL::Crypto)
+
+# Tests and fuzz targets are registered as their sources land (configure never breaks).
+foreach(name messages framing datagram)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.cpp)
+    set(labels parser)
+    if(name STREQUAL "framing")
+      list(APPEND labels threads)
+    endif()
+    swimcap_add_test(proto/${name} SOURCES ${name}_test.cpp LIBS swimcap::proto LABELS ${labels})
+  endif()
+endforeach()
+foreach(name frame_decoder datagram envelope)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/${name}_fuzzer.cpp)
+    swimcap_add_fuzzer(${name} SOURCES fuzz/${name}_fuzzer.cpp LIBS swimcap::proto)
+  endif()
+endforeach()
