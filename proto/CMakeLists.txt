@@ -18,14 +18,19 @@ swimcap_add_library(proto
   PUBLIC_LIBS swimcap::common protobuf::libprotobuf
   PRIVATE_LIBS OpenSSL::Crypto)
 
+# Valid sample messages shared by the tests (and the fuzz seed writer).
+if(SWIMCAP_BUILD_TESTS)
+  swimcap_add_library(proto_testing SOURCES testing/samples.cpp PUBLIC_LIBS swimcap::proto)
+endif()
+
 # Tests and fuzz targets are registered as their sources land (configure never breaks).
-foreach(name messages framing datagram)
+foreach(name messages framing datagram fuzz_seeds)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.cpp)
     set(labels parser)
     if(name STREQUAL "framing")
       list(APPEND labels threads)
     endif()
-    swimcap_add_test(proto/${name} SOURCES ${name}_test.cpp LIBS swimcap::proto LABELS ${labels})
+    swimcap_add_test(proto/${name} SOURCES ${name}_test.cpp LIBS swimcap::proto_testing LABELS ${labels})
   endif()
 endforeach()
 foreach(name frame_decoder datagram envelope)
