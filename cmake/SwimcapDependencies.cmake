@@ -17,3 +17,6 @@ endif()
 if(SWIMCAP_BUILD_BENCH AND NOT SWIMCAP_FUZZ_ONLY)
   find_package(benchmark REQUIRED)
 endif()
+# FFmpeg libraries (DV encode/decode, Matroska/FFV1 recording, pixel conversion).
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
+find_package(OpenCV 4 REQUIRED COMPONENTS videoio)  # processing/calib: board frames from calibration videos
