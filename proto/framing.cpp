@@ -60,7 +60,7 @@ FrameDecoder::FrameDecoder(std::size_t max_message_bytes)
 
 Status FrameDecoder::Fail(swimcap::Error error) {
   status_ = std::move(error);
-  body_ = {};  // release the partial body now; the decoder never resumes
+  std::vector<std::uint8_t>().swap(body_);  // release the partial body now; the decoder never resumes
   in_body_ = false;
   return status_;
 }
@@ -105,7 +105,7 @@ Status FrameDecoder::Feed(std::span<const std::uint8_t> bytes) {
     ready_.push_back(std::move(envelope));
     ++frames_decoded_;
     in_body_ = false;
-    body_ = {};  // frames are often large previews; do not keep the peak allocation
+    std::vector<std::uint8_t>().swap(body_);  // frames are often large previews; do not keep the peak allocation
   }
   return OkStatus();
 }
