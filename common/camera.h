@@ -107,6 +107,7 @@ Result<Rig> ReadRigFile(const std::string& path);
 /// The same from the file's contents; `source_name` stands for the file in error messages.
 Result<Rig> ReadRigFromString(const std::string& contents, const std::string& source_name);
 /// Writes atomically (temporary file, fsync, rename): a crash never leaves half a rig file.
+/// A rig the reader would reject (e.g. fx <= 0, duplicate names) is refused, not written.
 Status WriteRigFile(const Rig& rig, const std::string& path);
 /// The YAML text WriteRigFile writes.
 Result<std::string> WriteRigToString(const Rig& rig);
