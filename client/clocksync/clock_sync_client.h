@@ -1,0 +1,113 @@
+// The node side of clock sync (DESIGN.md "Time"): bursts of signed NTP-style exchanges
+// with the server's responder over UDP, the lowest-RTT exchange of each burst fed to a
+// clock::ClockEstimator (offset + drift over a sliding window, uncertainty bound), and
+// every raw exchange kept so a take folder can hold them all (clock_samples.csv) for the
+// processor's offline refit.
+//
+// t1 is read from the node's LocalClock right before sendto(); t4 is the kernel receive
+// timestamp of the reply mapped through the same LocalClock. One background thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "client/clocksync/local_clock.h"
+#include "client/clocksync/udp_socket.h"
+#include "common/clock/clock_sync.h"
+#include "common/result.h"
+#include "proto/datagram.h"
+
+namespace swimcap::clocksync {
+
+struct ClockSyncOptions {
+  std::string server_host = "127.0.0.1";  ///< responder address (IPv4)
+  std::uint16_t server_port = 7701;       ///< responder UDP port
+  int burst_size = 8;                     ///< exchanges per burst (1..64)
+  Duration burst_spacing = Milliseconds(2);  ///< between the exchanges of a burst
+  Duration burst_period = Seconds(1);     ///< between bursts once synced
+  /// The first `fast_bursts` bursts come every `fast_period` so a fresh node has an
+  /// estimate within about a second.
+  int fast_bursts = 5;
+  Duration fast_period = Milliseconds(200);
+  Duration reply_timeout = Milliseconds(200);
+  clock::EstimatorOptions estimator;
+
+  Status Check() const;
+};
+
+struct ClockSyncCounters {
+  std::uint64_t requests_sent = 0;
+  std::uint64_t replies_accepted = 0;
+  std::uint64_t replies_rejected = 0;   ///< failed verification or did not match a request
+  std::uint64_t timeouts = 0;
+  std::uint64_t bursts = 0;
+  std::uint64_t kernel_timestamps = 0;  ///< replies stamped by the kernel
+};
+
+/// A raw exchange as saved in clock_samples.csv.
+struct RawExchange {
+  std::uint64_t sequence = 0;
+  std::uint64_t burst = 0;
+  clock::SyncSample sample;
+  bool burst_best = false;  ///< the exchange the online estimator used for its burst
+};
+
+/// clock_samples.csv header and one line per exchange:
+///   sequence,burst,t1_local_ns,t2_session_ns,t3_session_ns,t4_local_ns,rtt_ns,offset_ns,burst_best
+std::string FormatClockSamplesCsv(const std::vector<RawExchange>& exchanges);
+/// Parses the same (for the processor and tests); errors "<source>:<line>: <what>".
+Result<std::vector<RawExchange>> ParseClockSamplesCsv(const std::string& text,
+                                                      const std::string& source);
+
+class ClockSyncClient {
+ public:
+  ClockSyncClient(ClockSyncOptions options, const LocalClock* clock, std::uint32_t key_id,
+                  std::vector<std::uint8_t> key, std::string node_id, proto::Keyring keyring);
+  ~ClockSyncClient();
+  ClockSyncClient(const ClockSyncClient&) = delete;
+  ClockSyncClient& operator=(const ClockSyncClient&) = delete;
+
+  /// Opens the socket and starts the exchange thread.
+  Status Start();
+  void Stop();
+
+  /// The current local -> session mapping (invalid until the first good burst).
+  clock::ClockMapping mapping() const;
+  /// Session time now per the current mapping, nullopt before the first estimate.
+  std::optional<SessionTime> SessionNow() const;
+  /// Every exchange so far (or since `from_index`), in order.
+  std::vector<RawExchange> Exchanges(std::size_t from_index = 0) const;
+  std::size_t exchange_count() const;
+  ClockSyncCounters counters() const;
+
+  /// Runs one burst synchronously (tests; also what the thread does). Returns false when
+  /// no exchange of the burst succeeded.
+  bool RunBurst();
+
+ private:
+  void Loop();
+
+  ClockSyncOptions options_;
+  const LocalClock* clock_;
+  proto::DatagramSigner signer_;
+  proto::DatagramVerifier verifier_;
+  sockaddr_in server_{};
+  UdpSocket socket_;
+  std::uint64_t next_request_ = 1;
+  std::uint64_t burst_number_ = 0;
+
+  mutable std::mutex mutex_;
+  clock::ClockEstimator estimator_;
+  std::vector<RawExchange> exchanges_;
+  ClockSyncCounters counters_;
+
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace swimcap::clocksync
