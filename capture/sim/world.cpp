@@ -1,0 +1,94 @@
+#include "capture/sim/world.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "capture/sim/raycast.h"
+
+namespace swimcap::sim {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+class NoMotion final : public Motion {
+ public:
+  std::string name() const override { return "none"; }
+  body::PosedPrimitives Pose(Duration) const override { return {}; }
+  std::vector<JointSample> Joints(Duration) const override { return {}; }
+};
+
+// A sphere and a capsule circling through the volume (4 s per lap), the capsule tumbling.
+class BallMotion final : public Motion {
+ public:
+  explicit BallMotion(const Eigen::AlignedBox3d& volume) : volume_(volume) {}
+  std::string name() const override { return "ball"; }
+
+  body::PosedPrimitives Pose(Duration t) const override {
+    body::PosedPrimitives p;
+    const auto [ball, capsule_centre, axis] = Place(t);
+    p.capsules.push_back(body::Capsule{ball, ball, 0.12, 0});
+    p.capsules.push_back(body::Capsule{capsule_centre - 0.25 * axis, capsule_centre + 0.25 * axis, 0.06, 1});
+    return p;
+  }
+  std::vector<JointSample> Joints(Duration t) const override {
+    const auto [ball, capsule_centre, axis] = Place(t);
+    (void)axis;
+    return {{"ball", ball}, {"capsule", capsule_centre}};
+  }
+
+ private:
+  struct Placement {
+    Eigen::Vector3d ball, capsule_centre, axis;
+  };
+  Placement Place(Duration t) const {
+    const double s = ToSeconds(t);
+    const Eigen::Vector3d c = volume_.center();
+    const Eigen::Vector3d h = 0.3 * volume_.sizes();
+    const double a = 2 * kPi * s / 4.0;
+    const Eigen::Vector3d ball = c + Eigen::Vector3d(h.x() * std::cos(a), h.y() * std::sin(a), 0.5 * h.z() * std::sin(2 * a));
+    const Eigen::Vector3d capsule_centre = c - Eigen::Vector3d(h.x() * std::cos(a), h.y() * std::sin(a), 0.0);
+    const Eigen::Vector3d axis(std::cos(3 * a), std::sin(3 * a) * 0.6, std::sin(2 * a) * 0.8);
+    return {ball, capsule_centre, axis.normalized()};
+  }
+  Eigen::AlignedBox3d volume_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume) {
+  if (name == "none") return std::unique_ptr<Motion>(new NoMotion());
+  if (name == "ball") return std::unique_ptr<Motion>(new BallMotion(volume));
+  return MakeError(ErrorCode::kInvalidArgument, "unknown motion '{}' (expected one of: {})", name,
+                   fmt::join(MotionNames(), ", "));
+}
+
+std::vector<std::string> MotionNames() { return {"none", "ball"}; }
+
+World::World(SceneOptions scene, std::unique_ptr<Motion> motion, const Eigen::AlignedBox3d& volume)
+    : scene_(scene), motion_(std::move(motion)), volume_(volume) {}
+
+WorldState World::StateAt(Duration scene_time) const {
+  WorldState s;
+  s.scene_time = scene_time;
+  const SceneKind kind = scene_.options().kind;
+  if (kind == SceneKind::kPool || kind == SceneKind::kLab) {
+    s.body = motion_->Pose(scene_time);
+    s.foam = scene_.Foam(scene_time, Bounds(s.body));
+  } else if (kind == SceneKind::kCalibration) {
+    s.boards.push_back(scene_.Board(scene_time, volume_));
+  } else {
+    s.markers = Scene::ControlPoints(volume_);
+  }
+  return s;
+}
+
+std::string World::Key() const {
+  const auto& lo = volume_.min();
+  const auto& hi = volume_.max();
+  return fmt::format("{} motion={} volume=[{:.6f},{:.6f},{:.6f}]-[{:.6f},{:.6f},{:.6f}]", scene_.options().Key(),
+                     motion_->name(), lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z());
+}
+
+}  // namespace swimcap::sim
