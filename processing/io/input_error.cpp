@@ -1,0 +1,18 @@
+#include "processing/io/input_error.h"
+
+namespace swimcap::processing {
+namespace {
+
+std::string Join(const std::string& file, const std::string& field, const std::string& message) {
+  std::string out;
+  if (!file.empty()) out += file + ": ";
+  if (!field.empty()) out += field + ": ";
+  return out + message;
+}
+
+}  // namespace
+
+InputError::InputError(std::string file, std::string field, const std::string& message)
+    : std::runtime_error(Join(file, field, message)), file_(std::move(file)), field_(std::move(field)) {}
+
+}  // namespace swimcap::processing
