@@ -1,10 +1,11 @@
 # Body model: kinematic tree, parametric humanoid, motions with ground truth, meshes (PLY)
 # and the joints file. Needs only Eigen (+ swimcap::common) so the fuzz preset builds it.
 swimcap_add_library(body
-  SOURCES rotation.cpp kinematic_tree.cpp primitives.cpp body_model.cpp humanoid.cpp
+  SOURCES rotation.cpp kinematic_tree.cpp primitives.cpp body_model.cpp humanoid.cpp motion.cpp
   PUBLIC_LIBS swimcap::common Eigen3::Eigen)
 
 swimcap_add_test(common/body_rotation SOURCES rotation_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_kinematic_tree SOURCES kinematic_tree_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_primitives SOURCES primitives_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_humanoid SOURCES humanoid_test.cpp LIBS swimcap::body)
+swimcap_add_test(common/body_motion SOURCES motion_test.cpp LIBS swimcap::body)
