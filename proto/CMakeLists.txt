@@ -18,8 +18,8 @@ swimcap_add_library(proto
   PUBLIC_LIBS swimcap::common protobuf::libprotobuf
   PRIVATE_LIBS OpenSSL::Crypto)
 
-# Valid sample messages shared by the tests (and the fuzz seed writer).
-if(SWIMCAP_BUILD_TESTS)
+# Valid sample messages and the fuzz key, shared by the tests and the fuzz targets.
+if(SWIMCAP_BUILD_TESTS OR SWIMCAP_FUZZ)
   swimcap_add_library(proto_testing SOURCES testing/samples.cpp PUBLIC_LIBS swimcap::proto)
 endif()
 
@@ -35,6 +35,6 @@ foreach(name messages framing datagram fuzz_seeds)
 endforeach()
 foreach(name frame_decoder datagram envelope)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/${name}_fuzzer.cpp)
-    swimcap_add_fuzzer(${name} SOURCES fuzz/${name}_fuzzer.cpp LIBS swimcap::proto)
+    swimcap_add_fuzzer(${name} SOURCES fuzz/${name}_fuzzer.cpp LIBS swimcap::proto_testing)
   endif()
 endforeach()

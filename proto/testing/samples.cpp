@@ -156,4 +156,30 @@ std::vector<Envelope> SampleEnvelopes() {
   return out;
 }
 
+std::vector<SignedPayload> SamplePayloadBodies() {
+  std::vector<SignedPayload> out(3);
+  *out[0].mutable_trigger() = SampleTrigger();
+  out[1].mutable_clock_sync_request()->set_sequence(3);
+  out[1].mutable_clock_sync_request()->set_t1_ns(1'000'000'000);
+  ClockSyncReply* reply = out[2].mutable_clock_sync_reply();
+  reply->set_sequence(3);
+  reply->set_t1_ns(1'000'000'000);
+  reply->set_t2_ns(5'000'000'100'000);
+  reply->set_t3_ns(5'000'000'120'000);
+  return out;
+}
+
+std::vector<std::uint8_t> FuzzKey() {
+  std::vector<std::uint8_t> key(32);
+  for (std::size_t i = 0; i < key.size(); ++i) key[i] = static_cast<std::uint8_t>(0xA0 ^ (i * 7));
+  return key;
+}
+
+Keyring FuzzKeyring() {
+  Keyring keyring;
+  // Cannot fail: the key is long enough and the ring is empty.
+  (void)keyring.Add(kFuzzKeyId, FuzzKey());
+  return keyring;
+}
+
 }  // namespace swimcap::proto::testing
