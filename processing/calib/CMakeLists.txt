@@ -1,8 +1,11 @@
 swimcap_add_library(process_calib
   SOURCES least_squares.cpp projection.cpp board.cpp intrinsics.cpp control_points.cpp
-    extrinsics.cpp underwater.cpp toml_export.cpp
+    extrinsics.cpp underwater.cpp underwater_calibration.cpp toml_export.cpp
   PUBLIC_LIBS swimcap::common swimcap::process_io Eigen3::Eigen opencv_core CLI11::CLI11
   PRIVATE_LIBS opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_videoio)
 
 swimcap_add_test(processing/calib_intrinsics SOURCES intrinsics_test.cpp
   LIBS swimcap::process_calib opencv_imgcodecs)
+swimcap_add_test(processing/calib_extrinsics SOURCES extrinsics_test.cpp
+  LIBS swimcap::process_calib LABELS parser)
+swimcap_add_test(processing/calib_underwater SOURCES underwater_test.cpp LIBS swimcap::process_calib)
