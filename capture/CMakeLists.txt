@@ -37,6 +37,9 @@ function(swimcap_add_camera_backend name)
   set_property(GLOBAL APPEND PROPERTY SWIMCAP_CAMERA_BACKENDS ${name})
 endfunction()
 
+# The built-in synthetic backend (no hardware, injectable faults).
+add_subdirectory(testpattern)
+
 # Backends: capture/sim/ always; capture/backends/ either as one folder with its own
 # CMakeLists.txt (which checks the SWIMCAP_WITH_* options) or one folder per backend.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)

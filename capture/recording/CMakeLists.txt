@@ -3,7 +3,7 @@
 add_subdirectory(sidecar)
 
 swimcap_add_library(capture_recording
-  SOURCES clock_mapping.cpp media_writer.cpp camera_recorder.cpp disk_space.cpp take_recorder.cpp
+  SOURCES clock_mapping.cpp media_writer.cpp camera_recorder.cpp disk_space.cpp take_recorder.cpp take_reader.cpp
   PUBLIC_LIBS swimcap::capture swimcap::capture_sidecar swimcap::clock
   PRIVATE_LIBS PkgConfig::LIBAV spdlog::spdlog)
 
@@ -11,3 +11,6 @@ target_compile_definitions(swimcap_capture_recording PRIVATE SWIMCAP_VERSION="${
 
 swimcap_add_test(capture/media_writer SOURCES media_writer_test.cpp
   LIBS swimcap::capture_recording PkgConfig::LIBAV)
+
+swimcap_add_test(capture/recorder SOURCES recorder_test.cpp
+  LIBS swimcap::capture_recording swimcap::capture_backends LABELS threads TIMEOUT 120)

@@ -107,6 +107,8 @@ void CameraRecorder::OnEvent(const CameraEvent& event) {
     camera_error_ = fmt::format("camera {}: {}", event.type == CameraEventType::kDisconnected ? "disconnected" : "error",
                                 event.message);
     spdlog::error("recording {}: {}", options_.name, camera_error_);
+    // A disconnected camera sends nothing more: finish its recording now, not at T1.
+    if (event.type == CameraEventType::kDisconnected) queue_.Close();
   } else if (event.type == CameraEventType::kStalled) {
     spdlog::warn("recording {}: camera stalled: {}", options_.name, event.message);
   }
