@@ -1,0 +1,280 @@
+#include "capture/sim/sim_camera.h"
+
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+
+#include <gtest/gtest.h>
+
+#include "capture/sim/rigs.h"
+
+namespace swimcap::sim {
+namespace {
+
+namespace fs = std::filesystem;
+using capture::CameraEventType;
+using capture::FieldOrder;
+using capture::Format;
+using capture::PixelFormat;
+
+class CollectingSink : public capture::FrameSink {
+ public:
+  void OnFrame(capture::Frame&& frame) override {
+    std::lock_guard lock(mutex_);
+    frames_.push_back(std::move(frame));
+    cv_.notify_all();
+  }
+  void OnEvent(const capture::CameraEvent& event) override {
+    std::lock_guard lock(mutex_);
+    events_.push_back(event);
+    cv_.notify_all();
+  }
+  bool WaitFrames(std::size_t n) {
+    std::unique_lock lock(mutex_);
+    return cv_.wait_for(lock, std::chrono::seconds(20), [&] { return frames_.size() >= n; });
+  }
+  bool WaitEvent(CameraEventType type) {
+    std::unique_lock lock(mutex_);
+    return cv_.wait_for(lock, std::chrono::seconds(20), [&] {
+      for (const auto& e : events_) if (e.type == type) return true;
+      return false;
+    });
+  }
+  std::vector<capture::Frame> frames() {
+    std::lock_guard lock(mutex_);
+    return frames_;
+  }
+  std::vector<capture::CameraEvent> events() {
+    std::lock_guard lock(mutex_);
+    return events_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::vector<capture::Frame> frames_;
+  std::vector<capture::CameraEvent> events_;
+};
+
+// A small rig (fast tests): one 160x128 underwater camera.
+SimCameraConfig SmallConfig() {
+  SimCameraConfig c;
+  Intrinsics in;
+  in.width = 160;
+  in.height = 128;
+  in.fx = in.fy = 130;
+  in.cx = 79.5;
+  in.cy = 63.5;
+  in.k1 = -0.1;
+  c.rig.volume = Eigen::AlignedBox3d(Eigen::Vector3d(-1, -0.5, -1.4), Eigen::Vector3d(1, 0.5, 0));
+  c.rig.cameras.push_back(LookAtCamera("small", in, {0, -2.2, -0.6}, {0, 0, -0.7}));
+  c.camera_name = "small";
+  c.motion = "ball";
+  c.edge_samples = 2;
+  return c;
+}
+
+Format SmallFormat(PixelFormat pf = PixelFormat::kYuv420p) {
+  return Format{pf, 160, 128, 25, 1, FieldOrder::kBottomFirst};
+}
+
+TEST(SimCamera, ClockModelAndFaultsAreGroundTruth) {
+  SimCameraConfig config = SmallConfig();
+  config.faults.drift_ppm = 800;
+  config.faults.start_phase = Milliseconds(7);
+  config.faults.device_offset = Seconds(1000);
+  config.faults.host_offset = Milliseconds(3);
+  config.faults.host_drift_ppm = 50;
+  config.faults.jitter = Milliseconds(1);
+  config.faults.drop_frames = {3};
+  config.epoch = NowMonotonic() + Milliseconds(50);
+  auto camera = SimCamera::Create(config).ValueOrThrow();
+  ASSERT_TRUE(camera->Open(SmallFormat()));
+  EXPECT_FALSE(camera->Open(SmallFormat()));  // state machine: already open
+  CollectingSink sink;
+  ASSERT_TRUE(camera->Start(&sink));
+  EXPECT_FALSE(camera->Start(&sink));
+  ASSERT_TRUE(sink.WaitFrames(7));
+  ASSERT_TRUE(camera->Stop());
+  const auto frames = sink.frames();
+  const auto truth = camera->Truth();
+  const SimClock& clock = *camera->clock();
+  const Duration period = Milliseconds(40);
+
+  // Frame 3 was dropped: sequence jumps, flagged, counted.
+  ASSERT_GE(frames.size(), 7u);
+  EXPECT_EQ(frames[0].metadata.sequence, 0u);
+  EXPECT_EQ(frames[3].metadata.sequence, 4u);
+  EXPECT_EQ(frames[3].metadata.dropped_before, 1u);
+  EXPECT_TRUE(frames[3].metadata.flags & capture::kFrameDroppedBefore);
+  EXPECT_EQ(camera->stats().frames_dropped_device, 1u);
+  EXPECT_FALSE(truth[3].delivered);
+
+  std::size_t f = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const FrameTruth& t = truth[i];
+    // True instants: epoch + phase + k * period * (1 + drift).
+    const double expected = 7e6 + static_cast<double>(t.index) * 40e6 * (1 + 800e-6);
+    EXPECT_NEAR(static_cast<double>((t.true_capture - *config.epoch).count()), expected, 1.0);
+    EXPECT_EQ(t.true_second_field - t.true_capture, Milliseconds(20));
+    EXPECT_EQ(t.device_time.ns(), Seconds(1000).count() + Milliseconds(7).count() + t.index * period.count());
+    if (!t.delivered) continue;
+    ASSERT_LT(f, frames.size());
+    const auto& m = frames[f++].metadata;
+    EXPECT_EQ(m.sequence, t.sequence);
+    EXPECT_EQ(m.device_time, t.device_time);
+    EXPECT_EQ(m.host_time, t.host_time);
+    EXPECT_EQ(m.field_order, FieldOrder::kBottomFirst);
+    // Delivered after both fields, the latency and the jitter; stamped on the node's clock.
+    EXPECT_GE(t.true_delivery, t.true_capture + period + config.faults.latency);
+    EXPECT_EQ(t.host_time, clock.Perceived(t.true_delivery));
+    const Duration perceived_offset = t.host_time - t.true_delivery;
+    const double drift_ns = static_cast<double>((t.true_delivery - *config.epoch).count()) * 50e-6;
+    EXPECT_NEAR(static_cast<double>((perceived_offset - Milliseconds(3)).count()), drift_ns, 1.0);
+  }
+  EXPECT_EQ(camera->stats().frames_delivered, frames.size());
+  // Frames really come at the frame rate (paced, not as fast as possible).
+  EXPECT_GE(frames.back().metadata.host_time - frames.front().metadata.host_time,
+            (static_cast<std::int64_t>(frames.size()) - 1) * period);
+}
+
+TEST(SimCamera, StallAndDisconnectRaiseEvents) {
+  SimCameraConfig config = SmallConfig();
+  config.faults.stall_at_frame = 2;
+  config.faults.stall_duration = Milliseconds(100);  // frames 2, 3, 4 lost
+  config.faults.disconnect_at_frame = 7;
+  config.epoch = NowMonotonic() + Milliseconds(20);
+  auto camera = SimCamera::Create(config).ValueOrThrow();
+  ASSERT_TRUE(camera->Open(SmallFormat(PixelFormat::kMono8)));
+  CollectingSink sink;
+  ASSERT_TRUE(camera->Start(&sink));
+  ASSERT_TRUE(sink.WaitEvent(CameraEventType::kDisconnected));
+  ASSERT_TRUE(camera->Stop());
+  const auto frames = sink.frames();
+  ASSERT_EQ(frames.size(), 4u);  // 0, 1, 5, 6
+  EXPECT_EQ(frames[2].metadata.sequence, 5u);
+  EXPECT_EQ(frames[2].metadata.dropped_before, 3u);
+  EXPECT_EQ(frames[0].data.size(), 160u * 128u);
+  std::vector<CameraEventType> types;
+  for (const auto& e : sink.events()) types.push_back(e.type);
+  EXPECT_EQ(types, (std::vector<CameraEventType>{CameraEventType::kStalled, CameraEventType::kRecovered,
+                                                 CameraEventType::kDisconnected}));
+}
+
+TEST(SimCamera, PrerenderedPlaybackMatchesLiveRendering) {
+  const fs::path dir = fs::temp_directory_path() / ("swimcap_sim_cache_" + std::to_string(::getpid()));
+  SimCameraConfig config = SmallConfig();
+  config.cache_dir = dir.string();
+  config.prerender_frames = 5;
+  config.faults.start_phase = Milliseconds(11);
+  auto first = SimCamera::Create(config).ValueOrThrow();
+  ASSERT_TRUE(first->Open(SmallFormat(PixelFormat::kRgb24)));
+  EXPECT_TRUE(first->cached());
+  EXPECT_TRUE(first->cache_built());
+  auto second = SimCamera::Create(config).ValueOrThrow();
+  ASSERT_TRUE(second->Open(SmallFormat(PixelFormat::kRgb24)));
+  EXPECT_TRUE(second->cached());
+  EXPECT_FALSE(second->cache_built());  // found on disk
+
+  // Another phase is another set of pictures: a different cache file.
+  SimCameraConfig shifted = config;
+  shifted.faults.start_phase = Milliseconds(12);
+  auto third = SimCamera::Create(shifted).ValueOrThrow();
+  ASSERT_TRUE(third->Open(SmallFormat(PixelFormat::kRgb24)));
+  EXPECT_TRUE(third->cache_built());
+
+  // Stream from the cache; compare with a live render of the same frame indices.
+  config.epoch = NowMonotonic() + Milliseconds(30);
+  auto cached = SimCamera::Create(config).ValueOrThrow();
+  ASSERT_TRUE(cached->Open(SmallFormat(PixelFormat::kRgb24)));
+  CollectingSink sink;
+  ASSERT_TRUE(cached->Start(&sink));
+  ASSERT_TRUE(sink.WaitFrames(6));  // 5 from the cache, then live
+  ASSERT_TRUE(cached->Stop());
+  World world(config.scene, MakeMotion("ball", *config.rig.volume).ValueOrThrow(), *config.rig.volume);
+  FrameRenderOptions options;
+  options.pixel_format = PixelFormat::kRgb24;
+  options.field_order = FieldOrder::kBottomFirst;
+  options.render.edge_samples = config.edge_samples;
+  options.seed = config.scene.seed;
+  auto live = FrameRenderer::Create(&world, config.rig.cameras[0], options).ValueOrThrow();
+  const auto truth = cached->Truth();
+  const auto frames = sink.frames();
+  for (std::size_t i = 0; i < 6; ++i) {
+    ASSERT_TRUE(truth[i].delivered);
+    auto expect = live->Render(truth[i].index, truth[i].scene_time, Milliseconds(20)).ValueOrThrow();
+    EXPECT_EQ(frames[i].data, expect.payload) << "frame " << truth[i].index;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(SimCamera, GroundTruthFilesAreWritten) {
+  const fs::path dir = fs::temp_directory_path() / ("swimcap_sim_gt_" + std::to_string(::getpid()));
+  SimCameraConfig config = SmallConfig();
+  config.ground_truth_dir = dir.string();
+  config.faults.drift_ppm = -120;
+  auto camera = SimCamera::Create(config).ValueOrThrow();
+  ASSERT_TRUE(camera->Open(SmallFormat(PixelFormat::kMono8)));
+  CollectingSink sink;
+  ASSERT_TRUE(camera->Start(&sink));
+  ASSERT_TRUE(sink.WaitFrames(3));
+  ASSERT_TRUE(camera->Stop());
+  std::ifstream faults(dir / "small.faults.json");
+  const auto j = nlohmann::json::parse(faults);
+  EXPECT_DOUBLE_EQ(j.at("drift_ppm").get<double>(), -120.0);
+  EXPECT_EQ(j.at("period_ns").get<std::int64_t>(), 40000000);
+  std::ifstream csv(dir / "small.truth.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("index,sequence,delivered,true_capture_ns", 0), 0u);
+  int lines = 0;
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_GE(lines, 3);
+  fs::remove_all(dir);
+}
+
+TEST(SimCameraConfig, RejectsBadOptionsByName) {
+  auto unknown = SimCameraConfig::FromOptions("lat-1", {{"rig", "pool6"}, {"colour", "red"}});
+  ASSERT_FALSE(unknown);
+  EXPECT_NE(unknown.error().message.find("'colour'"), std::string::npos);
+  auto bad_number = SimCameraConfig::FromOptions("lat-1", {{"drift_ppm", "fast"}});
+  ASSERT_FALSE(bad_number);
+  EXPECT_NE(bad_number.error().message.find("drift_ppm"), std::string::npos);
+  auto missing = SimCameraConfig::FromOptions("nope", {});
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.error().code, ErrorCode::kNotFound);
+  auto scene = SimCameraConfig::FromOptions("lat-1", {{"scene", "beach"}});
+  ASSERT_FALSE(scene);
+  EXPECT_NE(scene.error().message.find("beach"), std::string::npos);
+  auto ok = SimCameraConfig::FromOptions("gait-3", {{"rig", "gaitlab8"}, {"drop_frames", "4,2"}});
+  ASSERT_TRUE(ok) << ok.error().message;
+  EXPECT_EQ(ok->scene.kind, SceneKind::kLab);
+  EXPECT_EQ(ok->faults.drop_frames, (std::vector<std::int64_t>{2, 4}));
+  // Faults are checked against the frame period when the camera opens.
+  SimCameraConfig config = SmallConfig();
+  config.faults.start_phase = Milliseconds(40);
+  auto camera = SimCamera::Create(config).ValueOrThrow();
+  auto st = camera->Open(SmallFormat());
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.error().message.find("phase"), std::string::npos);
+  EXPECT_FALSE(camera->Open(Format{PixelFormat::kYuv420p, 320, 240, 25, 1, FieldOrder::kProgressive}));
+}
+
+TEST(SimBackend, RegisteredAndEnumeratesTheRig) {
+  auto backend = capture::BackendRegistry::Instance().Create("sim");
+  ASSERT_TRUE(backend) << backend.error().message;
+  auto devices = (*backend)->Enumerate({{"rig", "pool6"}});
+  ASSERT_TRUE(devices);
+  ASSERT_EQ(devices->size(), 6u);
+  EXPECT_EQ((*devices)[4].id, "bottom-1");
+  bool has_dv = false;
+  for (const auto& f : (*devices)[0].formats) has_dv |= f.pixel_format == PixelFormat::kDv;
+  EXPECT_TRUE(has_dv);
+  auto camera = (*backend)->Create("lat-2", {{"rig", "pool6"}, {"seed", "5"}});
+  ASSERT_TRUE(camera) << camera.error().message;
+  EXPECT_EQ((*camera)->info().backend, "sim");
+}
+
+}  // namespace
+}  // namespace swimcap::sim
