@@ -51,3 +51,18 @@ if(SWIMCAP_WITH_DV1394)
       LABELS parser)
   endif()
 endif()
+
+if(SWIMCAP_WITH_V4L2)
+  # Kernel UAPI headers only (linux-libc-dev); no library.
+  swimcap_add_library(capture_v4l2_support
+    SOURCES v4l2/v4l2_support.cpp
+    PUBLIC_LIBS swimcap::capture swimcap::capture_backend_support)
+  swimcap_add_camera_backend(v4l2
+    SOURCES v4l2/v4l2_camera.cpp
+    PRIVATE_LIBS swimcap::capture_v4l2_support)
+  swimcap_add_test(capture/v4l2_support SOURCES v4l2/v4l2_support_test.cpp
+    LIBS swimcap::capture_v4l2_support)
+  swimcap_add_test(capture/v4l2_camera SOURCES v4l2/v4l2_camera_test.cpp
+    LIBS "$<LINK_LIBRARY:WHOLE_ARCHIVE,swimcap_capture_v4l2>" swimcap::capture_v4l2_support
+    LABELS threads)
+endif()
