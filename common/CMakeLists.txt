@@ -1,6 +1,6 @@
 swimcap_add_library(common
-  SOURCES time.cpp result.cpp camera.cpp rig_file.cpp atomic_file.cpp config.cpp
-  PUBLIC_LIBS fmt::fmt Threads::Threads Eigen3::Eigen
+  SOURCES time.cpp result.cpp camera.cpp rig_file.cpp atomic_file.cpp config.cpp log.cpp
+  PUBLIC_LIBS fmt::fmt spdlog::spdlog Threads::Threads Eigen3::Eigen
   PRIVATE_LIBS opencv_core toml11::toml11)
 
 swimcap_add_test(common/time SOURCES time_test.cpp LIBS swimcap::common)
@@ -10,5 +10,6 @@ swimcap_add_test(common/rig_file SOURCES rig_file_test.cpp LIBS swimcap::common 
 swimcap_add_fuzzer(rig SOURCES rig_fuzzer.cpp LIBS swimcap::common)
 swimcap_add_test(common/config SOURCES config_test.cpp LIBS swimcap::common LABELS parser)
 swimcap_add_fuzzer(config SOURCES config_fuzzer.cpp LIBS swimcap::common)
+swimcap_add_test(common/log SOURCES log_test.cpp LIBS swimcap::common LABELS threads)
 add_subdirectory(clock)
 add_subdirectory(body)
