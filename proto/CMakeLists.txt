@@ -18,6 +18,11 @@ swimcap_add_library(proto
   PUBLIC_LIBS swimcap::common protobuf::libprotobuf
   PRIVATE_LIBS OpenSSL::Crypto)
 
+# The framed channel over Boost.Asio, separate so the fuzz targets do not link Asio.
+swimcap_add_library(proto_asio
+  SOURCES asio_channel.cpp
+  PUBLIC_LIBS swimcap::proto Boost::headers Threads::Threads)
+
 # Valid sample messages and the fuzz key, shared by the tests and the fuzz targets.
 if(SWIMCAP_BUILD_TESTS OR SWIMCAP_FUZZ)
   swimcap_add_library(proto_testing SOURCES testing/samples.cpp PUBLIC_LIBS swimcap::proto)
@@ -33,6 +38,11 @@ foreach(name messages framing datagram fuzz_seeds)
     swimcap_add_test(proto/${name} SOURCES ${name}_test.cpp LIBS swimcap::proto_testing LABELS ${labels})
   endif()
 endforeach()
+swimcap_add_test(proto/asio_channel SOURCES asio_channel_test.cpp
+  LIBS swimcap::proto_asio swimcap::proto_testing LABELS parser threads)
+# GCC 12 reports a false -Wnull-dereference inside Boost.Asio's scheduler once inlined.
+set_source_files_properties(asio_channel.cpp asio_channel_test.cpp PROPERTIES
+  COMPILE_OPTIONS "-Wno-null-dereference")
 foreach(name frame_decoder datagram envelope)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/${name}_fuzzer.cpp)
     swimcap_add_fuzzer(${name} SOURCES fuzz/${name}_fuzzer.cpp LIBS swimcap::proto_testing)
