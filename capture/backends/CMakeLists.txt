@@ -50,6 +50,12 @@ if(SWIMCAP_WITH_DV1394)
       LIBS swimcap::capture_dif PkgConfig::SWIMCAP_BACKENDS_LIBAV
       LABELS parser)
   endif()
+  swimcap_add_camera_backend(dv1394
+    SOURCES dv1394/dv1394_camera.cpp
+    PRIVATE_LIBS swimcap::capture_dif PkgConfig::SWIMCAP_IEC61883)
+  swimcap_add_test(capture/dv1394_camera SOURCES dv1394/dv1394_camera_test.cpp
+    LIBS "$<LINK_LIBRARY:WHOLE_ARCHIVE,swimcap_capture_dv1394>"
+    LABELS threads)
 endif()
 
 if(SWIMCAP_WITH_V4L2)
