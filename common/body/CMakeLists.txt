@@ -2,6 +2,7 @@
 # and the joints file. Needs only Eigen (+ swimcap::common) so the fuzz preset builds it.
 swimcap_add_library(body
   SOURCES rotation.cpp kinematic_tree.cpp primitives.cpp body_model.cpp humanoid.cpp motion.cpp
+          mesh.cpp ply.cpp
   PUBLIC_LIBS swimcap::common Eigen3::Eigen)
 
 swimcap_add_test(common/body_rotation SOURCES rotation_test.cpp LIBS swimcap::body)
@@ -9,3 +10,8 @@ swimcap_add_test(common/body_kinematic_tree SOURCES kinematic_tree_test.cpp LIBS
 swimcap_add_test(common/body_primitives SOURCES primitives_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_humanoid SOURCES humanoid_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_motion SOURCES motion_test.cpp LIBS swimcap::body)
+swimcap_add_test(common/body_mesh SOURCES mesh_test.cpp LIBS swimcap::body)
+swimcap_add_test(common/body_ply SOURCES ply_test.cpp LIBS swimcap::body nlohmann_json::nlohmann_json
+  LABELS parser)
+
+swimcap_add_fuzzer(ply SOURCES ply_fuzzer.cpp LIBS swimcap::body)
