@@ -13,3 +13,9 @@ foreach(stage IN LISTS SWIMCAP_PROCESS_STAGES)
   list(APPEND swimcap_process_stage_libs swimcap::process_${stage})
 endforeach()
 
+swimcap_add_executable(swimcap-process
+  SOURCES tool/main.cpp
+  LIBS ${swimcap_process_stage_libs} CLI11::CLI11)
+# GCC 12 reports a false -Wnull-dereference in CLI11's detail::split() once it is inlined
+# into main(); the stage sources using CLI11 compile clean.
+set_source_files_properties(tool/main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
