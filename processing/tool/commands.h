@@ -1,0 +1,17 @@
+// The table itself: add a line per stage library (and link it in processing/CMakeLists.txt).
+#pragma once
+
+#include <array>
+
+#include "processing/tool/subcommand.h"
+
+namespace swimcap::processing {
+
+// Each Register*Commands is defined in its stage library.
+void RegisterCalibCommands(CLI::App& app);
+
+inline constexpr std::array kSubcommands = {
+    SubcommandEntry{"calib", &RegisterCalibCommands},
+};
+
+}  // namespace swimcap::processing
