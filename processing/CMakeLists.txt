@@ -19,3 +19,9 @@ swimcap_add_executable(swimcap-process
 # GCC 12 reports a false -Wnull-dereference in CLI11's detail::split() once it is inlined
 # into main(); the stage sources using CLI11 compile clean.
 set_source_files_properties(tool/main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+
+# Cross-process test of the calib CLI (tests/processing/): real photos, an ffmpeg-made
+# video, independently projected pool observations, Pose2Sim TOML read back by tomllib.
+swimcap_add_script_test(processing/calib_cli
+  COMMAND python3 ${PROJECT_SOURCE_DIR}/tests/processing/calib_cli_test.py $<TARGET_FILE:swimcap-process>
+  TIMEOUT 300)
