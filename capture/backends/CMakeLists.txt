@@ -72,3 +72,13 @@ if(SWIMCAP_WITH_V4L2)
     LIBS "$<LINK_LIBRARY:WHOLE_ARCHIVE,swimcap_capture_v4l2>" swimcap::capture_v4l2_support
     LABELS threads)
 endif()
+
+# USB camera attach/detach (libusb hotplug): not a camera backend, used by the client.
+pkg_check_modules(SWIMCAP_LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+swimcap_add_library(capture_usb_hotplug
+  SOURCES hotplug/usb_hotplug.cpp
+  PUBLIC_LIBS swimcap::common
+  PRIVATE_LIBS swimcap::capture_backend_support PkgConfig::SWIMCAP_LIBUSB)
+swimcap_add_test(capture/usb_hotplug SOURCES hotplug/usb_hotplug_test.cpp
+  LIBS swimcap::capture_usb_hotplug PkgConfig::SWIMCAP_LIBUSB
+  LABELS threads)
