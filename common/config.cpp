@@ -169,6 +169,39 @@ std::optional<Error> CheckNesting(std::string_view text, const std::string& sour
   return std::nullopt;
 }
 
+// TOML files must be UTF-8, and toml11 3.7 reads past its buffer on invalid UTF-8 inside a
+// literal string ('...' or '''...'''; found by fuzz_config), so check before it parses.
+// Strict: no overlong forms, no surrogates, nothing above U+10FFFF.
+std::optional<Error> CheckUtf8(std::string_view text, const std::string& source) {
+  std::uint32_t line = 1;
+  for (std::size_t i = 0; i < text.size();) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    if (byte == '\n') ++line;
+    if (byte < 0x80) {
+      ++i;
+      continue;
+    }
+    std::size_t length = 0;
+    std::uint32_t code = 0, min = 0;
+    if ((byte & 0xE0) == 0xC0) { length = 2; code = byte & 0x1F; min = 0x80; }
+    else if ((byte & 0xF0) == 0xE0) { length = 3; code = byte & 0x0F; min = 0x800; }
+    else if ((byte & 0xF8) == 0xF0) { length = 4; code = byte & 0x07; min = 0x10000; }
+    bool valid = length != 0 && i + length <= text.size();
+    for (std::size_t k = 1; valid && k < length; ++k) {
+      const auto next = static_cast<unsigned char>(text[i + k]);
+      valid = (next & 0xC0) == 0x80;
+      code = (code << 6) | (next & 0x3F);
+    }
+    valid = valid && code >= min && code <= 0x10FFFF && !(code >= 0xD800 && code <= 0xDFFF);
+    if (!valid)
+      return Error{ErrorCode::kInvalidArgument,
+                   fmt::format("{}:{}: not valid UTF-8 (byte 0x{:02X}); TOML files must be UTF-8",
+                               source, line, byte)};
+    i += length;
+  }
+  return std::nullopt;
+}
+
 // toml11's what() is a multi-line report:
 //   [error] toml::parse_key_value_pair: missing value after key-value separator '='
 //    --> node.toml
@@ -541,6 +574,7 @@ ConfigReader::ConfigReader(std::shared_ptr<detail::State> state, const void* roo
 ConfigReader::~ConfigReader() = default;
 
 Result<ConfigReader> ConfigReader::FromString(std::string_view text, const std::string& source_name) {
+  if (auto encoding = CheckUtf8(text, source_name)) return *encoding;
   if (auto nesting = CheckNesting(text, source_name)) return *nesting;
   auto state = std::make_shared<detail::State>();
   state->source = source_name;

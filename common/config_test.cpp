@@ -210,6 +210,19 @@ TEST(Config, MalformedSyntaxNamesFileAndLine) {
     ASSERT_FALSE(reader.ok()) << text;
     EXPECT_THAT(reader.error().message, HasSubstr(expected)) << text;
   }
+  // Invalid UTF-8 is rejected before toml11 sees it (toml11 3.7 overflows its buffer on it
+  // inside literal strings; found by fuzz_config).
+  for (const std::string& bad : {std::string("a = 1\ns = 'l\xC1iteral'\n"), std::string("a = 1\ns = '''\xC1'''\n"),
+                                std::string("a = 1\ns = \"\xED\xA0\x80\"\n"), std::string("a = 1\ns = \"\xE2\x82\"\n"),
+                                std::string("a = 1\ns = \"\xF4\x90\x80\x80\"\n")}) {
+    auto r = ConfigReader::FromString(bad, "pool/node.toml");
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_THAT(r.error().message, HasSubstr("pool/node.toml:2: not valid UTF-8")) << bad;
+  }
+  auto utf8 = ConfigReader::FromString("s = 'caf\xC3\xA9 \xF0\x9F\x8F\x8A'\n", "pool/node.toml");
+  ASSERT_TRUE(utf8.ok()) << utf8.error().ToString();
+  EXPECT_EQ(utf8->Get<std::string>("s", ""), "caf\xC3\xA9 \xF0\x9F\x8F\x8A");
+
   std::string deep = "x = " + std::string(100, '[') + std::string(100, ']') + "\n";
   auto reader = ConfigReader::FromString("a = 1\n" + deep, "pool/node.toml");
   ASSERT_FALSE(reader.ok());
