@@ -4,7 +4,7 @@
 swimcap_add_library(sim
   SOURCES raycast.cpp scene.cpp renderer.cpp rigs.cpp world.cpp dv_encoder.cpp frame_renderer.cpp
           sim_clock.cpp prerender_cache.cpp sim_camera.cpp
-  PUBLIC_LIBS swimcap::common swimcap::capture opencv_core opencv_imgproc Eigen3::Eigen
+  PUBLIC_LIBS swimcap::common swimcap::body swimcap::capture opencv_core opencv_imgproc Eigen3::Eigen
               nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE_LIBS fmt::fmt PkgConfig::LIBAV)
 
@@ -18,3 +18,6 @@ if(TARGET swimcap_capture_sim)
   swimcap_add_test(sim/camera SOURCES sim_camera_test.cpp LIBS swimcap::sim swimcap::capture_backends
     LABELS threads)
 endif()
+
+swimcap_add_executable(swimcap-sim SOURCES tools/sim_main.cpp
+  LIBS swimcap::sim CLI11::CLI11 fmt::fmt opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)

@@ -39,7 +39,7 @@ Rig Pool6Rig() {
   Rig rig;
   // Volume below the surface (z = 0): 2.07 m along the lane, 1.07 m across, 1.40 m deep.
   rig.volume = Eigen::AlignedBox3d(Eigen::Vector3d(-1.035, -0.535, -1.40), Eigen::Vector3d(1.035, 0.535, 0.0));
-  const Eigen::Vector3d centre(0, 0, -0.55);
+  const Eigen::Vector3d centre(0, 0, -0.45);
   auto with_offset = [&](double dcx, double dcy, double dk1) {
     Intrinsics in = pal;
     in.cx += dcx;
@@ -47,10 +47,10 @@ Rig Pool6Rig() {
     in.k1 += dk1;
     return in;
   };
-  rig.cameras.push_back(LookAtCamera("lat-1", with_offset(0, 0, 0), {-0.85, -2.3, -0.45}, centre + Eigen::Vector3d(-0.2, 0, 0)));
-  rig.cameras.push_back(LookAtCamera("lat-2", with_offset(-3.5, 2.0, 0.01), {0.85, -2.3, -0.50}, centre + Eigen::Vector3d(0.2, 0, 0)));
-  rig.cameras.push_back(LookAtCamera("lat-3", with_offset(2.5, -1.5, -0.01), {0.85, 2.3, -0.45}, centre + Eigen::Vector3d(0.2, 0, 0)));
-  rig.cameras.push_back(LookAtCamera("lat-4", with_offset(-1.0, 3.0, 0.005), {-0.85, 2.3, -0.50}, centre + Eigen::Vector3d(-0.2, 0, 0)));
+  rig.cameras.push_back(LookAtCamera("lat-1", with_offset(0, 0, 0), {-0.85, -2.3, -0.40}, centre + Eigen::Vector3d(-0.2, 0, 0)));
+  rig.cameras.push_back(LookAtCamera("lat-2", with_offset(-3.5, 2.0, 0.01), {0.85, -2.3, -0.45}, centre + Eigen::Vector3d(0.2, 0, 0)));
+  rig.cameras.push_back(LookAtCamera("lat-3", with_offset(2.5, -1.5, -0.01), {0.85, 2.3, -0.40}, centre + Eigen::Vector3d(0.2, 0, 0)));
+  rig.cameras.push_back(LookAtCamera("lat-4", with_offset(-1.0, 3.0, 0.005), {-0.85, 2.3, -0.45}, centre + Eigen::Vector3d(-0.2, 0, 0)));
   rig.cameras.push_back(LookAtCamera("bottom-1", with_offset(1.5, 1.0, -0.005), {-0.55, 0.15, -2.25}, centre + Eigen::Vector3d(-0.25, 0, 0)));
   rig.cameras.push_back(LookAtCamera("bottom-2", with_offset(-2.0, -2.5, 0.0), {0.55, -0.15, -2.25}, centre + Eigen::Vector3d(0.25, 0, 0)));
   return rig;

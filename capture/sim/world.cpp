@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "capture/sim/raycast.h"
+#include "common/body/motion.h"
 
 namespace swimcap::sim {
 
@@ -55,16 +56,54 @@ class BallMotion final : public Motion {
   Eigen::AlignedBox3d volume_;
 };
 
+// The parametric humanoid of common/body performing one of its motions.
+class HumanoidMotion final : public Motion {
+ public:
+  HumanoidMotion(std::string name, std::unique_ptr<body::Motion> motion)
+      : name_(std::move(name)), motion_(std::move(motion)) {}
+  std::string name() const override { return name_; }
+  body::PosedPrimitives Pose(Duration t) const override {
+    return body::Pose(motion_->model(), motion_->PoseAt(t));
+  }
+  std::vector<JointSample> Joints(Duration t) const override {
+    std::vector<JointSample> out;
+    for (const auto& j : body::JointCentresInWorld(motion_->model(), motion_->PoseAt(t))) {
+      out.push_back({j.joint, j.point_in_world});
+    }
+    return out;
+  }
+
+ private:
+  std::string name_;
+  std::unique_ptr<body::Motion> motion_;
+};
+
 }  // namespace
 
 Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume) {
   if (name == "none") return std::unique_ptr<Motion>(new NoMotion());
   if (name == "ball") return std::unique_ptr<Motion>(new BallMotion(volume));
+  try {
+    if (name == "crawl") {
+      // The stroking arms pass through the middle of the volume: pelvis behind its centre.
+      body::FrontCrawlOptions options;
+      options.pelvis_start_in_world = Eigen::Vector3d(volume.center().x() - 0.75, volume.center().y(), -0.18);
+      return std::unique_ptr<Motion>(new HumanoidMotion(name, std::make_unique<body::FrontCrawlMotion>(options)));
+    }
+    if (name == "gait") {
+      // Enters the volume at its -x end and walks through it along +x.
+      body::GaitOptions options;
+      options.start_on_floor = Eigen::Vector3d(volume.min().x() + 0.2, volume.center().y(), 0);
+      return std::unique_ptr<Motion>(new HumanoidMotion(name, std::make_unique<body::GaitMotion>(options)));
+    }
+  } catch (const ErrorException& e) {
+    return e.error().Context(fmt::format("motion '{}'", name));
+  }
   return MakeError(ErrorCode::kInvalidArgument, "unknown motion '{}' (expected one of: {})", name,
                    fmt::join(MotionNames(), ", "));
 }
 
-std::vector<std::string> MotionNames() { return {"none", "ball"}; }
+std::vector<std::string> MotionNames() { return {"none", "ball", "crawl", "gait"}; }
 
 World::World(SceneOptions scene, std::unique_ptr<Motion> motion, const Eigen::AlignedBox3d& volume)
     : scene_(scene), motion_(std::move(motion)), volume_(volume) {}

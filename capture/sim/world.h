@@ -29,8 +29,9 @@ class Motion {
 };
 
 /// Motions by name: "none" (empty scene), "ball" (a sphere and a capsule circling through
-/// the volume; a simple target for render and hull tests), and the humanoid motions when
-/// the body model provides them. Errors name the unknown motion.
+/// the volume; a simple target for render and hull tests), "crawl" (the common/body
+/// humanoid's front-crawl stroke, arms through the volume's centre) and "gait" (walking
+/// through the volume along +x). Errors name the unknown motion.
 Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume);
 std::vector<std::string> MotionNames();
 
