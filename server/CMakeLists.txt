@@ -11,3 +11,12 @@ swimcap_add_library(server_clock
   PUBLIC_LIBS swimcap::clocksync swimcap::proto)
 swimcap_add_test(server/clock_sync_loopback SOURCES clock_sync_loopback_test.cpp
   LIBS swimcap::server_clock swimcap::clocksync LABELS threads)
+
+swimcap_add_library(server_daemon
+  SOURCES control_channel.cpp session_server.cpp
+  PUBLIC_LIBS swimcap::server_session swimcap::server_clock swimcap::proto nlohmann_json::nlohmann_json
+  PRIVATE_LIBS OpenSSL::Crypto Boost::boost toml11::toml11 fmt::fmt)
+swimcap_add_executable(swimcap-server SOURCES server_main.cpp LIBS swimcap::server_daemon CLI11::CLI11)
+swimcap_add_executable(swimcapctl SOURCES ctl_main.cpp LIBS swimcap::server_daemon CLI11::CLI11)
+# Boost.Asio (and CLI11 inlined into std::string) trip GCC 12's -Wnull-dereference inside Boost's own headers.
+set_source_files_properties(session_server.cpp server_main.cpp ctl_main.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")

@@ -1,0 +1,656 @@
+#include "client/session/node_session.h"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/statvfs.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "capture/recording/clock_mapping.h"
+#include "capture/recording/take_recorder.h"
+#include "proto/datagram.h"
+#include "proto/framing.h"
+#include "proto/messages.h"
+
+namespace swimcap::session {
+namespace {
+
+using capture::recording::TakeRecorder;
+
+proto::Keyring RingOf(std::uint32_t id, const std::vector<std::uint8_t>& key) {
+  proto::Keyring ring;
+  (void)ring.Add(id, key);
+  return ring;
+}
+
+void Note(const std::string& node, const std::string& text) {
+  std::fprintf(stderr, "[%s %s] %s\n", FormatIso8601(NowRealtime()).c_str(), node.c_str(), text.c_str());
+}
+
+}  // namespace
+
+Status NodeOptions::Check() const {
+  if (!proto::IsValidNodeId(node_id)) {
+    return MakeError(ErrorCode::kInvalidArgument, "node id '{}' must be 1..64 of [A-Za-z0-9._-]", node_id);
+  }
+  if (key.size() < proto::kMinKeyBytes) {
+    return MakeError(ErrorCode::kInvalidArgument, "key must be at least {} bytes", proto::kMinKeyBytes);
+  }
+  if (cameras.empty()) return MakeError(ErrorCode::kInvalidArgument, "node '{}' has no cameras", node_id);
+  std::set<std::string> ids;
+  for (const auto& c : cameras) {
+    if (!ids.insert(c.id).second) return MakeError(ErrorCode::kInvalidArgument, "camera id '{}' twice", c.id);
+  }
+  if (orphan_timeout < Milliseconds(100)) {
+    return MakeError(ErrorCode::kInvalidArgument, "orphan_timeout must be >= 100 ms");
+  }
+  return clock.Check();
+}
+
+struct NodeSession::Impl {
+  explicit Impl(NodeOptions o)
+      : options(std::move(o)),
+        clock(options.clock),
+        sync(SyncOptions(options), &clock, options.key_id, options.key, options.node_id,
+             RingOf(options.key_id, options.key)),
+        mapping(clock::ClockMapping::Identity(), "clock_samples.csv"),
+        trigger_verifier(RingOf(options.key_id, options.trigger_key.empty() ? options.key : options.trigger_key)) {}
+
+  static clocksync::ClockSyncOptions SyncOptions(const NodeOptions& o) {
+    auto s = o.sync;
+    s.server_host = o.server_host;
+    s.server_port = o.clock_port;
+    return s;
+  }
+
+  struct Take {
+    std::string id, name, output_dir, folder;
+    std::uint64_t arm_cmd = 0, start_cmd = 0, stop_cmd = 0;
+    std::unique_ptr<TakeRecorder> recorder;
+    SessionTime t0, t1;
+    bool started = false, stop_set = false, aborted = false;
+    std::string stop_reason;
+  };
+  struct Finished {
+    std::string id;
+    std::uint64_t stop_cmd = 0;
+    bool ok = true;
+    std::string error;
+    std::optional<std::int64_t> first, last;
+  };
+  struct EarlyTrigger {
+    proto::Trigger::Action action;
+    SessionTime time;
+    std::uint64_t sequence;
+    MonotonicTime arrival_local;
+  };
+
+  // ---- sending --------------------------------------------------------------------------
+  void Send(const proto::Envelope& env) {
+    std::lock_guard lock(write_mu);
+    if (fd < 0) return;
+    (void)proto::WriteFrame(fd, env);
+  }
+  void SendAck(std::uint64_t cmd, bool ok, const std::string& error,
+               std::optional<std::int64_t> first = std::nullopt,
+               std::optional<std::int64_t> last = std::nullopt) {
+    proto::Envelope env;
+    auto* ack = env.mutable_take_ack();
+    ack->set_command_id(cmd);
+    ack->set_node_id(options.node_id);
+    ack->set_ok(ok);
+    if (!ok) *ack->mutable_error() = proto::ToProtoError(MakeError(ErrorCode::kState, "{}", error));
+    if (first) ack->set_first_kept_frame_ns(*first);
+    if (last) ack->set_last_kept_frame_ns(*last);
+    Send(env);
+  }
+
+  SessionTime ToSession(MonotonicTime local) const { return mapping.ToSession(local).time; }
+  SessionTime SessionNow() const { return ToSession(clock.Now()); }
+
+  // ---- take handling (mu held) -------------------------------------------------------------
+  void HandleCommand(const proto::TakeCommand& cmd, MonotonicTime arrival_local) {
+    switch (cmd.action()) {
+      case proto::TakeCommand::ACTION_ARM: return Arm(cmd);
+      case proto::TakeCommand::ACTION_START:
+        return Start(cmd.take_id(), SessionTime::FromNs(cmd.session_time_ns()), cmd.command_id(), arrival_local, false);
+      case proto::TakeCommand::ACTION_STOP:
+        return StopAt(cmd.take_id(), SessionTime::FromNs(cmd.session_time_ns()), cmd.command_id(), false, "stop");
+      case proto::TakeCommand::ACTION_ABORT: return Abort(cmd);
+      default: return SendAck(cmd.command_id(), false, "unknown take action");
+    }
+  }
+
+  void Arm(const proto::TakeCommand& cmd) {
+    if (take && take->id == cmd.take_id()) return SendAck(cmd.command_id(), true, "");  // re-told
+    if (last_finished.id == cmd.take_id()) return SendAck(cmd.command_id(), true, "");
+    if (take) {
+      return SendAck(cmd.command_id(), false, fmt::format("take {} is still active on node {}", take->id, options.node_id));
+    }
+    auto t = std::make_unique<Take>();
+    t->id = cmd.take_id();
+    t->name = cmd.take_name();
+    t->output_dir = cmd.output_dir();
+    t->arm_cmd = cmd.command_id();
+    const auto slash = t->output_dir.rfind('/');
+    const std::string parent = slash == std::string::npos ? "" : t->output_dir.substr(0, slash);
+    const std::string leaf = slash == std::string::npos ? t->output_dir : t->output_dir.substr(slash + 1);
+    capture::recording::TakeOptions take_options;
+    take_options.output_root = (std::filesystem::path(output_root) / parent).string();
+    take_options.take = leaf;
+    take_options.node = options.node_id;
+    take_options.reserve_bytes = 16ull << 20;
+    std::error_code ec;
+    std::filesystem::create_directories(take_options.output_root, ec);
+    std::vector<capture::recording::TakeCamera> cams;
+    for (auto& cam : cameras) {
+      capture::recording::TakeCamera tc;
+      tc.name = cam->info().id;
+      tc.camera = cam.get();
+      tc.options.media.ffv1_threads = 1;
+      tc.options.sync_interval = Milliseconds(500);
+      cams.push_back(tc);
+    }
+    t->recorder = std::make_unique<TakeRecorder>(take_options, std::move(cams), &mapping);
+    if (auto st = t->recorder->Arm(); !st) {
+      Note(options.node_id, "arm failed: " + st.error().ToString());
+      return SendAck(cmd.command_id(), false, st.error().message);
+    }
+    t->folder = t->recorder->folder();
+    take = std::move(t);
+    Note(options.node_id, fmt::format("armed take {} -> {}", take->id, take->folder));
+    SendAck(cmd.command_id(), true, "");
+    // Triggers that overtook the ARM (UDP is faster than TCP).
+    auto early = early_triggers.find(take->id);
+    if (early != early_triggers.end()) {
+      auto list = early->second;
+      early_triggers.erase(early);
+      for (const auto& e : list) {
+        if (e.action == proto::Trigger::ACTION_START) Start(take->id, e.time, e.sequence, e.arrival_local, true);
+        if (e.action == proto::Trigger::ACTION_STOP) StopAt(take->id, e.time, e.sequence, true, "stop");
+      }
+    }
+  }
+
+  void Start(const std::string& take_id, SessionTime t0, std::uint64_t cmd, MonotonicTime arrival_local, bool from_udp) {
+    if (!take || take->id != take_id) {
+      if (last_finished.id == take_id) {
+        if (!from_udp) SendAck(cmd, true, "");
+        return;
+      }
+      if (from_udp) {
+        early_triggers[take_id].push_back({proto::Trigger::ACTION_START, t0, cmd, arrival_local});
+        return;
+      }
+      return SendAck(cmd, false, fmt::format("start for take {} which is not armed here", take_id));
+    }
+    if (take->started) {
+      if (!from_udp) SendAck(cmd, true, "");
+      return;
+    }
+    // Frames before the arrival are already gone (pre-roll): a START arriving after T0
+    // (late join, immediate mode) keeps frames from its arrival on.
+    const SessionTime arrival = ToSession(arrival_local);
+    const SessionTime effective = std::max(t0, arrival);
+    if (auto st = take->recorder->Start(effective); !st) {
+      Note(options.node_id, "start failed: " + st.error().ToString());
+      return SendAck(cmd, false, st.error().message);
+    }
+    take->started = true;
+    take->start_cmd = cmd;
+    take->t0 = effective;
+    counters.triggers_applied++;
+    Note(options.node_id, fmt::format("take {} start at T0 {} via {} (arrived {} before T0)", take->id, effective.ns(),
+                                      from_udp ? "udp" : "tcp", FormatDuration(t0 - arrival)));
+    SendAck(cmd, true, "");
+  }
+
+  void StopAt(const std::string& take_id, SessionTime t1, std::uint64_t cmd, bool from_udp, const std::string& why) {
+    if (!take || take->id != take_id) {
+      if (last_finished.id == take_id) {
+        if (!from_udp) SendAck(cmd, last_finished.ok, last_finished.error, last_finished.first, last_finished.last);
+        return;
+      }
+      if (from_udp) {
+        early_triggers[take_id].push_back({proto::Trigger::ACTION_STOP, t1, cmd, clock.Now()});
+        return;
+      }
+      return SendAck(cmd, false, fmt::format("stop for take {} which is not active here", take_id));
+    }
+    if (take->stop_set) {
+      if (cmd != 0) take->stop_cmd = cmd;
+      return;  // acked when finished
+    }
+    if (!take->started) {
+      // Never started (its START was lost): nothing kept; finish now.
+      take->t0 = t1;
+      (void)take->recorder->Start(t1);
+    }
+    if (auto st = take->recorder->Stop(t1); !st) {
+      Note(options.node_id, "stop failed: " + st.error().ToString());
+    }
+    take->stop_set = true;
+    take->stop_cmd = cmd;
+    take->t1 = t1;
+    take->stop_reason = why;
+    if (cmd != 0) counters.triggers_applied++;
+    Note(options.node_id, fmt::format("take {} stop at T1 {} ({}, via {})", take->id, t1.ns(), why, from_udp ? "udp" : "tcp"));
+  }
+
+  void Abort(const proto::TakeCommand& cmd) {
+    if (!take || take->id != cmd.take_id()) return SendAck(cmd.command_id(), true, "");
+    take->aborted = true;
+    if (!take->stop_set) StopAt(take->id, SessionNow(), 0, false, "abort");
+    FinishTake();
+    SendAck(cmd.command_id(), true, "");
+  }
+
+  void CheckTake() {
+    if (!take) return;
+    const SessionTime now = SessionNow();
+    if (take->started && !take->stop_set && !connected &&
+        NowMonotonic() - disconnected_since > options.orphan_timeout) {
+      StopAt(take->id, now, 0, false, fmt::format("server gone for {}", FormatDuration(options.orphan_timeout)));
+    }
+    if (take->stop_set && (take->recorder->AllDone() || now > take->t1 + Seconds(2))) FinishTake();
+  }
+
+  void FinishTake() {
+    auto result = take->recorder->Finish();
+    Finished f;
+    f.id = take->id;
+    f.stop_cmd = take->stop_cmd;
+    if (!result) {
+      f.ok = false;
+      f.error = result.error().message;
+      Note(options.node_id, "finish failed: " + result.error().ToString());
+    } else {
+      for (const auto& cam : result->cameras) {
+        if (cam.failed) {
+          f.ok = false;
+          f.error = cam.error;
+        }
+        if (cam.first_session_ns != kInvalidTimeNs && (!f.first || cam.first_session_ns < *f.first)) f.first = cam.first_session_ns;
+        if (cam.last_session_ns != kInvalidTimeNs && (!f.last || cam.last_session_ns > *f.last)) f.last = cam.last_session_ns;
+      }
+    }
+    // Every raw clock-sync exchange so far, for the processor's offline refit.
+    const auto exchanges = sync.Exchanges();
+    std::ofstream(std::filesystem::path(take->folder) / "clock_samples.csv") << clocksync::FormatClockSamplesCsv(exchanges);
+    WriteClockTruth(exchanges);
+    nlohmann::json session_info = {{"take", take->id}, {"node", options.node_id}, {"t0_ns", take->t0.ns()},
+                                   {"t1_ns", take->t1.ns()}, {"stop_reason", take->stop_reason},
+                                   {"aborted", take->aborted}, {"disconnects_during_take", disconnects_in_take},
+                                   {"triggers", trigger_verifier.counters().ToString()}};
+    std::ofstream(std::filesystem::path(take->folder) / "session.json") << session_info.dump(2) << '\n';
+    Note(options.node_id, fmt::format("take {} finished ({}), {} clock samples saved", take->id,
+                                      f.ok ? "ok" : f.error, exchanges.size()));
+    counters.takes_finished++;
+    last_finished = f;
+    if (f.stop_cmd != 0) SendAck(f.stop_cmd, f.ok, f.error, f.first, f.last);
+    take.reset();
+    disconnects_in_take = 0;
+  }
+
+  void WriteClockTruth(const std::vector<clocksync::RawExchange>& exchanges) {
+    if (options.truth_dir.empty()) return;
+    const MonotonicTime truth_now = NowMonotonic();
+    const MonotonicTime local = clock.FromMonotonic(truth_now);
+    const auto online = sync.mapping();
+    std::vector<clock::SyncSample> samples;
+    for (const auto& e : exchanges) samples.push_back(e.sample);
+    const auto offline = clock::FitOffline(samples, options.sync.estimator);
+    // Truth: session - local at `local` is (truth_now - local); its rate is -drift/(1+drift).
+    const double true_drift_ppm = -options.clock.drift_ppm / (1 + options.clock.drift_ppm * 1e-6);
+    nlohmann::json j = {
+        {"node", options.node_id}, {"take", take->id},
+        {"injected_offset_ns", options.clock.offset.count()}, {"injected_drift_ppm", options.clock.drift_ppm},
+        {"true_session_minus_local_ns", (truth_now - local).count()},
+        {"true_drift_ppm", true_drift_ppm},
+        {"online", {{"session_minus_local_ns", (online.ToSession(local).ns() - local.ns())},
+                    {"drift_ppm", online.DriftPpm()}, {"uncertainty_ns", online.uncertainty.count()},
+                    {"samples", online.samples_used}}},
+        {"offline", {{"session_minus_local_ns", offline.valid() ? json_int(offline.ToSession(local).ns() - local.ns()) : nlohmann::json()},
+                     {"drift_ppm", offline.DriftPpm()}, {"uncertainty_ns", offline.uncertainty.count()},
+                     {"samples", offline.samples_used}}}};
+    std::ofstream(std::filesystem::path(options.truth_dir) / fmt::format("{}.{}.clock.json", options.node_id, take->id))
+        << j.dump(2) << '\n';
+  }
+  static nlohmann::json json_int(std::int64_t v) { return nlohmann::json(v); }
+
+  // ---- triggers (own thread) ----------------------------------------------------------------
+  void TriggerLoop() {
+    while (!stopping) {
+      auto rx = trigger_socket.Receive(Milliseconds(100));
+      if (!rx || !rx->has_value()) continue;
+      const MonotonicTime arrival_local = clock.FromMonotonic((*rx)->received);
+      std::optional<SessionTime> now;
+      if (sync.mapping().valid()) now = SessionNow();
+      auto verified = trigger_verifier.Verify((*rx)->data, now);
+      std::lock_guard lock(mu);
+      counters.trigger_verifier = trigger_verifier.counters();
+      if (!verified) {
+        Note(options.node_id, "trigger rejected: " + verified.error().message);
+        continue;
+      }
+      if (!verified->payload.has_trigger()) continue;
+      const auto& trigger = verified->payload.trigger();
+      counters.triggers_accepted++;
+      const SessionTime t = SessionTime::FromNs(trigger.session_time_ns());
+      if (trigger.action() == proto::Trigger::ACTION_START) Start(trigger.take_id(), t, trigger.sequence(), arrival_local, true);
+      if (trigger.action() == proto::Trigger::ACTION_STOP) StopAt(trigger.take_id(), t, trigger.sequence(), true, "stop");
+    }
+  }
+
+  // ---- status and preview ---------------------------------------------------------------------
+  void SendStatus() {
+    proto::Envelope env;
+    auto* r = env.mutable_status_report();
+    r->set_node_id(options.node_id);
+    {
+      std::lock_guard lock(mu);
+      proto::NodeState state = proto::NODE_STATE_IDLE;
+      if (take) {
+        state = take->stop_set ? proto::NODE_STATE_STOPPING
+                : take->started ? proto::NODE_STATE_RECORDING : proto::NODE_STATE_ARMED;
+        r->set_take_id(take->id);
+      }
+      r->set_state(state);
+    }
+    struct statvfs vfs{};
+    if (::statvfs(output_root.c_str(), &vfs) == 0) r->set_disk_free_bytes(static_cast<std::uint64_t>(vfs.f_bavail) * vfs.f_frsize);
+    const auto m = sync.mapping();
+    r->set_clock_synced(m.valid());
+    if (m.valid()) {
+      const MonotonicTime local = clock.Now();
+      r->set_clock_offset_ns(m.ToSession(local).ns() - local.ns());
+      r->set_clock_uncertainty_ns(m.uncertainty.count());
+    }
+    for (const auto& cam : cameras) {
+      auto* c = r->add_cameras();
+      c->set_camera_id(cam->info().id);
+      c->set_fps(static_cast<double>(cam->format().rate_num) / cam->format().rate_den);
+      c->set_frames_captured(cam->stats().frames_delivered);
+    }
+    Send(env);
+  }
+
+  void HandlePreview(const proto::PreviewRequest& req) {
+    proto::Envelope env;
+    auto* reply = env.mutable_preview_reply();
+    reply->set_request_id(req.request_id());
+    reply->set_camera_id(req.camera_id());
+    auto fail = [&](const Error& e) {
+      *reply->mutable_error() = proto::ToProtoError(e);
+      Send(env);
+    };
+    SimClockCamera* cam = nullptr;
+    for (auto& c : cameras) if (c->info().id == req.camera_id()) cam = c.get();
+    if (!cam) return fail(MakeError(ErrorCode::kNotFound, "node {} has no camera '{}'", options.node_id, req.camera_id()));
+    // At most 5 previews per second per camera: previews must never load a recording node.
+    auto& last = last_preview[req.camera_id()];
+    if (last.valid() && NowMonotonic() - last < Milliseconds(200)) {
+      return fail(MakeError(ErrorCode::kResourceExhausted, "camera '{}': previews are limited to 5/s", req.camera_id()));
+    }
+    last = NowMonotonic();
+    auto frame = cam->LastFrame();
+    if (!frame) return fail(MakeError(ErrorCode::kUnavailable, "camera '{}' is not streaming (no take armed)", req.camera_id()));
+    cv::Mat img(frame->format.height, frame->format.width, CV_8UC1, frame->data.data());
+    cv::Mat out = img;
+    if (req.max_width() > 0 && static_cast<int>(req.max_width()) < img.cols) {
+      const int w = static_cast<int>(req.max_width());
+      cv::resize(img, out, cv::Size(w, std::max(1, img.rows * w / img.cols)), 0, 0, cv::INTER_AREA);
+    }
+    std::vector<std::uint8_t> jpeg;
+    cv::imencode(".jpg", out, jpeg, {cv::IMWRITE_JPEG_QUALITY, 80});
+    reply->set_jpeg(std::string(jpeg.begin(), jpeg.end()));
+    reply->set_width(static_cast<std::uint32_t>(out.cols));
+    reply->set_height(static_cast<std::uint32_t>(out.rows));
+    reply->set_capture_time_ns(ToSession(frame->metadata.host_time).ns());
+    Send(env);
+  }
+
+  // ---- connection ---------------------------------------------------------------------------
+  Result<int> Connect() {
+    SWIMCAP_ASSIGN_OR_RETURN(sockaddr_in addr, clocksync::ParseIpv4Endpoint(options.server_host, options.server_port, "server"));
+    const int s = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+    if (s < 0) return MakeError(ErrorCode::kIo, "socket: {}", std::strerror(errno));
+    if (::connect(s, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 && errno != EINPROGRESS) {
+      const int e = errno;
+      ::close(s);
+      return MakeError(ErrorCode::kUnavailable, "connect {}: {}", clocksync::FormatEndpoint(addr), std::strerror(e));
+    }
+    pollfd p{s, POLLOUT, 0};
+    int err = 0;
+    socklen_t len = sizeof err;
+    if (::poll(&p, 1, 1000) != 1 || ::getsockopt(s, SOL_SOCKET, SO_ERROR, &err, &len) != 0 || err != 0) {
+      ::close(s);
+      return MakeError(ErrorCode::kUnavailable, "connect {}: {}", clocksync::FormatEndpoint(addr),
+                       err ? std::strerror(err) : "timed out");
+    }
+    const int one = 1;
+    ::setsockopt(s, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    // Notice a dead server within ~10 s even when idle (keepalive), and a stuck send.
+    ::setsockopt(s, SOL_SOCKET, SO_KEEPALIVE, &one, sizeof one);
+    int idle = 3, intvl = 2, cnt = 3;
+    ::setsockopt(s, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
+    ::setsockopt(s, IPPROTO_TCP, TCP_KEEPINTVL, &intvl, sizeof intvl);
+    ::setsockopt(s, IPPROTO_TCP, TCP_KEEPCNT, &cnt, sizeof cnt);
+    return s;
+  }
+
+  proto::Envelope HelloEnvelope() const {
+    proto::Envelope env;
+    auto* h = env.mutable_hello();
+    h->set_protocol_version(proto::kProtocolVersion);
+    h->set_node_id(options.node_id);
+    char host[256] = {};
+    ::gethostname(host, sizeof host - 1);
+    h->set_hostname(host);
+    h->set_software_version("0.1.0");
+    for (const auto& cam : cameras) {
+      auto* d = h->add_devices();
+      d->set_backend(cam->info().backend);
+      d->set_id(cam->info().id);
+      d->set_model(cam->info().model);
+      d->set_vendor(cam->info().vendor);
+      d->set_serial(cam->info().serial);
+      auto* f = d->add_formats();
+      f->set_pixel_format(proto::PIXEL_FORMAT_MONO8);
+      f->set_width(static_cast<std::uint32_t>(cam->format().width));
+      f->set_height(static_cast<std::uint32_t>(cam->format().height));
+      f->set_rate_num(static_cast<std::uint32_t>(cam->format().rate_num));
+      f->set_rate_den(static_cast<std::uint32_t>(cam->format().rate_den));
+      f->set_field_order(proto::FIELD_ORDER_PROGRESSIVE);
+    }
+    return env;
+  }
+
+  /// One connected session; returns when the connection ends or `stop` is set.
+  void Session(int s, const std::atomic<bool>& stop) {
+    {
+      std::lock_guard lock(write_mu);
+      fd = s;
+    }
+    Send(HelloEnvelope());
+    proto::FrameDecoder decoder;
+    bool hello_ok = false;
+    std::vector<std::uint8_t> buf(65536);
+    MonotonicTime next_status = NowMonotonic();
+    while (!stop) {
+      if (hello_ok && NowMonotonic() >= next_status) {
+        SendStatus();
+        next_status = NowMonotonic() + options.status_period;
+      }
+      Tick();
+      pollfd p{s, POLLIN, 0};
+      const int r = ::poll(&p, 1, 50);
+      if (r < 0 && errno != EINTR) break;
+      if (r <= 0) continue;
+      const ssize_t n = ::recv(s, buf.data(), buf.size(), 0);
+      if (n == 0) {
+        Note(options.node_id, "server closed the connection");
+        break;
+      }
+      if (n < 0) {
+        if (errno == EAGAIN || errno == EINTR) continue;
+        Note(options.node_id, fmt::format("connection lost: {}", std::strerror(errno)));
+        break;
+      }
+      const MonotonicTime arrival_local = clock.Now();
+      if (auto st = decoder.Feed(buf.data(), static_cast<std::size_t>(n)); !st) {
+        Note(options.node_id, "bad frame from server: " + st.error().message);
+        break;
+      }
+      bool end = false;
+      while (auto env = decoder.Next()) {
+        if (auto st = proto::ValidateEnvelope(*env); !st) {
+          Note(options.node_id, "invalid message from server: " + st.error().message);
+          end = true;
+          break;
+        }
+        if (env->has_hello_reply()) {
+          if (!env->hello_reply().accepted()) {
+            Note(options.node_id, "server refused hello: " + env->hello_reply().error().message());
+            end = true;
+            break;
+          }
+          if (options.output_root.empty()) output_root = env->hello_reply().config().output_root();
+          hello_ok = true;
+          std::lock_guard lock(mu);
+          connected = true;
+          counters.connects++;
+          Note(options.node_id, fmt::format("connected to server (connection {})", counters.connects));
+        } else if (env->has_take_command()) {
+          std::lock_guard lock(mu);
+          HandleCommand(env->take_command(), arrival_local);
+        } else if (env->has_preview_request()) {
+          HandlePreview(env->preview_request());
+        } else if (env->has_error()) {
+          Note(options.node_id, "server error: " + env->error().message());
+        }
+      }
+      if (end) break;
+    }
+    {
+      std::lock_guard lock(write_mu);
+      ::close(fd);
+      fd = -1;
+    }
+    std::lock_guard lock(mu);
+    if (connected) {
+      connected = false;
+      disconnected_since = NowMonotonic();
+      if (take) disconnects_in_take++;
+    }
+  }
+
+  void Tick() {
+    mapping.Update(sync.mapping());
+    std::lock_guard lock(mu);
+    CheckTake();
+  }
+
+  NodeOptions options;
+  clocksync::LocalClock clock;
+  clocksync::ClockSyncClient sync;
+  capture::recording::ClockSyncMapping mapping;
+  std::vector<std::unique_ptr<SimClockCamera>> cameras;
+  clocksync::UdpSocket trigger_socket;
+  proto::DatagramVerifier trigger_verifier;
+  std::thread trigger_thread;
+  std::atomic<bool> stopping{false};
+  std::string output_root;
+
+  std::mutex write_mu;
+  int fd = -1;
+  mutable std::mutex mu;
+  bool connected = false;
+  MonotonicTime disconnected_since = NowMonotonic();
+  int disconnects_in_take = 0;
+  std::unique_ptr<Take> take;
+  Finished last_finished;
+  std::map<std::string, std::vector<EarlyTrigger>> early_triggers;
+  std::map<std::string, MonotonicTime> last_preview;
+  NodeCounters counters;
+};
+
+NodeSession::NodeSession(NodeOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+
+NodeSession::~NodeSession() {
+  impl_->stopping = true;
+  if (impl_->trigger_thread.joinable()) impl_->trigger_thread.join();
+  impl_->sync.Stop();
+  std::lock_guard lock(impl_->mu);
+  if (impl_->take) {
+    if (!impl_->take->stop_set) impl_->StopAt(impl_->take->id, impl_->SessionNow(), 0, false, "node shutting down");
+    impl_->FinishTake();
+  }
+}
+
+Status NodeSession::Start() {
+  Impl& s = *impl_;
+  SWIMCAP_RETURN_IF_ERROR(s.options.Check());
+  s.output_root = s.options.output_root;
+  for (const auto& c : s.options.cameras) {
+    auto opts = c;
+    if (!s.options.truth_dir.empty()) {
+      opts.truth_path = (std::filesystem::path(s.options.truth_dir) / fmt::format("{}.{}.truth.csv", s.options.node_id, c.id)).string();
+    }
+    auto cam = std::make_unique<SimClockCamera>(opts, &s.clock);
+    SWIMCAP_RETURN_IF_ERROR(cam->Open(cam->format()));
+    s.cameras.push_back(std::move(cam));
+  }
+  if (!s.options.trigger_disabled) {
+    SWIMCAP_ASSIGN_OR_RETURN(s.trigger_socket,
+                             clocksync::UdpSocket::Bind(s.options.trigger_bind, s.options.trigger_port, {false, true, true}));
+    s.trigger_thread = std::thread([&s] { s.TriggerLoop(); });
+  }
+  SWIMCAP_RETURN_IF_ERROR(s.sync.Start());
+  return OkStatus();
+}
+
+void NodeSession::Run(const std::atomic<bool>& stop) {
+  Impl& s = *impl_;
+  Duration backoff = Milliseconds(200);
+  while (!stop) {
+    auto fd = s.Connect();
+    if (fd) {
+      backoff = Milliseconds(200);
+      s.Session(*fd, stop);
+      continue;
+    }
+    // Keep the take going while the server is away; retry with backoff forever.
+    const MonotonicTime until = NowMonotonic() + backoff;
+    while (!stop && NowMonotonic() < until) {
+      s.Tick();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    backoff = std::min<Duration>(backoff * 2, Seconds(5));
+  }
+}
+
+NodeCounters NodeSession::counters() const {
+  std::lock_guard lock(impl_->mu);
+  return impl_->counters;
+}
+
+}  // namespace swimcap::session
