@@ -2,7 +2,7 @@
 # and the joints file. Needs only Eigen (+ swimcap::common) so the fuzz preset builds it.
 swimcap_add_library(body
   SOURCES rotation.cpp kinematic_tree.cpp primitives.cpp body_model.cpp humanoid.cpp motion.cpp
-          mesh.cpp ply.cpp
+          mesh.cpp ply.cpp surface.cpp
   PUBLIC_LIBS swimcap::common Eigen3::Eigen)
 
 swimcap_add_test(common/body_rotation SOURCES rotation_test.cpp LIBS swimcap::body)
@@ -11,6 +11,7 @@ swimcap_add_test(common/body_primitives SOURCES primitives_test.cpp LIBS swimcap
 swimcap_add_test(common/body_humanoid SOURCES humanoid_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_motion SOURCES motion_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_mesh SOURCES mesh_test.cpp LIBS swimcap::body)
+swimcap_add_test(common/body_surface SOURCES surface_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_ply SOURCES ply_test.cpp LIBS swimcap::body nlohmann_json::nlohmann_json
   LABELS parser)
 
