@@ -32,7 +32,7 @@ endif()
 foreach(name messages framing datagram fuzz_seeds)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.cpp)
     set(labels parser)
-    if(name STREQUAL "framing")
+    if(name STREQUAL "framing" OR name STREQUAL "datagram")
       list(APPEND labels threads)
     endif()
     swimcap_add_test(proto/${name} SOURCES ${name}_test.cpp LIBS swimcap::proto_testing LABELS ${labels})
@@ -41,8 +41,14 @@ endforeach()
 swimcap_add_test(proto/asio_channel SOURCES asio_channel_test.cpp
   LIBS swimcap::proto_asio swimcap::proto_testing LABELS parser threads)
 # GCC 12 reports a false -Wnull-dereference inside Boost.Asio's scheduler once inlined.
+# Under TSan GCC 12 also warns (-Wtsan) that Asio's std::atomic_thread_fence is not
+# instrumented; the strand's mutexes carry the synchronization TSan checks.
+set(asio_warning_opts -Wno-null-dereference)
+if(SWIMCAP_SANITIZE MATCHES "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND asio_warning_opts -Wno-tsan)
+endif()
 set_source_files_properties(asio_channel.cpp asio_channel_test.cpp PROPERTIES
-  COMPILE_OPTIONS "-Wno-null-dereference")
+  COMPILE_OPTIONS "${asio_warning_opts}")
 foreach(name frame_decoder datagram envelope)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/${name}_fuzzer.cpp)
     swimcap_add_fuzzer(${name} SOURCES fuzz/${name}_fuzzer.cpp LIBS swimcap::proto_testing)
