@@ -226,7 +226,12 @@ void Renderer::Render(const Scene& scene, const WorldState& state, Field field,
   std::vector<Object> objects;
   auto add = [&](ObjectKind kind, int index, bool is_body, int segment, const Eigen::AlignedBox3d& box) {
     Object o{kind, index, is_body, segment, 0, 0, 0, 0};
-    if (ScreenRect(camera_, box, &o.x0, &o.y0, &o.x1, &o.y1)) objects.push_back(o);
+    if (!options_.cull) {
+      o.x1 = width_ - 1, o.y1 = height_ - 1;
+      objects.push_back(o);
+    } else if (ScreenRect(camera_, box, &o.x0, &o.y0, &o.x1, &o.y1)) {
+      objects.push_back(o);
+    }
   };
   for (std::size_t i = 0; i < state.body.capsules.size(); ++i) {
     add(ObjectKind::kCapsule, static_cast<int>(i), true, state.body.capsules[i].segment,

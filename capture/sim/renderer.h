@@ -33,6 +33,9 @@ struct WorldState {
 struct RenderOptions {
   /// Supersampling per axis at edge pixels (4 -> 16 rays); 1 disables anti-aliasing.
   int edge_samples = 4;
+  /// Screen-rectangle culling per object; off tests every object at every pixel (the
+  /// benchmark's baseline, never needed otherwise).
+  bool cull = true;
 };
 
 struct RenderStats {

@@ -43,6 +43,27 @@ double Unit(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0, std::uint6
 
 double Seconds(Duration t) { return ToSeconds(t); }
 
+// Textures (ripples, caustics) need sin() several times per pixel; a 4096-entry table
+// with linear interpolation is accurate to 3e-7 and several times faster than libm.
+class SineTable {
+ public:
+  SineTable() {
+    for (int i = 0; i <= kSize; ++i) table_[i] = std::sin(2 * kPi * i / kSize);
+  }
+  double operator()(double x) const {
+    double u = x * (kSize / (2 * kPi));
+    u -= kSize * std::floor(u / kSize);
+    const int i = std::min(static_cast<int>(u), kSize - 1);
+    const double f = u - i;
+    return table_[i] + f * (table_[i + 1] - table_[i]);
+  }
+
+ private:
+  static constexpr int kSize = 4096;
+  double table_[kSize + 1];
+};
+const SineTable kFastSin;
+
 // Grout lines of a tiled surface: 0 on a grout line, 1 on a tile.
 float TileMask(double u, double v) {
   const double fu = u / kTileSize - std::floor(u / kTileSize);
@@ -119,7 +140,7 @@ bool Scene::underwater() const {
 double Scene::SurfaceRipple(double x, double y, double t) const {
   double sum = 0, norm = 0;
   for (const Wave& w : waves_) {
-    sum += w.amplitude * std::sin(w.kx * x + w.ky * y - w.omega * t + w.phase);
+    sum += w.amplitude * kFastSin(w.kx * x + w.ky * y - w.omega * t + w.phase);
     norm += w.amplitude;
   }
   return sum / norm;  // [-1, 1]
@@ -131,7 +152,7 @@ double Scene::Caustic(double x, double y, double t) const {
   double sum = 0;
   for (int i = 0; i < 3; ++i) {
     const Wave& w = waves_[i];
-    sum += std::sin(2.7 * (w.kx * x + w.ky * y) - 1.6 * w.omega * t + w.phase);
+    sum += kFastSin(2.7 * (w.kx * x + w.ky * y) - 1.6 * w.omega * t + w.phase);
   }
   const double line = std::max(0.0, 1.0 - std::abs(sum) / 1.1);
   return 0.6 + 1.1 * line * line * line;
