@@ -2,8 +2,9 @@
 # and the joints file. Needs only Eigen (+ swimcap::common) so the fuzz preset builds it.
 swimcap_add_library(body
   SOURCES rotation.cpp kinematic_tree.cpp primitives.cpp body_model.cpp humanoid.cpp motion.cpp
-          mesh.cpp ply.cpp surface.cpp
-  PUBLIC_LIBS swimcap::common Eigen3::Eigen)
+          mesh.cpp ply.cpp surface.cpp joints_file.cpp
+  PUBLIC_LIBS swimcap::common Eigen3::Eigen
+  PRIVATE_LIBS nlohmann_json::nlohmann_json)
 
 swimcap_add_test(common/body_rotation SOURCES rotation_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_kinematic_tree SOURCES kinematic_tree_test.cpp LIBS swimcap::body)
@@ -14,5 +15,7 @@ swimcap_add_test(common/body_mesh SOURCES mesh_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_surface SOURCES surface_test.cpp LIBS swimcap::body)
 swimcap_add_test(common/body_ply SOURCES ply_test.cpp LIBS swimcap::body nlohmann_json::nlohmann_json
   LABELS parser)
+swimcap_add_test(common/body_joints_file SOURCES joints_file_test.cpp
+  LIBS swimcap::body nlohmann_json::nlohmann_json LABELS parser)
 
 swimcap_add_fuzzer(ply SOURCES ply_fuzzer.cpp LIBS swimcap::body)
