@@ -1,18 +1,17 @@
 // One log category per backend (STYLE.md habit 14): "capture.aravis", "capture.v4l2", ...
+// on the shared sinks and levels of common/log.h ("capture=debug" applies to all of them).
 #pragma once
 
 #include <memory>
 #include <string>
 
-#include <spdlog/spdlog.h>
+#include "common/log.h"
 
 namespace swimcap::capture::backends {
 
-/// A logger named `category` sharing the default logger's sinks. Not registered globally,
-/// so creating it from several threads or twice is harmless; callers keep it in a
-/// function-local static.
+/// Callers keep the result in a function-local static.
 inline std::shared_ptr<spdlog::logger> MakeBackendLogger(const std::string& category) {
-  return spdlog::default_logger()->clone(category);
+  return ::swimcap::log::Get(category);
 }
 
 }  // namespace swimcap::capture::backends
