@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   app.add_option("--token-file", token_file, "file holding the control token");
   app.add_flag("--json", json_out, "print the raw JSON reply");
   app.require_subcommand(1);
+  app.fallthrough();  // global options (--json, --token-file) may follow the subcommand
   auto* status = app.add_subcommand("status", "nodes, clocks, take state");
   auto* takes = app.add_subcommand("takes", "takes of this session");
   std::string name;

@@ -1,1 +1,6 @@
 # tests: see docs/ and DESIGN.md. Targets are added by the issues that build this module.
+
+# --- h5-net: networked session tests (tests/net/) ---
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/net/CMakeLists.txt)
+  add_subdirectory(net)
+endif()

@@ -87,6 +87,10 @@ struct NodeSession::Impl {
     std::unique_ptr<TakeRecorder> recorder;
     SessionTime t0, t1;
     bool started = false, stop_set = false, aborted = false;
+    /// A START that came before this node's clock was synced (a node that just joined):
+    /// applied as soon as the first clock-sync estimate exists, never with an unsynced map.
+    std::optional<std::uint64_t> start_waiting_for_sync;
+    SessionTime waiting_t0;
     std::string stop_reason;
   };
   struct Finished {
@@ -206,6 +210,15 @@ struct NodeSession::Impl {
       if (!from_udp) SendAck(cmd, true, "");
       return;
     }
+    if (!sync.mapping().valid()) {
+      if (!take->start_waiting_for_sync) {
+        Note(options.node_id, fmt::format("take {}: start waits for the first clock sync", take->id));
+      }
+      take->start_waiting_for_sync = cmd;
+      take->waiting_t0 = t0;
+      return;  // acked when applied
+    }
+    take->start_waiting_for_sync.reset();
     // Frames before the arrival are already gone (pre-roll): a START arriving after T0
     // (late join, immediate mode) keeps frames from its arrival on.
     const SessionTime arrival = ToSession(arrival_local);
@@ -265,6 +278,9 @@ struct NodeSession::Impl {
 
   void CheckTake() {
     if (!take) return;
+    if (take->start_waiting_for_sync && !take->started && !take->stop_set && sync.mapping().valid()) {
+      Start(take->id, take->waiting_t0, *take->start_waiting_for_sync, clock.Now(), false);
+    }
     const SessionTime now = SessionNow();
     if (take->started && !take->stop_set && !connected &&
         NowMonotonic() - disconnected_since > options.orphan_timeout) {
