@@ -3,6 +3,17 @@
 # libusb hotplug monitor. Options: SWIMCAP_WITH_ARAVIS / _V4L2 / _DV1394 (capture/).
 # Their third-party libraries are looked up here, only when the backend is enabled.
 
+# The fuzz preset (SWIMCAP_FUZZ_ONLY) needs only the DIF assembler and its fuzzer; it has
+# no swimcap::capture. Enabled when the top level adds capture/backends under FUZZ_ONLY.
+if(SWIMCAP_FUZZ_ONLY)
+  swimcap_add_library(capture_dif
+    SOURCES dv1394/dif_frame_assembler.cpp
+    PUBLIC_LIBS swimcap::common fmt::fmt)
+  swimcap_add_fuzzer(dif_frame_assembler SOURCES dv1394/dif_frame_assembler_fuzzer.cpp
+    LIBS swimcap::capture_dif)
+  return()
+endif()
+
 # Pure helpers shared by the backends: sequence-gap tracking, host clock conversion.
 swimcap_add_library(capture_backend_support
   SOURCES support/sequence_tracker.cpp support/host_clock.cpp
@@ -50,6 +61,8 @@ if(SWIMCAP_WITH_DV1394)
       LIBS swimcap::capture_dif PkgConfig::SWIMCAP_BACKENDS_LIBAV
       LABELS parser)
   endif()
+  swimcap_add_fuzzer(dif_frame_assembler SOURCES dv1394/dif_frame_assembler_fuzzer.cpp
+    LIBS swimcap::capture_dif)
   swimcap_add_camera_backend(dv1394
     SOURCES dv1394/dv1394_camera.cpp
     PRIVATE_LIBS swimcap::capture_dif PkgConfig::SWIMCAP_IEC61883)

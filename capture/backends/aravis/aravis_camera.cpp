@@ -494,16 +494,25 @@ class AravisBackend final : public CameraBackend {
     std::optional<DeviceInfo> found;
     {
       std::lock_guard lock(AravisListMutex());
-      arv_update_device_list();
+      auto find = [&] {
+        const unsigned n = arv_get_n_devices();
+        for (unsigned i = 0; i < n; ++i) {
+          DeviceInfo info = InfoAt(i);
+          if (info.id == device_id || (!info.serial.empty() && info.serial == device_id)) {
+            found = std::move(info);
+            return;
+          }
+        }
+      };
+      // The list from the last discovery first: a discovery round costs about a second.
+      // A stale entry only means Open() reports the camera unreachable.
+      find();
+      if (!found) {
+        arv_update_device_list();
+        find();
+      }
       const unsigned n = arv_get_n_devices();
       std::string known;
-      for (unsigned i = 0; i < n; ++i) {
-        DeviceInfo info = InfoAt(i);
-        if (info.id == device_id || (!info.serial.empty() && info.serial == device_id)) {
-          found = std::move(info);
-          break;
-        }
-      }
       if (!found) {
         for (unsigned i = 0; i < n; ++i) {
           if (!known.empty()) known += ", ";
