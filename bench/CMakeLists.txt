@@ -2,3 +2,9 @@
 if(TARGET swimcap_sim)
   swimcap_add_executable(bench_sim_render SOURCES bench_sim_render.cpp LIBS swimcap::sim)
 endif()
+# h5-net: start skew, clock estimation error, control-plane cost (bench_sync.cpp).
+if(TARGET swimcap_server_clock)
+  swimcap_add_executable(bench_sync SOURCES bench_sync.cpp
+    LIBS swimcap::server_clock swimcap::clocksync swimcap::proto)
+  set_target_properties(bench_sync PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()
