@@ -17,3 +17,6 @@ swimcap_add_executable(swimcap-client SOURCES main.cpp
 swimcap_add_test(client/node_config SOURCES node_config_test.cpp LIBS swimcap::client_record LABELS parser)
 # GCC 12 reports a false -Wnull-dereference inside CLI11's inlined std::string code.
 set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")
+if(SWIMCAP_BUILD_TESTS)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/capture ${PROJECT_BINARY_DIR}/tests/capture)
+endif()

@@ -31,16 +31,9 @@ int ListDevices(const NodeConfig* node, std::ostream& out, std::ostream& err) {
       rc = 1;
       continue;
     }
-    // The options of the first configured camera of this backend (e.g. testpattern devices).
-    capture::DeviceOptions options;
-    if (node) {
-      for (const auto& c : node->cameras) {
-        if (c.backend == name) {
-          options = c.options;
-          break;
-        }
-      }
-    }
+    // Enumeration options differ from a camera's device options (aravis takes only
+    // probe_formats), so list with the backend's defaults.
+    const capture::DeviceOptions options;
     auto devices = (*backend)->Enumerate(options);
     if (!devices) {
       out << fmt::format("backend {}: {}\n", name, devices.error().ToString());

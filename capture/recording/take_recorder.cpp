@@ -78,7 +78,8 @@ Manifest TakeRecorder::BuildManifest(const char* state, const std::vector<Camera
     c.serial = info.serial;
     c.format = {PixelFormatName(f.pixel_format), f.width, f.height, f.rate_num, f.rate_den,
                 FieldOrderName(f.field_order)};
-    const VideoCodec codec = i < recorders_.size() ? recorders_[i]->codec() : tc.options.media.codec;
+    const VideoCodec codec = i < recorders_.size() ? recorders_[i]->codec()
+                                                   : CodecFor(f, tc.options.media.codec).ValueOr(tc.options.media.codec);
     c.container = codec == VideoCodec::kDv ? "dv" : "matroska";
     c.codec = VideoCodecName(codec);
     c.frames_csv = tc.name + ".frames.csv";
