@@ -19,3 +19,12 @@ swimcap_add_test(common/body_joints_file SOURCES joints_file_test.cpp
   LIBS swimcap::body nlohmann_json::nlohmann_json LABELS parser)
 
 swimcap_add_fuzzer(ply SOURCES ply_fuzzer.cpp LIBS swimcap::body)
+
+if(NOT SWIMCAP_FUZZ_ONLY)
+  swimcap_add_executable(swimcap-body-export SOURCES body_export_main.cpp LIBS swimcap::body CLI11::CLI11)
+  # GCC 12 reports a false -Wnull-dereference in CLI11's inlined std::string code (as in
+  # client/ and processing/).
+  set_source_files_properties(body_export_main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+  swimcap_add_script_test(common/body_export
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/body_export_test.sh TIMEOUT 120)
+endif()
