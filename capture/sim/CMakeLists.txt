@@ -13,6 +13,7 @@ if(COMMAND swimcap_add_camera_backend)
 endif()
 
 swimcap_add_test(sim/renderer SOURCES renderer_test.cpp LIBS swimcap::sim)
+swimcap_add_test(sim/rigs SOURCES rigs_test.cpp LIBS swimcap::sim)
 swimcap_add_test(sim/frame_renderer SOURCES frame_renderer_test.cpp LIBS swimcap::sim)
 if(TARGET swimcap_capture_sim)
   swimcap_add_test(sim/camera SOURCES sim_camera_test.cpp LIBS swimcap::sim swimcap::capture_backends

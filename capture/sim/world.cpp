@@ -18,6 +18,7 @@ class NoMotion final : public Motion {
   std::string name() const override { return "none"; }
   body::PosedPrimitives Pose(Duration) const override { return {}; }
   std::vector<JointSample> Joints(Duration) const override { return {}; }
+  std::vector<SegmentSample> Segments(Duration) const override { return {}; }
 };
 
 // A sphere and a capsule circling through the volume (4 s per lap), the capsule tumbling.
@@ -37,6 +38,16 @@ class BallMotion final : public Motion {
     const auto [ball, capsule_centre, axis] = Place(t);
     (void)axis;
     return {{"ball", ball}, {"capsule", capsule_centre}};
+  }
+  std::vector<SegmentSample> Segments(Duration t) const override {
+    const auto [ball, capsule_centre, axis] = Place(t);
+    Rigid3 ball_pose;
+    ball_pose.translation = ball;
+    Rigid3 capsule_pose;
+    // The capsule's own z axis is its axis.
+    capsule_pose.rotation = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
+    capsule_pose.translation = capsule_centre;
+    return {{"ball", ball_pose}, {"capsule", capsule_pose}};
   }
 
  private:
@@ -64,6 +75,15 @@ class HumanoidMotion final : public Motion {
   std::string name() const override { return name_; }
   body::PosedPrimitives Pose(Duration t) const override {
     return body::Pose(motion_->model(), motion_->PoseAt(t));
+  }
+  std::vector<SegmentSample> Segments(Duration t) const override {
+    const body::BodyPose pose = motion_->PoseAt(t);
+    std::vector<SegmentSample> out;
+    const auto& segments = motion_->model().segments;
+    for (std::size_t i = 0; i < segments.size() && i < pose.world_from_segment.size(); ++i) {
+      out.push_back({segments[i].name, pose.world_from_segment[i]});
+    }
+    return out;
   }
   std::vector<JointSample> Joints(Duration t) const override {
     std::vector<JointSample> out;

@@ -9,6 +9,7 @@
 
 #include "capture/sim/renderer.h"
 #include "capture/sim/scene.h"
+#include "common/camera.h"
 #include "common/result.h"
 
 namespace swimcap::sim {
@@ -16,6 +17,12 @@ namespace swimcap::sim {
 struct JointSample {
   std::string name;
   Eigen::Vector3d point_in_world;
+};
+
+/// World pose of one body segment (or test object) at an instant.
+struct SegmentSample {
+  std::string name;
+  Rigid3 world_from_segment;
 };
 
 /// A body (or test object) moving deterministically.
@@ -26,6 +33,8 @@ class Motion {
   virtual body::PosedPrimitives Pose(Duration t) const = 0;
   /// Joint centres (or object centres) at t, the kinematics ground truth.
   virtual std::vector<JointSample> Joints(Duration t) const = 0;
+  /// World pose of every segment at t (empty for "none").
+  virtual std::vector<SegmentSample> Segments(Duration t) const = 0;
 };
 
 /// Motions by name: "none" (empty scene), "ball" (a sphere and a capsule circling through

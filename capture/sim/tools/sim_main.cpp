@@ -238,6 +238,8 @@ int Render(const RenderArgs& args) {
   }
   std::ofstream poses(out / "poses.csv");
   poses << "scene_time_ns,joint,x,y,z\n";
+  std::ofstream segments(out / "segments.csv");
+  segments << "scene_time_ns,segment,rx,ry,rz,tx,ty,tz\n";
   std::ofstream corners;
   if (scene.kind == SceneKind::kCalibration) {
     corners.open(out / "board_corners.csv");
@@ -248,6 +250,12 @@ int Render(const RenderArgs& args) {
     for (const auto& j : world.motion().Joints(Duration(t))) {
       poses << fmt::format("{},{},{:.9f},{:.9f},{:.9f}\n", t, j.name, j.point_in_world.x(), j.point_in_world.y(),
                            j.point_in_world.z());
+    }
+    for (const auto& seg : world.motion().Segments(Duration(t))) {
+      const Eigen::Vector3d r = seg.world_from_segment.RotationVector();
+      const Eigen::Vector3d& p = seg.world_from_segment.translation;
+      segments << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", t, seg.name, r.x(), r.y(), r.z(),
+                              p.x(), p.y(), p.z());
     }
     for (const auto& b : state.boards) WriteRotationCsvRow(corners, t, b, world.scene());
   }
