@@ -22,3 +22,6 @@ endif()
 
 swimcap_add_executable(swimcap-sim SOURCES tools/sim_main.cpp
   LIBS swimcap::sim CLI11::CLI11 fmt::fmt opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
+swimcap_add_script_test(sim/cli
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/sim_cli_test.sh $<TARGET_FILE:swimcap-sim>
+  TIMEOUT 300)
