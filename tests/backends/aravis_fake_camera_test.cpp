@@ -215,14 +215,20 @@ TEST_F(AravisFakeCamera, StreamsConsecutiveFramesWithMonotonicTimes) {
   EXPECT_GE(complete, 155u);
   EXPECT_EQ(frames.front().metadata.sequence, 0u);
   // Host times are CLOCK_MONOTONIC (converted from Aravis' realtime stamps): the last one
-  // is in the recent past of our own monotonic clock, and the mean period is 20 ms.
+  // is in the recent past of our own monotonic clock. The camera paces itself at 50 fps
+  // at most (slower when the machine is loaded: the fake camera is a user process), and
+  // host and device clocks measure the same span.
   const Duration age = NowMonotonic() - frames.back().metadata.host_time;
   EXPECT_GE(age.count(), 0);
   EXPECT_LT(age, Seconds(5));
-  const Duration span = frames.back().metadata.host_time - frames.front().metadata.host_time;
-  const double period_ms =
-      ToMilliseconds(span) / static_cast<double>(frames.back().metadata.sequence - frames.front().metadata.sequence);
-  EXPECT_NEAR(period_ms, 20.0, 2.0);
+  const Duration host_span = frames.back().metadata.host_time - frames.front().metadata.host_time;
+  const Duration device_span = frames.back().metadata.device_time - frames.front().metadata.device_time;
+  const double period_ms = ToMilliseconds(host_span) /
+      static_cast<double>(frames.back().metadata.sequence - frames.front().metadata.sequence);
+  std::printf("mean host period %.3f ms, host span %s, device span %s\n", period_ms,
+              FormatDuration(host_span).c_str(), FormatDuration(device_span).c_str());
+  EXPECT_GE(period_ms, 19.0);
+  EXPECT_NEAR(ToMilliseconds(host_span), ToMilliseconds(device_span), 0.05 * ToMilliseconds(device_span) + 20.0);
   const auto stats = camera->stats();
   EXPECT_GE(stats.frames_delivered, 160u);
   camera->Close();
