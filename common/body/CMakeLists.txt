@@ -19,6 +19,7 @@ swimcap_add_test(common/body_joints_file SOURCES joints_file_test.cpp
   LIBS swimcap::body nlohmann_json::nlohmann_json LABELS parser)
 
 swimcap_add_fuzzer(ply SOURCES ply_fuzzer.cpp LIBS swimcap::body)
+swimcap_add_fuzzer(joints SOURCES joints_fuzzer.cpp LIBS swimcap::body)
 
 if(NOT SWIMCAP_FUZZ_ONLY)
   swimcap_add_executable(swimcap-body-export SOURCES body_export_main.cpp LIBS swimcap::body CLI11::CLI11)

@@ -147,6 +147,23 @@ TEST(FrontCrawl, ElbowKneeAndAnkleStayWithinTheirLimits) {
   }
 }
 
+TEST(FrontCrawl, HandRootedTreeGivesTheSameWorldPoses) {
+  // The swim-arm tracker's view: the same body hanging from the right hand.
+  const FrontCrawlMotion swim;
+  for (int i = 0; i < 20; ++i) {
+    const Duration t = At(swim, i / 20.0);
+    const BodyPose pose = swim.PoseAt(t);
+    const KinematicTree from_hand = ToKinematicTree(swim.model(), swim.PostureAt(t)).RerootedAt(kRightHand);
+    EXPECT_EQ(from_hand.parent(kRightForearm), kRightHand);
+    EXPECT_EQ(from_hand.parent(kPelvis), kTorso);
+    const auto world = from_hand.ForwardKinematics(pose.world_from_segment[kRightHand]);
+    for (int s = 0; s < kHumanoidSegmentCount; ++s) {
+      EXPECT_LT((world[s].translation - pose.world_from_segment[s].translation).norm(), 1e-12);
+      EXPECT_LT((world[s].rotation - pose.world_from_segment[s].rotation).norm(), 1e-12);
+    }
+  }
+}
+
 TEST(FrontCrawl, IsContinuousAndPure) {
   const FrontCrawlMotion swim;
   ExpectContinuous(swim);
