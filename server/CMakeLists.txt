@@ -20,3 +20,5 @@ swimcap_add_executable(swimcap-server SOURCES server_main.cpp LIBS swimcap::serv
 swimcap_add_executable(swimcapctl SOURCES ctl_main.cpp LIBS swimcap::server_daemon CLI11::CLI11)
 # Boost.Asio (and CLI11 inlined into std::string) trip GCC 12's -Wnull-dereference inside Boost's own headers.
 set_source_files_properties(session_server.cpp server_main.cpp ctl_main.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")
+swimcap_add_test(server/session_server SOURCES session_server_test.cpp
+  LIBS swimcap::server_daemon LABELS parser threads)

@@ -667,8 +667,8 @@ struct SessionServer::Impl {
     if (finish_timer) finish_timer->cancel();
     auto ended = takes.Finish();
     if (!ended) return;
+    json summary = AckSummary(stop_cmd);  // before WriteManifest forgets the acks
     const std::string path = WriteManifest(*ended, why);
-    json summary = AckSummary(stop_cmd);
     Log("take_finished", {{"take", ended->id}, {"why", why}, {"manifest", path}, {"stop_acks", summary}});
     if (auto waiter = stop_waiter.lock()) {
       waiter->Send({{"ok", true}, {"take", TakeJson(*ended)}, {"manifest", path}, {"acks", summary}});
