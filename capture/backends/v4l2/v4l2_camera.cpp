@@ -268,6 +268,15 @@ class V4l2Camera final : public Camera {
     }
     field_ = f.fmt.pix.field;
     layout_ = FieldLayoutFromV4l2(field_);
+    if ((layout_ == FieldLayout::kSequential || layout_ == FieldLayout::kAlternate) &&
+        (f.fmt.pix.pixelformat == V4L2_PIX_FMT_YUV420 || f.fmt.pix.pixelformat == V4L2_PIX_FMT_MJPEG ||
+         f.fmt.pix.pixelformat == V4L2_PIX_FMT_JPEG)) {
+      // Re-interleaving is done line by line on packed formats only.
+      return MakeError(ErrorCode::kUnsupported,
+                       "v4l2 {}: driver delivers {} with field layout {}; ask for a packed format "
+                       "(yuyv422, uyvy422, gray) or an interlaced layout",
+                       path_, FourccToString(f.fmt.pix.pixelformat), V4l2FieldName(field_));
+    }
     bytes_per_line_ = static_cast<int>(f.fmt.pix.bytesperline);
     Format negotiated = requested;
     negotiated.pixel_format = *FromV4l2Fourcc(f.fmt.pix.pixelformat);
@@ -398,51 +407,70 @@ class V4l2Camera final : public Camera {
       }
       const auto now = backends::SampleClockPair();
       const BufferTime time = ResolveBufferTime(b.flags, b.timestamp.tv_sec, b.timestamp.tv_usec, now);
-      auto outcome = accounting_.Account(b.sequence, b.flags, b.bytesused, expected, time, format_.field_order);
-      if (outcome.damaged) Log().debug("{}: frame {} damaged: {}", path_, outcome.metadata.sequence, outcome.damage);
       std::vector<std::uint8_t> data;
       if (b.index < buffers_.size()) {
         Repack(static_cast<const std::uint8_t*>(buffers_[b.index].start), std::min<std::size_t>(b.bytesused, buffers_[b.index].length), &data);
       }
-      const std::uint32_t buffer_field = b.field;
+      // QBUF may rewrite `b`: keep what we still need.
+      const std::uint32_t field = b.field, sequence = b.sequence, flags = b.flags, used = b.bytesused;
       if (Xioctl(fd_, VIDIOC_QBUF, &b) < 0) Emit(CameraEventType::kError, fmt::format("QBUF: {}", std::strerror(errno)));
       if (stalled) { stalled = false; Emit(CameraEventType::kRecovered, "frames arriving again"); }
       last = MonotonicTime::FromNs(now.monotonic_ns);
       if (layout_ != FieldLayout::kAlternate) {
+        auto outcome = accounting_.Account(sequence, flags, used, expected, time, format_.field_order);
+        if (outcome.damaged) Log().debug("{}: frame {} damaged: {}", path_, outcome.metadata.sequence, outcome.damage);
         Deliver(outcome.metadata, std::move(data));
         continue;
       }
-      // ALTERNATE: weave consecutive fields (sequence n, n+1) into one frame, first field
-      // per the standard's temporal order; an unpaired field is delivered as damaged.
+      // ALTERNATE: one field per buffer; both fields of a frame carry the same `sequence`
+      // (V4L2 counts frames, not fields). The first field in temporal order (per the
+      // standard) is accounted and waits for its partner; the pair is woven into a frame
+      // timed by its first field. A field without its partner gives a damaged frame.
       const bool want_top_first = format_.field_order != FieldOrder::kBottomFirst;
-      const bool is_first = (buffer_field == V4L2_FIELD_TOP) == want_top_first;
+      const bool is_first = (field == V4L2_FIELD_TOP) == want_top_first;
+      const int line = static_cast<int>(FrameBytes(format_) / static_cast<std::size_t>(format_.height));
+      auto flush_pending = [&] {
+        if (!pending_field) return;
+        std::vector<std::uint8_t> half(data.size(), 0);
+        std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
+        const bool top = want_top_first;
+        WeaveFields(top ? pending_field->first.data : half, top ? half : pending_field->first.data, line,
+                    format_.height / 2, woven);
+        pending_field->first.metadata.flags |= kFrameDamaged;
+        Deliver(pending_field->first.metadata, std::move(woven));
+        pending_field.reset();
+      };
       if (is_first) {
-        if (pending_field) {
-          pending_field->first.metadata.flags |= kFrameDamaged;
-          Deliver(pending_field->first.metadata, std::vector<std::uint8_t>(FrameBytes(format_), 0));
-        }
+        flush_pending();
+        auto outcome = accounting_.Account(sequence, flags, used, expected, time, format_.field_order);
         Frame f;
         f.metadata = outcome.metadata;
         f.data = std::move(data);
-        pending_field.emplace(std::move(f), b.sequence);
+        pending_field.emplace(std::move(f), sequence);
         continue;
       }
-      std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
-      const int line = static_cast<int>(FrameBytes(format_) / static_cast<std::size_t>(format_.height));
-      FrameMetadata m = outcome.metadata;
-      if (pending_field && pending_field->second + 1 == b.sequence) {
+      const bool field_bad = (flags & V4L2_BUF_FLAG_ERROR) != 0 || used < expected;
+      if (pending_field && pending_field->second == sequence) {
+        std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
         const auto& first = pending_field->first;
-        const auto& top = buffer_field == V4L2_FIELD_TOP ? data : first.data;
-        const auto& bottom = buffer_field == V4L2_FIELD_TOP ? first.data : data;
+        const auto& top = field == V4L2_FIELD_TOP ? data : first.data;
+        const auto& bottom = field == V4L2_FIELD_TOP ? first.data : data;
         WeaveFields(top, bottom, line, format_.height / 2, woven);
-        m.host_time = first.metadata.host_time;  // the frame's time is its first field's
-        m.flags |= first.metadata.flags;
-        m.dropped_before = first.metadata.dropped_before;
-      } else {
-        m.flags |= kFrameDamaged;  // its partner field was lost
+        FrameMetadata m = first.metadata;
+        if (field_bad) m.flags |= kFrameDamaged;
+        pending_field.reset();
+        Deliver(m, std::move(woven));
+        continue;
       }
-      pending_field.reset();
-      Deliver(m, std::move(woven));
+      // A second field whose first never came: account it as the frame, damaged.
+      flush_pending();
+      auto outcome = accounting_.Account(sequence, flags, used, expected, time, format_.field_order);
+      std::vector<std::uint8_t> half(data.size(), 0);
+      std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
+      WeaveFields(field == V4L2_FIELD_TOP ? data : half, field == V4L2_FIELD_TOP ? half : data, line,
+                  format_.height / 2, woven);
+      outcome.metadata.flags |= kFrameDamaged;
+      Deliver(outcome.metadata, std::move(woven));
     }
   }
 
