@@ -12,3 +12,6 @@ swimcap_add_test(processing/calib_extrinsics SOURCES extrinsics_test.cpp
 swimcap_add_test(processing/calib_underwater SOURCES underwater_test.cpp LIBS swimcap::process_calib)
 swimcap_add_test(processing/calib_toml_export SOURCES toml_export_test.cpp
   LIBS swimcap::process_calib toml11::toml11)
+if(TARGET swimcap_sim)
+  swimcap_add_test(processing/calib_sim SOURCES sim_board_test.cpp LIBS swimcap::process_calib swimcap::sim)
+endif()

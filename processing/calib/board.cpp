@@ -32,7 +32,10 @@ bool DetectBoard(const cv::Mat& gray, const BoardGeometry& board, BoardView& vie
   CV_Assert(gray.type() == CV_8UC1);
   std::vector<cv::Point2f> corners;
   const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK;
-  if (!cv::findChessboardCorners(gray, cv::Size(board.cols, board.rows), corners, flags)) return false;
+  const cv::Size pattern(board.cols, board.rows);
+  if (!cv::findChessboardCorners(gray, pattern, corners, flags)) {
+    if (!cv::findChessboardCornersSB(gray, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE)) return false;
+  }
   // Search window: OpenCV's sample uses 11x11 (half size 5) at 640x480; keep it inside
   // half a square so the refinement never jumps to a neighbouring corner.
   const double square_px = cv::norm(corners[0] - corners[1]);
