@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <optional>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -376,8 +377,12 @@ class V4l2Camera final : public Camera {
     MonotonicTime last = NowMonotonic();
     bool stalled = false;
     const std::size_t expected = IsCompressed(format_.pixel_format) ? 0 : FrameBytes(format_) / (layout_ == FieldLayout::kAlternate ? 2 : 1);
-    // ALTERNATE: the first field of a pair waits here for its partner.
-    std::optional<std::pair<Frame, std::uint32_t>> pending_field;
+    if (layout_ == FieldLayout::kAlternate) {
+      const int line = static_cast<int>(FrameBytes(format_) / static_cast<std::size_t>(format_.height));
+      pairer_.emplace(line, format_.height / 2, format_.field_order != FieldOrder::kBottomFirst);
+    } else {
+      pairer_.reset();
+    }
     while (!stop_.load() && !disconnected_) {
       pollfd p{fd_, POLLIN, 0};
       const int r = ::poll(&p, 1, 100);
@@ -422,56 +427,31 @@ class V4l2Camera final : public Camera {
         Deliver(outcome.metadata, std::move(data));
         continue;
       }
-      // ALTERNATE: one field per buffer; both fields of a frame carry the same `sequence`
-      // (V4L2 counts frames, not fields). The first field in temporal order (per the
-      // standard) is accounted and waits for its partner; the pair is woven into a frame
-      // timed by its first field. A field without its partner gives a damaged frame.
-      const bool want_top_first = format_.field_order != FieldOrder::kBottomFirst;
-      const bool is_first = (field == V4L2_FIELD_TOP) == want_top_first;
-      const int line = static_cast<int>(FrameBytes(format_) / static_cast<std::size_t>(format_.height));
-      auto flush_pending = [&] {
-        if (!pending_field) return;
-        std::vector<std::uint8_t> half(data.size(), 0);
-        std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
-        const bool top = want_top_first;
-        WeaveFields(top ? pending_field->first.data : half, top ? half : pending_field->first.data, line,
-                    format_.height / 2, woven);
-        pending_field->first.metadata.flags |= kFrameDamaged;
-        Deliver(pending_field->first.metadata, std::move(woven));
-        pending_field.reset();
-      };
-      if (is_first) {
-        flush_pending();
-        auto outcome = accounting_.Account(sequence, flags, used, expected, time, format_.field_order);
-        Frame f;
-        f.metadata = outcome.metadata;
-        f.data = std::move(data);
-        pending_field.emplace(std::move(f), sequence);
-        continue;
-      }
-      const bool field_bad = (flags & V4L2_BUF_FLAG_ERROR) != 0 || used < expected;
-      if (pending_field && pending_field->second == sequence) {
-        std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
-        const auto& first = pending_field->first;
-        const auto& top = field == V4L2_FIELD_TOP ? data : first.data;
-        const auto& bottom = field == V4L2_FIELD_TOP ? first.data : data;
-        WeaveFields(top, bottom, line, format_.height / 2, woven);
-        FrameMetadata m = first.metadata;
-        if (field_bad) m.flags |= kFrameDamaged;
-        pending_field.reset();
-        Deliver(m, std::move(woven));
-        continue;
-      }
-      // A second field whose first never came: account it as the frame, damaged.
-      flush_pending();
-      auto outcome = accounting_.Account(sequence, flags, used, expected, time, format_.field_order);
-      std::vector<std::uint8_t> half(data.size(), 0);
-      std::vector<std::uint8_t> woven(FrameBytes(format_), 0);
-      WeaveFields(field == V4L2_FIELD_TOP ? data : half, field == V4L2_FIELD_TOP ? half : data, line,
-                  format_.height / 2, woven);
-      outcome.metadata.flags |= kFrameDamaged;
-      Deliver(outcome.metadata, std::move(woven));
+      // ALTERNATE: fields paired into woven frames (FieldPairer); each frame is accounted
+      // with its first field's sequence, flags and time.
+      FieldPairer::Field f;
+      f.field = field;
+      f.sequence = sequence;
+      f.flags = flags;
+      f.bytesused = used;
+      f.time = time;
+      f.data = std::move(data);
+      woven_.clear();
+      pairer_->Push(std::move(f), &woven_);
+      for (auto& w : woven_) DeliverWoven(std::move(w), expected);
     }
+    if (pairer_) {
+      woven_.clear();
+      pairer_->Flush(&woven_);
+      for (auto& w : woven_) DeliverWoven(std::move(w), expected);
+    }
+  }
+
+  void DeliverWoven(FieldPairer::Woven&& w, std::size_t expected_field_bytes) {
+    auto outcome = accounting_.Account(w.first.sequence, w.first.flags, w.first.bytesused,
+                                       expected_field_bytes, w.first.time, format_.field_order);
+    if (!w.complete || w.second_damaged) outcome.metadata.flags |= kFrameDamaged;
+    Deliver(outcome.metadata, std::move(w.data));
   }
 
   DeviceInfo info_;
@@ -490,6 +470,8 @@ class V4l2Camera final : public Camera {
   std::atomic<bool> stop_{false};
   bool disconnected_ = false;  // grab thread while streaming, then Stop() after join
   BufferAccounting accounting_;
+  std::optional<FieldPairer> pairer_;          // grab thread: ALTERNATE only
+  std::vector<FieldPairer::Woven> woven_;      // grab thread
   std::atomic<std::uint64_t> delivered_{0};
   std::atomic<std::uint64_t> dropped_{0};
   std::atomic<std::uint64_t> damaged_{0};

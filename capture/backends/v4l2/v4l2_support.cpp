@@ -199,6 +199,48 @@ void WeaveFields(std::span<const std::uint8_t> top, std::span<const std::uint8_t
   }
 }
 
+FieldPairer::Woven FieldPairer::Weave(Field first, const Field* second) const {
+  Woven w;
+  const std::size_t field_bytes = static_cast<std::size_t>(bytes_per_line_) * static_cast<std::size_t>(field_height_);
+  std::vector<std::uint8_t> blank(field_bytes, 0);
+  first.data.resize(field_bytes, 0);
+  std::vector<std::uint8_t> other = second != nullptr ? second->data : blank;
+  other.resize(field_bytes, 0);
+  const bool first_is_top = first.field == V4L2_FIELD_TOP;
+  w.data.assign(2 * field_bytes, 0);
+  WeaveFields(first_is_top ? first.data : other, first_is_top ? other : first.data, bytes_per_line_,
+              field_height_, w.data);
+  w.complete = second != nullptr;
+  w.second_damaged = second != nullptr &&
+                     ((second->flags & V4L2_BUF_FLAG_ERROR) != 0 || second->bytesused < field_bytes);
+  first.data.clear();
+  w.first = std::move(first);
+  return w;
+}
+
+void FieldPairer::Push(Field field, std::vector<Woven>* out) {
+  const bool is_first = (field.field == V4L2_FIELD_TOP) == top_first_;
+  if (is_first) {
+    if (pending_) out->push_back(Weave(std::move(*pending_), nullptr));
+    pending_ = std::move(field);
+    return;
+  }
+  if (pending_ && pending_->sequence == field.sequence) {
+    out->push_back(Weave(std::move(*pending_), &field));
+    pending_.reset();
+    return;
+  }
+  // A second field whose first never came: it alone numbers an incomplete frame.
+  if (pending_) out->push_back(Weave(std::move(*pending_), nullptr));
+  pending_.reset();
+  out->push_back(Weave(std::move(field), nullptr));
+}
+
+void FieldPairer::Flush(std::vector<Woven>* out) {
+  if (pending_) out->push_back(Weave(std::move(*pending_), nullptr));
+  pending_.reset();
+}
+
 BufferTime ResolveBufferTime(std::uint32_t flags, std::int64_t seconds, std::int64_t microseconds,
                              const backends::ClockPair& now) {
   BufferTime t;

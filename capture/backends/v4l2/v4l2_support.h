@@ -74,6 +74,39 @@ struct BufferTime {
 BufferTime ResolveBufferTime(std::uint32_t flags, std::int64_t seconds, std::int64_t microseconds,
                              const backends::ClockPair& now);
 
+/// V4L2_FIELD_ALTERNATE: one field per buffer, both fields of a frame with the same
+/// `sequence` (V4L2 counts frames, not fields). Pairs them into woven frames; the frame
+/// is timed, numbered and flagged by its first field in temporal order. A field whose
+/// partner never came gives an incomplete frame (the other field's lines zero).
+class FieldPairer {
+ public:
+  struct Field {
+    std::uint32_t field = V4L2_FIELD_TOP;  ///< V4L2_FIELD_TOP or V4L2_FIELD_BOTTOM
+    std::uint32_t sequence = 0;
+    std::uint32_t flags = 0;               ///< v4l2_buffer.flags
+    std::uint32_t bytesused = 0;
+    BufferTime time;
+    std::vector<std::uint8_t> data;        ///< field_height lines of bytes_per_line
+  };
+  struct Woven {
+    Field first;                     ///< the field that numbers and times the frame (data moved out)
+    std::vector<std::uint8_t> data;  ///< 2 * field_height lines
+    bool complete = false;           ///< both fields present
+    bool second_damaged = false;     ///< the second field has V4L2_BUF_FLAG_ERROR or is short
+  };
+  FieldPairer(int bytes_per_line, int field_height, bool top_first)
+      : bytes_per_line_(bytes_per_line), field_height_(field_height), top_first_(top_first) {}
+  void Push(Field field, std::vector<Woven>* out);
+  void Flush(std::vector<Woven>* out);
+
+ private:
+  Woven Weave(Field first, const Field* second) const;
+  int bytes_per_line_;
+  int field_height_;
+  bool top_first_;
+  std::optional<Field> pending_;
+};
+
 /// Per-stream accounting of dequeued buffers: sequence gaps (32-bit, wrap-safe) as drops,
 /// V4L2_BUF_FLAG_ERROR and short payloads as damage.
 class BufferAccounting {

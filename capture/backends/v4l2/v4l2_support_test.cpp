@@ -104,6 +104,63 @@ TEST(V4l2Fields, SequentialToInterleavedAndWeave) {
   EXPECT_EQ(woven, (std::vector<std::uint8_t>{0, 1, 2, 3}));
 }
 
+FieldPairer::Field MakeField(std::uint32_t which, std::uint32_t sequence, std::uint8_t value,
+                             std::int64_t t_ns, std::uint32_t flags = 0) {
+  FieldPairer::Field f;
+  f.field = which;
+  f.sequence = sequence;
+  f.flags = flags;
+  f.bytesused = 4;  // 2 lines of 2 bytes
+  f.time.host_time = MonotonicTime::FromNs(t_ns);
+  f.data.assign(4, value);
+  return f;
+}
+
+TEST(V4l2Fields, AlternatePairsShareASequence) {
+  // PAL order (top first). Fields of frame n both carry sequence n.
+  FieldPairer pairer(2, 2, /*top_first=*/true);
+  std::vector<FieldPairer::Woven> out;
+  pairer.Push(MakeField(V4L2_FIELD_TOP, 7, 0xA, 100), &out);
+  EXPECT_TRUE(out.empty()) << "the first field waits for its partner";
+  pairer.Push(MakeField(V4L2_FIELD_BOTTOM, 7, 0xB, 120), &out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].complete);
+  EXPECT_FALSE(out[0].second_damaged);
+  EXPECT_EQ(out[0].first.sequence, 7u);
+  EXPECT_EQ(out[0].first.time.host_time.ns(), 100);  // timed by its first field
+  EXPECT_EQ(out[0].data, (std::vector<std::uint8_t>{0xA, 0xA, 0xB, 0xB, 0xA, 0xA, 0xB, 0xB}));
+}
+
+TEST(V4l2Fields, AlternateLostFieldsGiveIncompleteFrames) {
+  FieldPairer pairer(2, 2, /*top_first=*/false);  // NTSC: bottom first
+  std::vector<FieldPairer::Woven> out;
+  pairer.Push(MakeField(V4L2_FIELD_BOTTOM, 1, 0xB, 0), &out);
+  pairer.Push(MakeField(V4L2_FIELD_BOTTOM, 2, 0xC, 33), &out);  // frame 1's top field lost
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_FALSE(out[0].complete);
+  EXPECT_EQ(out[0].first.sequence, 1u);
+  // Bottom lines carry the field, top lines are blank.
+  EXPECT_EQ(out[0].data, (std::vector<std::uint8_t>{0, 0, 0xB, 0xB, 0, 0, 0xB, 0xB}));
+  out.clear();
+  pairer.Push(MakeField(V4L2_FIELD_TOP, 3, 0xD, 70), &out);  // frame 2's top lost, 3's bottom lost
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].first.sequence, 2u);
+  EXPECT_FALSE(out[0].complete);
+  EXPECT_EQ(out[1].first.sequence, 3u);
+  EXPECT_FALSE(out[1].complete);
+  EXPECT_EQ(out[1].data, (std::vector<std::uint8_t>{0xD, 0xD, 0, 0, 0xD, 0xD, 0, 0}));
+  out.clear();
+  pairer.Push(MakeField(V4L2_FIELD_BOTTOM, 4, 0xE, 100), &out);
+  pairer.Push(MakeField(V4L2_FIELD_TOP, 4, 0xF, 117, V4L2_BUF_FLAG_ERROR), &out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].complete);
+  EXPECT_TRUE(out[0].second_damaged);
+  pairer.Push(MakeField(V4L2_FIELD_BOTTOM, 5, 0x1, 133), &out);
+  pairer.Flush(&out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_FALSE(out[1].complete);
+}
+
 TEST(V4l2Time, TimestampSources) {
   const backends::ClockPair now{50000000000, 1700000000000000000, 10};
   // Monotonic kernel stamp: used as is.
