@@ -37,6 +37,9 @@ if(NOT SWIMCAP_FUZZ_ONLY)
   if(SWIMCAP_BUILD_BENCH)
     add_subdirectory(bench)
   endif()
+else()
+  # Fuzz-only builds: the small parser libraries of other modules.
+  add_subdirectory(capture/recording/sidecar)
 endif()
 
 swimcap_finalize()

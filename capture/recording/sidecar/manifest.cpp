@@ -1,16 +1,12 @@
 #include "capture/recording/sidecar/manifest.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
 #include <fstream>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "common/atomic_file.h"
 #include "common/time.h"
 
 namespace swimcap::capture::recording {
@@ -315,56 +311,8 @@ Result<Manifest> ReadManifest(const std::string& path) {
   return ParseManifest(ss.str(), path);
 }
 
-namespace {
-// common/atomic_file.h offers the same; this copy keeps the sidecar library (and its fuzz
-// target) free of other dependencies.
-Status WriteFileAtomically(const std::string& path, std::string_view contents) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    return MakeError(errno == ENOSPC ? ErrorCode::kNoSpace : ErrorCode::kIo, "{}: cannot create: {}", tmp,
-                     std::strerror(errno));
-  }
-  std::size_t done = 0;
-  while (done < contents.size()) {
-    const ssize_t n = ::write(fd, contents.data() + done, contents.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      const int err = errno;
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return MakeError(err == ENOSPC ? ErrorCode::kNoSpace : ErrorCode::kIo, "{}: write failed: {}", tmp,
-                       std::strerror(err));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return MakeError(err == ENOSPC ? ErrorCode::kNoSpace : ErrorCode::kIo, "{}: fsync failed: {}", tmp,
-                     std::strerror(err));
-  }
-  ::close(fd);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    return MakeError(ErrorCode::kIo, "{}: rename failed: {}", path, std::strerror(err));
-  }
-  // The rename is durable only once the folder entry is.
-  std::string dir = path.substr(0, path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/'));
-  if (dir.empty()) dir = ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-  return OkStatus();
-}
-}  // namespace
-
 Status WriteManifest(const std::string& path, const Manifest& manifest) {
-  return WriteFileAtomically(path, ManifestToJson(manifest));
+  return ::swimcap::WriteFileAtomically(path, ManifestToJson(manifest));
 }
 
 }  // namespace swimcap::capture::recording
