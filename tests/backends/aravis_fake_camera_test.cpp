@@ -17,6 +17,25 @@
 #include "capture/camera.h"
 #include "tests/backends/child_process.h"
 
+// Under ThreadSanitizer (the `tsan` preset reruns this test): GLib's GMutex/GCond and
+// GAsyncQueue synchronize with raw futex system calls TSan cannot see, so every hand-over
+// between Aravis' threads (receive, heartbeat) and ours looks like a race inside
+// GLib/GIO/GObject/Aravis. Those reports are suppressed; races in our own code, where no frame of
+// these libraries is involved, are still reported. Read by TSan at start-up only.
+extern "C" const char* __tsan_default_suppressions() {
+  return "called_from_lib:libglib-2.0.so.0\n"
+         "called_from_lib:libgio-2.0.so.0\n"
+         "called_from_lib:libaravis-0.8.so.0\n"
+         "race:libglib-2.0.so.0\n"
+         "race:libgio-2.0.so.0\n"
+         "race:libaravis-0.8.so.0\n"
+         "race:libgobject-2.0.so.0\n"
+         // GObject's type-system locks are taken and released on paths TSan does not
+         // follow, so lock order against ours is misjudged.
+         "deadlock:libgobject-2.0.so.0\n"
+         "deadlock:libglib-2.0.so.0\n";
+}
+
 namespace swimcap::capture {
 namespace {
 
@@ -184,11 +203,11 @@ TEST_F(AravisFakeCamera, DiscoveryFindsItWithFormats) {
 
 TEST_F(AravisFakeCamera, StreamsConsecutiveFramesWithMonotonicTimes) {
   StartFakeCamera();
+  CollectingSink sink;  // outlives the camera (and its grab thread) on every path
   auto camera = OpenCamera(kLoopbackOptions, 50);
   ASSERT_NE(camera, nullptr);
   EXPECT_EQ(camera->format().width, 512);
   EXPECT_EQ(camera->format().rate_num, 50);
-  CollectingSink sink;
   ASSERT_TRUE(camera->Start(&sink).ok());
   EXPECT_FALSE(camera->Start(&sink).ok()) << "Start twice must be refused";
   // 160 frames: the fake camera's 16-bit block ids start near 65400, so the stream
@@ -238,9 +257,9 @@ TEST_F(AravisFakeCamera, PacketLossIsCountedNotSilent) {
   StartFakeCamera(/*lost_per_thousand=*/10);
   DeviceOptions options = kLoopbackOptions;
   options["packet_resend"] = "off";  // let every lost packet surface
+  CollectingSink sink;
   auto camera = OpenCamera(options, 50);
   ASSERT_NE(camera, nullptr);
-  CollectingSink sink;
   ASSERT_TRUE(camera->Start(&sink).ok());
   const bool got = sink.WaitFrames(60, 20s);
   ASSERT_TRUE(camera->Stop().ok());
@@ -264,9 +283,9 @@ TEST_F(AravisFakeCamera, PacketLossIsCountedNotSilent) {
 
 TEST_F(AravisFakeCamera, KillIsADisconnectAndReopenWorks) {
   StartFakeCamera();
+  CollectingSink sink;
   auto camera = OpenCamera(kLoopbackOptions, 50);
   ASSERT_NE(camera, nullptr);
-  CollectingSink sink;
   ASSERT_TRUE(camera->Start(&sink).ok());
   ASSERT_TRUE(sink.WaitFrames(20, 20s));
   const auto killed_at = NowMonotonic();
@@ -282,9 +301,9 @@ TEST_F(AravisFakeCamera, KillIsADisconnectAndReopenWorks) {
   camera.reset();
 
   StartFakeCamera();
+  CollectingSink sink2;
   auto again = OpenCamera(kLoopbackOptions, 50);
   ASSERT_NE(again, nullptr);
-  CollectingSink sink2;
   ASSERT_TRUE(again->Start(&sink2).ok());
   EXPECT_TRUE(sink2.WaitFrames(20, 20s)) << "no frames after restart";
   EXPECT_TRUE(again->Stop().ok());

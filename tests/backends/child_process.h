@@ -1,4 +1,5 @@
-// A child process a cross-process test starts and stops by its PID (never by name).
+// A child process a cross-process test starts and stops by its PID (never by name); it
+// gets SIGKILL when the test process dies (PR_SET_PDEATHSIG), so nothing is left behind.
 #pragma once
 
 #include <sys/types.h>
