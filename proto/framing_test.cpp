@@ -257,6 +257,11 @@ void RunPartialWriteTest(bool nonblocking_writer) {
   int sndbuf = 1024;  // the kernel rounds up to its minimum (a few KiB)
   ASSERT_EQ(::setsockopt(pair.fds[0], SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf), 0);
   ASSERT_EQ(::setsockopt(pair.fds[1], SOL_SOCKET, SO_RCVBUF, &sndbuf, sizeof sndbuf), 0);
+  int effective = 0;
+  socklen_t len = sizeof effective;
+  ASSERT_EQ(::getsockopt(pair.fds[0], SOL_SOCKET, SO_SNDBUF, &effective, &len), 0);
+  // Far below one 200 kB frame: every large frame needs many partial writes.
+  ASSERT_LT(effective, 100'000);
   if (nonblocking_writer) {
     const int flags = ::fcntl(pair.fds[0], F_GETFL);
     ASSERT_EQ(::fcntl(pair.fds[0], F_SETFL, flags | O_NONBLOCK), 0);
