@@ -8,3 +8,9 @@ if(TARGET swimcap_server_clock)
     LIBS swimcap::server_clock swimcap::clocksync swimcap::proto)
   set_target_properties(bench_sync PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+# h4a-capture: recording throughput vs dd, CPU per stream, streams without drops.
+if(TARGET swimcap_capture_recording)
+  swimcap_add_executable(bench_recording SOURCES bench_recording.cpp
+    LIBS swimcap::capture_recording swimcap::capture_backends fmt::fmt)
+  set_target_properties(bench_recording PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()
