@@ -236,5 +236,49 @@ TEST(Renderer, LabFloorShowsTheBodyShadow) {
   EXPECT_GT(cv::countNonZero(darker), 100);
 }
 
+TEST(Renderer, InfraredLabIsGreyWithABrightBody) {
+  SceneOptions options;
+  options.kind = SceneKind::kLab;
+  options.infrared = true;
+  Scene scene(options);
+  const CameraModel camera = LookAtCamera("g", SmallLens(-0.05), {0.0, -3.0, 1.5}, {0.0, 0.0, 0.8});
+  Renderer renderer(camera);
+  WorldState state;
+  state.body.capsules.push_back({{0, 0, 0.4}, {0, 0, 1.2}, 0.12, 1});
+  RenderTarget t;
+  renderer.Render(scene, state, Field::kFrame, &t);
+  std::vector<cv::Mat> channels;
+  cv::split(t.colour, channels);
+  EXPECT_EQ(cv::norm(channels[0], channels[1], cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(channels[1], channels[2], cv::NORM_INF), 0.0);
+  const double body = cv::mean(channels[0], t.coverage == 255)[0];
+  const double room = cv::mean(channels[0], t.coverage == 0)[0];
+  EXPECT_GT(body, 2 * room) << "body " << body << " room " << room;
+}
+
+TEST(Scene, FoamComesAndGoesNearTheBodyAtTheSurface) {
+  Scene scene(SceneOptions{});
+  const Eigen::AlignedBox3d near_surface(Eigen::Vector3d(-0.8, -0.3, -0.5), Eigen::Vector3d(0.9, 0.3, -0.05));
+  std::size_t min_alive = 100, max_alive = 0;
+  for (int ms = 0; ms < 3000; ms += 40) {
+    const auto foam = scene.Foam(Milliseconds(ms), near_surface);
+    min_alive = std::min(min_alive, foam.size());
+    max_alive = std::max(max_alive, foam.size());
+    for (const auto& f : foam) {
+      EXPECT_LT(near_surface.exteriorDistance(f.centre_in_world), 0.15);
+      EXPECT_GT(f.opacity, 0.0);
+      EXPECT_LE(f.opacity, 0.8);
+    }
+  }
+  EXPECT_GT(max_alive, min_alive);  // patches appear and fade
+  EXPECT_GT(max_alive, 0u);
+  // A deep body makes no foam; the lab never has any.
+  const Eigen::AlignedBox3d deep(Eigen::Vector3d(-0.8, -0.3, -1.2), Eigen::Vector3d(0.9, 0.3, -0.8));
+  EXPECT_TRUE(scene.Foam(Milliseconds(100), deep).empty());
+  SceneOptions lab;
+  lab.kind = SceneKind::kLab;
+  EXPECT_TRUE(Scene(lab).Foam(Milliseconds(100), near_surface).empty());
+}
+
 }  // namespace
 }  // namespace swimcap::sim

@@ -265,6 +265,10 @@ Status SimCamera::Start(capture::FrameSink* sink) {
 
 Status SimCamera::Stop() {
   if (state_ != State::kStreaming) return OkStatus();
+  if (std::this_thread::get_id() == thread_.get_id()) {
+    return MakeError(ErrorCode::kState, "sim camera '{}': Stop() called from its own grab thread (a sink callback)",
+                     camera_.name);
+  }
   stop_ = true;
   if (thread_.joinable()) thread_.join();
   if (truth_csv_.is_open()) truth_csv_.close();
