@@ -143,6 +143,9 @@ Result<BodyModel> ParseJointsFile(std::string_view text, const std::string& name
     root = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
     return MakeError(ErrorCode::kInvalidArgument, "{}: not valid JSON (byte {}): {}", name, e.byte, e.what());
+  } catch (const json::exception& e) {
+    // e.g. out_of_range 406 for a number too large for a double (found by fuzzing).
+    return MakeError(ErrorCode::kInvalidArgument, "{}: not valid JSON: {}", name, e.what());
   }
   const Checker check(name);
   if (!root.is_object()) return check.Fail("(top level)", "expected an object");

@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <functional>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -67,6 +69,8 @@ TEST(JointsFile, RoundTripGivesTheSameModelAndPoses) {
 
 TEST(JointsFile, ErrorsNameTheField) {
   EXPECT_NE(Message("{").find("model.json: not valid JSON"), std::string::npos);
+  // A number too large for a double throws out_of_range, not parse_error, in nlohmann.
+  EXPECT_NE(Message("{\"format\": 1e999999}").find("model.json: not valid JSON"), std::string::npos);
   EXPECT_NE(Message("[]").find("model.json: (top level): expected an object"), std::string::npos);
   EXPECT_NE(Message(Edited([](auto& j) { j["format"] = "obj"; })).find("format: is 'obj'"), std::string::npos);
   EXPECT_NE(Message(Edited([](auto& j) { j["version"] = 7; })).find("version: is 7"), std::string::npos);
