@@ -33,6 +33,8 @@ packages=(
   libsystemd-dev
   # tests: GoogleTest, Google Benchmark, network namespaces
   libgtest-dev libgmock-dev libbenchmark-dev iproute2 procps psmisc python3
+  # formatting (.clang-format)
+  clang-format-14
 )
 
 stamp=/var/lib/swimcap-deps.stamp
