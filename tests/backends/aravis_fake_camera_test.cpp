@@ -296,6 +296,11 @@ TEST_F(AravisFakeCamera, KillIsADisconnectAndReopenWorks) {
   std::printf("disconnect reported %s after SIGKILL\n", FormatDuration(latency).c_str());
   // Aravis' heartbeat gives up after a few seconds; the bound is generous for a busy box.
   EXPECT_LT(latency, Seconds(15));
+  for (const auto& e : sink.events()) {
+    if (e.type != CameraEventType::kDisconnected) continue;
+    EXPECT_GE(e.when, killed_at) << "the event is stamped when control was lost";
+    EXPECT_LE(e.when, NowMonotonic());
+  }
   (void)camera->Stop();  // may report the lost camera; must not hang
   camera->Close();
   camera.reset();

@@ -348,8 +348,8 @@ class AravisCamera final : public Camera {
     return OkStatus();
   }
 
-  void Emit(CameraEventType type, std::string message) {
-    CameraEvent event{type, std::move(message), NowMonotonic()};
+  void Emit(CameraEventType type, std::string message, MonotonicTime when = NowMonotonic()) {
+    CameraEvent event{type, std::move(message), when};
     Log().warn("{}: {}", info_.id, event.message);
     sink_->OnEvent(event);
   }
@@ -362,9 +362,11 @@ class AravisCamera final : public Camera {
     while (!stop_.load()) {
       if (control_lost_.load() && !disconnect_reported_) {
         disconnect_reported_ = true;
+        // The event carries when Aravis gave up, not when this thread noticed.
         Emit(CameraEventType::kDisconnected,
              fmt::format("control of camera lost (no heartbeat answer); {} frames delivered",
-                         accounting_.delivered()));
+                         accounting_.delivered()),
+             MonotonicTime::FromNs(control_lost_at_ns_.load()));
       }
       ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, 100000);  // 100 ms
       if (buffer == nullptr) {
