@@ -40,6 +40,7 @@ if(NOT SWIMCAP_FUZZ_ONLY)
 else()
   # Fuzz-only builds: the small parser libraries of other modules.
   add_subdirectory(capture/recording/sidecar)
+  add_subdirectory(capture/backends)
 endif()
 
 swimcap_finalize()
