@@ -6,6 +6,10 @@ foreach(h5_dir clocksync session)
     add_subdirectory(${h5_dir})
   endif()
 endforeach()
+# `swimcap-client session ...` (client/main.cpp dispatches to it).
+if(TARGET swimcap_client_session_command)
+  set(SWIMCAP_CLIENT_SESSION_LIB swimcap::client_session_command)
+endif()
 
 # --- h4a-capture: the swimcap-client executable and its standalone `record` command ---
 swimcap_add_library(client_record
@@ -13,7 +17,7 @@ swimcap_add_library(client_record
   PUBLIC_LIBS swimcap::capture_recording swimcap::common
   PRIVATE_LIBS fmt::fmt)
 swimcap_add_executable(swimcap-client SOURCES main.cpp
-  LIBS swimcap::client_record swimcap::capture_backends CLI11::CLI11)
+  LIBS swimcap::client_record swimcap::capture_backends CLI11::CLI11 ${SWIMCAP_CLIENT_SESSION_LIB})
 swimcap_add_test(client/node_config SOURCES node_config_test.cpp LIBS swimcap::client_record LABELS parser)
 # GCC 12 reports a false -Wnull-dereference inside CLI11's inlined std::string code.
 set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")

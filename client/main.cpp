@@ -1,12 +1,19 @@
 // swimcap-client: the capture node. Subcommands:
 //   record   standalone take from the node config (no server)            client/record_command.h
+//   session  join a swimcap-server session (h5-net)                      client/session/session_command.h
 #include <iostream>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 
 #include "client/record_command.h"
+#include "client/session/session_command.h"  // h5-net: `swimcap-client session`
 
 int main(int argc, char** argv) {
+  // h5-net: the networked node has its own flag set; hand it the rest of the command line.
+  if (argc > 1 && std::string_view(argv[1]) == "session") {
+    return swimcap::session::RunSessionCommand(argc - 1, argv + 1);
+  }
   CLI::App app{"swimcap-client: capture node (cameras -> timestamped recordings)"};
   app.require_subcommand(1);
 
