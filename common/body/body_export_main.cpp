@@ -17,7 +17,8 @@
 namespace body = swimcap::body;
 
 int main(int argc, char** argv) {
-  CLI::App app{"Export the swimcap humanoid (mesh with segment labels, joints file, surface samples)"};
+  CLI::App app{
+      "Export the swimcap humanoid (mesh with segment labels, joints file, surface samples)"};
   std::string motion_name = "rest";
   std::int64_t time_ms = 0;
   double height = 1.80;
@@ -25,7 +26,8 @@ int main(int argc, char** argv) {
   bool ascii = false;
   int slices = 24, rings = 6;
   double density = 10000;
-  app.add_option("--motion", motion_name, "rest (standing), front_crawl or gait")->capture_default_str();
+  app.add_option("--motion", motion_name, "rest (standing), front_crawl or gait")
+      ->capture_default_str();
   app.add_option("--time-ms", time_ms, "motion time in milliseconds")->capture_default_str();
   app.add_option("--height", height, "standing height in metres")->capture_default_str();
   app.add_option("--mesh", mesh_path, "write the triangle mesh (PLY) here");
@@ -37,7 +39,8 @@ int main(int argc, char** argv) {
   app.add_flag("--ascii", ascii, "write ASCII PLY instead of binary little-endian");
   CLI11_PARSE(app, argc, argv);
   if (mesh_path.empty() && joints_path.empty() && samples_path.empty()) {
-    std::fprintf(stderr, "swimcap-body-export: nothing to do (give --mesh, --joints or --samples)\n");
+    std::fprintf(stderr,
+                 "swimcap-body-export: nothing to do (give --mesh, --joints or --samples)\n");
     return 2;
   }
 
@@ -52,7 +55,8 @@ int main(int argc, char** argv) {
     }
     model = *built;
     pose = body::ForwardKinematics(
-        model, body::Posture::Rest(model, {body::UprightFacingX(), Eigen::Vector3d(0, 0, model.standing_root_height)}));
+        model, body::Posture::Rest(model, {body::UprightFacingX(),
+                                           Eigen::Vector3d(0, 0, model.standing_root_height)}));
   } else {
     auto motion = body::MakeMotion(motion_name, options);
     if (!motion) {
@@ -62,7 +66,8 @@ int main(int argc, char** argv) {
     model = (*motion)->model();
     pose = (*motion)->PoseAt(swimcap::Milliseconds(time_ms));
   }
-  const body::PlyEncoding encoding = ascii ? body::PlyEncoding::kAscii : body::PlyEncoding::kBinaryLittleEndian;
+  const body::PlyEncoding encoding =
+      ascii ? body::PlyEncoding::kAscii : body::PlyEncoding::kBinaryLittleEndian;
   if (!mesh_path.empty()) {
     const body::Mesh mesh = body::BodyMesh(model, pose, {.slices = slices, .rings = rings});
     if (auto status = body::WritePlyFile(mesh, mesh_path, encoding); !status) {

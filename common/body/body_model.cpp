@@ -66,10 +66,9 @@ namespace {
 
 void CheckSizes(const BodyModel& model, const Posture& posture) {
   if (posture.joint_rotations.size() != model.segments.size()) {
-    throw std::invalid_argument("body posture has " +
-                                std::to_string(posture.joint_rotations.size()) +
-                                " joint rotations, model has " +
-                                std::to_string(model.segments.size()) + " segments");
+    throw std::invalid_argument(
+        "body posture has " + std::to_string(posture.joint_rotations.size()) +
+        " joint rotations, model has " + std::to_string(model.segments.size()) + " segments");
   }
 }
 

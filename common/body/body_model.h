@@ -74,7 +74,7 @@ struct SegmentEllipsoid {
   int segment = -1;
   Eigen::Vector3d centre_in_segment = Eigen::Vector3d::Zero();
   Eigen::Matrix3d segment_from_ellipsoid = Eigen::Matrix3d::Identity();  ///< rotation only
-  Eigen::Vector3d radii = Eigen::Vector3d::Ones();                         ///< semi-axes, m
+  Eigen::Vector3d radii = Eigen::Vector3d::Ones();                       ///< semi-axes, m
 };
 
 /// A named point fixed in a segment (fingertip, toe, heel, head top).

@@ -8,7 +8,9 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-DofLimit Deg(double min, double max) { return {min * kDeg, max * kDeg}; }
+DofLimit Deg(double min, double max) {
+  return {min * kDeg, max * kDeg};
+}
 
 struct Resolved {
   double h, upper_arm, forearm, hand, thigh, shank, foot, shoulder_width, hip_width;
@@ -16,7 +18,9 @@ struct Resolved {
   double s;                                  // radius scale = girth * H / 1.8
 };
 
-double Or(double value, double fallback) { return value > 0 ? value : fallback; }
+double Or(double value, double fallback) {
+  return value > 0 ? value : fallback;
+}
 
 Resolved Resolve(const HumanoidOptions& o) {
   Resolved r{};
@@ -43,9 +47,8 @@ Resolved Resolve(const HumanoidOptions& o) {
 Status CheckRange(const char* name, double value, double min, double max, bool zero_ok) {
   if (zero_ok && value == 0) return OkStatus();
   if (!(value >= min && value <= max)) {
-    return MakeError(ErrorCode::kInvalidArgument,
-                     "humanoid option '{}' = {} is outside [{}, {}]{}", name, value, min, max,
-                     zero_ok ? " (0 = derive from height)" : "");
+    return MakeError(ErrorCode::kInvalidArgument, "humanoid option '{}' = {} is outside [{}, {}]{}",
+                     name, value, min, max, zero_ok ? " (0 = derive from height)" : "");
   }
   return OkStatus();
 }
@@ -106,8 +109,7 @@ Result<BodyModel> BuildHumanoid(const HumanoidOptions& options) {
           {Deg(-60, 70), Deg(-45, 45), Deg(-80, 80)}, {-1, 1, 1});
   ellipsoid(kPelvis, {0, 0.035 * s, 0}, Eigen::Vector3d(0.10, 0.11, 0.165) * s);
   ellipsoid(kTorso, {0, 0.23 * r.torso, 0}, Eigen::Vector3d(0.10, 0.14, 0.145) * s);
-  ellipsoid(kTorso, {0, 0.63 * r.torso, 0},
-            Eigen::Vector3d(0.115 * s, 0.40 * r.torso, 0.165 * s));
+  ellipsoid(kTorso, {0, 0.63 * r.torso, 0}, Eigen::Vector3d(0.115 * s, 0.40 * r.torso, 0.165 * s));
   const double shoulder_y = r.torso - 0.02 * r.h;
   const double shoulder_z = 0.5 * r.shoulder_width;
   capsule(kTorso, {0, shoulder_y - 0.01 * s, -(shoulder_z - 0.03 * s)},
@@ -133,24 +135,24 @@ Result<BodyModel> BuildHumanoid(const HumanoidOptions& options) {
     const int foot = right ? kRightFoot : kLeftFoot;
     auto name = [&](const char* base) { return p + base; };
     auto add = [&](int index, const char* seg_name, int parent, const char* joint,
-                   const Eigen::Vector3d& centre, std::array<DofLimit, 3> limits, double flex_sign) {
-      m.segments[index] = Segment{name(seg_name), parent, name(joint), centre, limits,
-                                  {flex_sign, mirror, mirror}};
+                   const Eigen::Vector3d& centre, std::array<DofLimit, 3> limits,
+                   double flex_sign) {
+      m.segments[index] =
+          Segment{name(seg_name), parent, name(joint), centre, limits, {flex_sign, mirror, mirror}};
     };
     add(upper, "upper_arm", kTorso, "shoulder", {0, shoulder_y, lateral * shoulder_z},
         {Deg(-60, 180), Deg(-180, 50), Deg(-90, 90)}, 1);
     add(fore, "forearm", upper, "elbow", r.upper_arm * down,
         {Deg(0, 150), Deg(-10, 10), Deg(-90, 90)}, 1);
-    add(hand, "hand", fore, "wrist", r.forearm * down,
-        {Deg(-70, 80), Deg(-35, 20), Deg(-5, 5)}, 1);
+    add(hand, "hand", fore, "wrist", r.forearm * down, {Deg(-70, 80), Deg(-35, 20), Deg(-5, 5)}, 1);
     add(thigh, "thigh", kPelvis, "hip", {0, 0, lateral * 0.5 * r.hip_width},
         {Deg(-30, 125), Deg(-45, 30), Deg(-45, 45)}, 1);
     // Knee flexion swings the shank posteriorly: a negative rotation about z.
-    add(shank, "shank", thigh, "knee", r.thigh * down,
-        {Deg(0, 150), Deg(-10, 10), Deg(-30, 30)}, -1);
+    add(shank, "shank", thigh, "knee", r.thigh * down, {Deg(0, 150), Deg(-10, 10), Deg(-30, 30)},
+        -1);
     // Ankle: positive z lifts the toes (dorsiflexion).
-    add(foot, "foot", shank, "ankle", r.shank * down,
-        {Deg(-80, 30), Deg(-35, 25), Deg(-20, 20)}, 1);
+    add(foot, "foot", shank, "ankle", r.shank * down, {Deg(-80, 30), Deg(-35, 25), Deg(-20, 20)},
+        1);
 
     capsule(upper, Eigen::Vector3d::Zero(), r.upper_arm * down, 0.048 * s);
     capsule(fore, Eigen::Vector3d::Zero(), r.forearm * down, 0.037 * s);
@@ -170,7 +172,9 @@ Result<BodyModel> BuildHumanoid(const HumanoidOptions& options) {
   return m;
 }
 
-BodyModel DefaultHumanoid() { return BuildHumanoid(HumanoidOptions{}).value(); }
+BodyModel DefaultHumanoid() {
+  return BuildHumanoid(HumanoidOptions{}).value();
+}
 
 Eigen::Matrix3d UprightFacingX() {
   Eigen::Matrix3d world_from_pelvis;

@@ -39,10 +39,10 @@ std::pair<double, double> ZRange(const PosedPrimitives& solid) {
 TEST(Humanoid, HasTheFifteenSegmentsOfTheReferenceModel) {
   const BodyModel model = DefaultHumanoid();
   ASSERT_EQ(model.segments.size(), static_cast<std::size_t>(kHumanoidSegmentCount));
-  const char* names[] = {"pelvis", "torso", "head", "right_upper_arm", "right_forearm",
-                         "right_hand", "left_upper_arm", "left_forearm", "left_hand",
-                         "right_thigh", "right_shank", "right_foot", "left_thigh",
-                         "left_shank", "left_foot"};
+  const char* names[] = {"pelvis",        "torso",       "head",           "right_upper_arm",
+                         "right_forearm", "right_hand",  "left_upper_arm", "left_forearm",
+                         "left_hand",     "right_thigh", "right_shank",    "right_foot",
+                         "left_thigh",    "left_shank",  "left_foot"};
   for (int i = 0; i < kHumanoidSegmentCount; ++i) EXPECT_EQ(model.segments[i].name, names[i]);
   EXPECT_EQ(model.root(), kPelvis);
   EXPECT_EQ(model.FindJoint("right_knee"), kRightShank);
@@ -60,15 +60,17 @@ TEST(Humanoid, StandingPostureSpansFloorToHeight) {
     const BodyModel model = BuildHumanoid({.height = height}).value();
     const BodyPose pose = Standing(model);
     const auto [lo, hi] = ZRange(Pose(model, pose));
-    EXPECT_NEAR(lo, 0.0, 1e-9) << height;  // soles on the floor
+    EXPECT_NEAR(lo, 0.0, 1e-9) << height;     // soles on the floor
     EXPECT_NEAR(hi, height, 1e-9) << height;  // vertex of the head
     EXPECT_NEAR(LandmarkInWorld(model, pose, "head_top").z(), height, 1e-9);
   }
 }
 
 TEST(Humanoid, JointCentresFollowTheOptions) {
-  const BodyModel model = BuildHumanoid({.height = 1.80, .upper_arm_length = 0.33,
-                                         .thigh_length = 0.45, .shoulder_width = 0.40}).value();
+  const BodyModel model =
+      BuildHumanoid(
+          {.height = 1.80, .upper_arm_length = 0.33, .thigh_length = 0.45, .shoulder_width = 0.40})
+          .value();
   const BodyPose pose = Standing(model);
   auto centre = [&](const char* joint) {
     return pose.world_from_segment.at(model.FindJoint(joint)).translation;
@@ -86,7 +88,9 @@ TEST(Humanoid, JointCentresFollowTheOptions) {
   for (const JointCentre& j : JointCentresInWorld(model, pose)) {
     EXPECT_TRUE(solid.Contains(j.point_in_world)) << j.joint;
   }
-  EXPECT_EQ(solid.SegmentAt(LandmarkInWorld(model, pose, "right_fingertip") + Eigen::Vector3d(0, 0, 0.03)), kRightHand);
+  EXPECT_EQ(solid.SegmentAt(LandmarkInWorld(model, pose, "right_fingertip") +
+                            Eigen::Vector3d(0, 0, 0.03)),
+            kRightHand);
   EXPECT_FALSE(solid.Contains(centre("right_hip") + Eigen::Vector3d(0.4, 0, 0)));
 }
 
@@ -99,9 +103,11 @@ TEST(Humanoid, ClinicalSignConventions) {
     const BodyPose pose = Standing(model, &p);
     const int joint = model.FindJoint(landmark_or_joint);
     if (joint >= 0) {
-      return std::pair(pose.world_from_segment[joint].translation, rest.world_from_segment[joint].translation);
+      return std::pair(pose.world_from_segment[joint].translation,
+                       rest.world_from_segment[joint].translation);
     }
-    return std::pair(LandmarkInWorld(model, pose, landmark_or_joint), LandmarkInWorld(model, rest, landmark_or_joint));
+    return std::pair(LandmarkInWorld(model, pose, landmark_or_joint),
+                     LandmarkInWorld(model, rest, landmark_or_joint));
   };
   const double a = 30 * kDeg;
   // Flexion: hip and shoulder swing the limb forward (+x), knee swings the shank back.
@@ -112,7 +118,8 @@ TEST(Humanoid, ClinicalSignConventions) {
   {
     auto [now, before] = moved(kRightShank, {a, 0, 0}, "right_ankle");
     EXPECT_LT(now.x() - before.x(), -0.2);
-    auto [toe, toe_before] = moved(kRightFoot, {a, 0, 0}, "right_toe");  // dorsiflexion lifts the toe
+    auto [toe, toe_before] =
+        moved(kRightFoot, {a, 0, 0}, "right_toe");  // dorsiflexion lifts the toe
     EXPECT_GT(toe.z() - toe_before.z(), 0.05);
     auto [elbow, elbow_before] = moved(kLeftUpperArm, {a, 0, 0}, "left_elbow");
     EXPECT_GT(elbow.x() - elbow_before.x(), 0.15);
@@ -166,7 +173,8 @@ TEST(Humanoid, OptionErrorsNameTheField) {
   EXPECT_NE(message({.height = 0.3}).find("'height'"), std::string::npos);
   EXPECT_NE(message({.forearm_length = 2.0}).find("'forearm_length'"), std::string::npos);
   EXPECT_NE(message({.girth = 0.0}).find("'girth'"), std::string::npos);
-  EXPECT_NE(message({.thigh_length = 0.6, .shank_length = 0.6}).find("thigh_length"), std::string::npos);
+  EXPECT_NE(message({.thigh_length = 0.6, .shank_length = 0.6}).find("thigh_length"),
+            std::string::npos);
   EXPECT_FALSE(BuildHumanoid({.height = -1}).ok());
   EXPECT_TRUE(HumanoidOptions{}.Check().ok());
 }

@@ -18,7 +18,9 @@ using nlohmann::json;
 constexpr const char* kDofNames[3] = {"flexion", "adduction", "internal_rotation"};
 constexpr const char* kDofAxes[3] = {"z", "x", "y"};
 
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+json Vec(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
 
 // Validation helpers: each returns an Error naming `file: path`.
 class Checker {
@@ -41,14 +43,16 @@ class Checker {
   }
 
   Result<double> Number(const json& value, const std::string& path) const {
-    if (!value.is_number()) return Fail(path, fmt::format("expected a number, got {}", value.type_name()));
+    if (!value.is_number())
+      return Fail(path, fmt::format("expected a number, got {}", value.type_name()));
     const double v = value.get<double>();
     if (!std::isfinite(v)) return Fail(path, "not finite");
     return v;
   }
 
   Result<std::string> String(const json& value, const std::string& path) const {
-    if (!value.is_string()) return Fail(path, fmt::format("expected a string, got {}", value.type_name()));
+    if (!value.is_string())
+      return Fail(path, fmt::format("expected a string, got {}", value.type_name()));
     return value.get<std::string>();
   }
 
@@ -106,8 +110,11 @@ std::string EncodeJointsFile(const BodyModel& model) {
       j["joint_centre_in_parent"] = Vec(s.joint_centre_in_parent);
       json dofs = json::array();
       for (int k = 0; k < 3; ++k) {
-        dofs.push_back({{"name", kDofNames[k]}, {"axis", kDofAxes[k]}, {"sign", s.clinical_sign[k]},
-                        {"min", s.limits[k].min}, {"max", s.limits[k].max}});
+        dofs.push_back({{"name", kDofNames[k]},
+                        {"axis", kDofAxes[k]},
+                        {"sign", s.clinical_sign[k]},
+                        {"min", s.limits[k].min},
+                        {"max", s.limits[k].max}});
       }
       j["dofs"] = dofs;
     }
@@ -116,21 +123,25 @@ std::string EncodeJointsFile(const BodyModel& model) {
   root["segments"] = segments;
   json landmarks = json::array();
   for (const Landmark& l : model.landmarks) {
-    landmarks.push_back({{"name", l.name}, {"segment", model.segments.at(l.segment).name},
+    landmarks.push_back({{"name", l.name},
+                         {"segment", model.segments.at(l.segment).name},
                          {"point_in_segment", Vec(l.point_in_segment)}});
   }
   root["landmarks"] = landmarks;
   json capsules = json::array();
   for (const SegmentCapsule& c : model.capsules) {
-    capsules.push_back({{"segment", model.segments.at(c.segment).name}, {"a_in_segment", Vec(c.a_in_segment)},
-                        {"b_in_segment", Vec(c.b_in_segment)}, {"radius", c.radius}});
+    capsules.push_back({{"segment", model.segments.at(c.segment).name},
+                        {"a_in_segment", Vec(c.a_in_segment)},
+                        {"b_in_segment", Vec(c.b_in_segment)},
+                        {"radius", c.radius}});
   }
   json ellipsoids = json::array();
   for (const SegmentEllipsoid& e : model.ellipsoids) {
-    ellipsoids.push_back({{"segment", model.segments.at(e.segment).name},
-                          {"centre_in_segment", Vec(e.centre_in_segment)},
-                          {"segment_from_ellipsoid_rotation_vector", Vec(LogSO3(e.segment_from_ellipsoid))},
-                          {"radii", Vec(e.radii)}});
+    ellipsoids.push_back(
+        {{"segment", model.segments.at(e.segment).name},
+         {"centre_in_segment", Vec(e.centre_in_segment)},
+         {"segment_from_ellipsoid_rotation_vector", Vec(LogSO3(e.segment_from_ellipsoid))},
+         {"radii", Vec(e.radii)}});
   }
   root["capsules"] = capsules;
   root["ellipsoids"] = ellipsoids;
@@ -142,7 +153,8 @@ Result<BodyModel> ParseJointsFile(std::string_view text, const std::string& name
   try {
     root = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
-    return MakeError(ErrorCode::kInvalidArgument, "{}: not valid JSON (byte {}): {}", name, e.byte, e.what());
+    return MakeError(ErrorCode::kInvalidArgument, "{}: not valid JSON (byte {}): {}", name, e.byte,
+                     e.what());
   } catch (const json::exception& e) {
     // e.g. out_of_range 406 for a number too large for a double (found by fuzzing).
     return MakeError(ErrorCode::kInvalidArgument, "{}: not valid JSON: {}", name, e.what());
@@ -152,11 +164,13 @@ Result<BodyModel> ParseJointsFile(std::string_view text, const std::string& name
   SWIMCAP_ASSIGN_OR_RETURN(const json* format, check.Field(root, "", "format"));
   SWIMCAP_ASSIGN_OR_RETURN(std::string format_name, check.String(*format, "format"));
   if (format_name != kJointsFileFormat) {
-    return check.Fail("format", fmt::format("is '{}', expected '{}'", format_name, kJointsFileFormat));
+    return check.Fail("format",
+                      fmt::format("is '{}', expected '{}'", format_name, kJointsFileFormat));
   }
   SWIMCAP_ASSIGN_OR_RETURN(const json* version, check.Field(root, "", "version"));
   if (!version->is_number_integer() || version->get<long long>() != kJointsFileVersion) {
-    return check.Fail("version", fmt::format("is {}, this build reads version {}", version->dump(), kJointsFileVersion));
+    return check.Fail("version", fmt::format("is {}, this build reads version {}", version->dump(),
+                                             kJointsFileVersion));
   }
   BodyModel model;
   if (auto h = check.Field(root, "", "height", false); h.ok() && *h) {
@@ -176,55 +190,69 @@ Result<BodyModel> ParseJointsFile(std::string_view text, const std::string& name
     SWIMCAP_ASSIGN_OR_RETURN(const json* seg_name, check.Field(j, path, "name"));
     SWIMCAP_ASSIGN_OR_RETURN(s.name, check.String(*seg_name, path + ".name"));
     if (s.name.empty()) return check.Fail(path + ".name", "is empty");
-    if (index.count(s.name)) return check.Fail(path + ".name", fmt::format("'{}' used twice", s.name));
+    if (index.count(s.name))
+      return check.Fail(path + ".name", fmt::format("'{}' used twice", s.name));
     if (auto idx = check.Field(j, path, "index", false); idx.ok() && *idx) {
       if (!(*idx)->is_number_integer() || (*idx)->get<long long>() != static_cast<long long>(i)) {
-        return check.Fail(path + ".index", fmt::format("is {}, expected {} (segments are listed in index order)", (*idx)->dump(), i));
+        return check.Fail(path + ".index",
+                          fmt::format("is {}, expected {} (segments are listed in index order)",
+                                      (*idx)->dump(), i));
       }
     }
     SWIMCAP_ASSIGN_OR_RETURN(const json* parent, check.Field(j, path, "parent"));
     if (parent->is_null()) {
       if (model.root() >= 0) {
-        return check.Fail(path + ".parent", fmt::format("second root (already '{}')", model.segments[model.root()].name));
+        return check.Fail(path + ".parent", fmt::format("second root (already '{}')",
+                                                        model.segments[model.root()].name));
       }
       s.parent = -1;
     } else {
       SWIMCAP_ASSIGN_OR_RETURN(std::string parent_name, check.String(*parent, path + ".parent"));
       auto it = index.find(parent_name);
       if (it == index.end()) {
-        return check.Fail(path + ".parent", fmt::format("'{}' is not an earlier segment (parents come first)", parent_name));
+        return check.Fail(
+            path + ".parent",
+            fmt::format("'{}' is not an earlier segment (parents come first)", parent_name));
       }
       s.parent = it->second;
       SWIMCAP_ASSIGN_OR_RETURN(const json* joint, check.Field(j, path, "joint"));
       SWIMCAP_ASSIGN_OR_RETURN(s.joint, check.String(*joint, path + ".joint"));
       SWIMCAP_ASSIGN_OR_RETURN(const json* centre, check.Field(j, path, "joint_centre_in_parent"));
-      SWIMCAP_ASSIGN_OR_RETURN(s.joint_centre_in_parent, check.Vector(*centre, path + ".joint_centre_in_parent"));
+      SWIMCAP_ASSIGN_OR_RETURN(s.joint_centre_in_parent,
+                               check.Vector(*centre, path + ".joint_centre_in_parent"));
       SWIMCAP_ASSIGN_OR_RETURN(const json* dofs, check.Array(j, path, "dofs"));
-      if (dofs->size() != 3) return check.Fail(path + ".dofs", "expected 3 entries (flexion, adduction, internal_rotation)");
+      if (dofs->size() != 3)
+        return check.Fail(path + ".dofs",
+                          "expected 3 entries (flexion, adduction, internal_rotation)");
       for (int k = 0; k < 3; ++k) {
         const json& d = (*dofs)[k];
         const std::string dof_path = fmt::format("{}.dofs[{}]", path, k);
         SWIMCAP_ASSIGN_OR_RETURN(const json* dof_name, check.Field(d, dof_path, "name"));
-        SWIMCAP_ASSIGN_OR_RETURN(std::string dof_string, check.String(*dof_name, dof_path + ".name"));
+        SWIMCAP_ASSIGN_OR_RETURN(std::string dof_string,
+                                 check.String(*dof_name, dof_path + ".name"));
         if (dof_string != kDofNames[k]) {
-          return check.Fail(dof_path + ".name", fmt::format("is '{}', expected '{}'", dof_string, kDofNames[k]));
+          return check.Fail(dof_path + ".name",
+                            fmt::format("is '{}', expected '{}'", dof_string, kDofNames[k]));
         }
         if (auto axis = check.Field(d, dof_path, "axis", false); axis.ok() && *axis) {
           SWIMCAP_ASSIGN_OR_RETURN(std::string axis_name, check.String(**axis, dof_path + ".axis"));
           if (axis_name != kDofAxes[k]) {
-            return check.Fail(dof_path + ".axis", fmt::format("is '{}', expected '{}'", axis_name, kDofAxes[k]));
+            return check.Fail(dof_path + ".axis",
+                              fmt::format("is '{}', expected '{}'", axis_name, kDofAxes[k]));
           }
         }
         SWIMCAP_ASSIGN_OR_RETURN(const json* sign, check.Field(d, dof_path, "sign"));
         SWIMCAP_ASSIGN_OR_RETURN(double sign_value, check.Number(*sign, dof_path + ".sign"));
-        if (sign_value != 1 && sign_value != -1) return check.Fail(dof_path + ".sign", "must be 1 or -1");
+        if (sign_value != 1 && sign_value != -1)
+          return check.Fail(dof_path + ".sign", "must be 1 or -1");
         s.clinical_sign[k] = sign_value;
         SWIMCAP_ASSIGN_OR_RETURN(const json* min, check.Field(d, dof_path, "min"));
         SWIMCAP_ASSIGN_OR_RETURN(const json* max, check.Field(d, dof_path, "max"));
         SWIMCAP_ASSIGN_OR_RETURN(s.limits[k].min, check.Number(*min, dof_path + ".min"));
         SWIMCAP_ASSIGN_OR_RETURN(s.limits[k].max, check.Number(*max, dof_path + ".max"));
         if (s.limits[k].min > s.limits[k].max) {
-          return check.Fail(dof_path, fmt::format("min {} > max {}", s.limits[k].min, s.limits[k].max));
+          return check.Fail(dof_path,
+                            fmt::format("min {} > max {}", s.limits[k].min, s.limits[k].max));
         }
       }
     }
@@ -273,7 +301,8 @@ Result<BodyModel> ParseJointsFile(std::string_view text, const std::string& name
     SWIMCAP_ASSIGN_OR_RETURN(e.segment, SegmentIndex(check, index, *seg, path + ".segment"));
     SWIMCAP_ASSIGN_OR_RETURN(const json* c, check.Field(j, path, "centre_in_segment"));
     SWIMCAP_ASSIGN_OR_RETURN(e.centre_in_segment, check.Vector(*c, path + ".centre_in_segment"));
-    SWIMCAP_ASSIGN_OR_RETURN(const json* rv, check.Field(j, path, "segment_from_ellipsoid_rotation_vector"));
+    SWIMCAP_ASSIGN_OR_RETURN(const json* rv,
+                             check.Field(j, path, "segment_from_ellipsoid_rotation_vector"));
     SWIMCAP_ASSIGN_OR_RETURN(Eigen::Vector3d rotation_vector,
                              check.Vector(*rv, path + ".segment_from_ellipsoid_rotation_vector"));
     e.segment_from_ellipsoid = ExpSO3(rotation_vector);

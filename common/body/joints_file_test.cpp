@@ -3,9 +3,9 @@
 #include <filesystem>
 #include <functional>
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "common/body/humanoid.h"
@@ -29,7 +29,8 @@ std::string Edited(const std::function<void(nlohmann::json&)>& edit) {
 TEST(JointsFile, RoundTripGivesTheSameModelAndPoses) {
   const BodyModel model = BuildHumanoid({.height = 1.72, .forearm_length = 0.27}).value();
   const std::string path = (std::filesystem::temp_directory_path() /
-                            ("swimcap_joints_" + std::to_string(::getpid()) + ".json")).string();
+                            ("swimcap_joints_" + std::to_string(::getpid()) + ".json"))
+                               .string();
   ASSERT_TRUE(WriteJointsFile(model, path).ok());
   auto back = ReadJointsFile(path);
   std::filesystem::remove(path);
@@ -62,7 +63,8 @@ TEST(JointsFile, RoundTripGivesTheSameModelAndPoses) {
     EXPECT_EQ(a.capsules[i].segment, b.capsules[i].segment);
   }
   for (std::size_t i = 0; i < a.ellipsoids.size(); ++i) {
-    EXPECT_LT((a.ellipsoids[i].world_from_ellipsoid - b.ellipsoids[i].world_from_ellipsoid).norm(), 1e-12);
+    EXPECT_LT((a.ellipsoids[i].world_from_ellipsoid - b.ellipsoids[i].world_from_ellipsoid).norm(),
+              1e-12);
     EXPECT_EQ(a.ellipsoids[i].radii, b.ellipsoids[i].radii);
   }
 }
@@ -70,32 +72,72 @@ TEST(JointsFile, RoundTripGivesTheSameModelAndPoses) {
 TEST(JointsFile, ErrorsNameTheField) {
   EXPECT_NE(Message("{").find("model.json: not valid JSON"), std::string::npos);
   // A number too large for a double throws out_of_range, not parse_error, in nlohmann.
-  EXPECT_NE(Message("{\"format\": 1e999999}").find("model.json: not valid JSON"), std::string::npos);
+  EXPECT_NE(Message("{\"format\": 1e999999}").find("model.json: not valid JSON"),
+            std::string::npos);
   EXPECT_NE(Message("[]").find("model.json: (top level): expected an object"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["format"] = "obj"; })).find("format: is 'obj'"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["version"] = 7; })).find("version: is 7"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j.erase("segments"); })).find("model.json: segments: missing"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][3]["parent"] = "left_hand"; }))
-                .find("segments[3].parent: 'left_hand' is not an earlier segment"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][4]["parent"] = nullptr; })).find("segments[4].parent: second root"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][2]["name"] = "torso"; })).find("segments[2].name: 'torso' used twice"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][5]["joint_centre_in_parent"] = {1, 2}; }))
-                .find("segments[5].joint_centre_in_parent: expected an array of 3 numbers"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][5]["joint_centre_in_parent"][1] = "x"; }))
-                .find("segments[5].joint_centre_in_parent[1]: expected a number, got string"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][10]["dofs"][0]["min"] = 3.0; }))
-                .find("segments[10].dofs[0]: min 3 > max"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][10]["dofs"][1]["sign"] = 0.5; }))
-                .find("segments[10].dofs[1].sign: must be 1 or -1"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][10]["dofs"][2]["name"] = "twist"; }))
-                .find("segments[10].dofs[2].name: is 'twist', expected 'internal_rotation'"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][1]["index"] = 9; })).find("segments[1].index: is 9, expected 1"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["capsules"][0]["segment"] = "tail"; })).find("capsules[0].segment: unknown segment 'tail'"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["capsules"][0]["radius"] = -1; })).find("capsules[0].radius: must be > 0"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["ellipsoids"][1]["radii"][2] = 0; })).find("ellipsoids[1].radii: must all be > 0"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["landmarks"][0].erase("point_in_segment"); }))
-                .find("landmarks[0].point_in_segment: missing"), std::string::npos);
-  EXPECT_NE(Message(Edited([](auto& j) { j["segments"][0]["parent"] = "torso"; })).find("segments[0].parent"), std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) { j["format"] = "obj"; })).find("format: is 'obj'"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) { j["version"] = 7; })).find("version: is 7"),
+            std::string::npos);
+  EXPECT_NE(
+      Message(Edited([](auto& j) { j.erase("segments"); })).find("model.json: segments: missing"),
+      std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][3]["parent"] = "left_hand";
+            })).find("segments[3].parent: 'left_hand' is not an earlier segment"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][4]["parent"] = nullptr;
+            })).find("segments[4].parent: second root"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][2]["name"] = "torso";
+            })).find("segments[2].name: 'torso' used twice"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][5]["joint_centre_in_parent"] = {1, 2};
+            })).find("segments[5].joint_centre_in_parent: expected an array of 3 numbers"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][5]["joint_centre_in_parent"][1] = "x";
+            })).find("segments[5].joint_centre_in_parent[1]: expected a number, got string"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][10]["dofs"][0]["min"] = 3.0;
+            })).find("segments[10].dofs[0]: min 3 > max"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][10]["dofs"][1]["sign"] = 0.5;
+            })).find("segments[10].dofs[1].sign: must be 1 or -1"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][10]["dofs"][2]["name"] = "twist";
+            })).find("segments[10].dofs[2].name: is 'twist', expected 'internal_rotation'"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][1]["index"] = 9;
+            })).find("segments[1].index: is 9, expected 1"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["capsules"][0]["segment"] = "tail";
+            })).find("capsules[0].segment: unknown segment 'tail'"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["capsules"][0]["radius"] = -1;
+            })).find("capsules[0].radius: must be > 0"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["ellipsoids"][1]["radii"][2] = 0;
+            })).find("ellipsoids[1].radii: must all be > 0"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["landmarks"][0].erase("point_in_segment");
+            })).find("landmarks[0].point_in_segment: missing"),
+            std::string::npos);
+  EXPECT_NE(Message(Edited([](auto& j) {
+              j["segments"][0]["parent"] = "torso";
+            })).find("segments[0].parent"),
+            std::string::npos);
   auto missing = ReadJointsFile("/nonexistent/model.json");
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.error().message.find("/nonexistent/model.json"), std::string::npos);

@@ -71,7 +71,8 @@ std::vector<Rigid3> KinematicTree::ForwardKinematics(const Rigid3& world_from_ro
 
 KinematicTree KinematicTree::RerootedAt(int new_root) const {
   if (new_root < 0 || new_root >= size()) {
-    throw std::invalid_argument("KinematicTree::RerootedAt: no segment " + std::to_string(new_root));
+    throw std::invalid_argument("KinematicTree::RerootedAt: no segment " +
+                                std::to_string(new_root));
   }
   KinematicTree out;
   out.names_ = names_;

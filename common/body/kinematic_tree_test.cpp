@@ -59,7 +59,8 @@ TEST(KinematicTree, RerootingABranchedTreeAtALeafKeepsEveryPose) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1, 1);
   auto random_link = [&] {
-    return ToRigid({Eigen::Vector3d(u(rng), u(rng), u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.3});
+    return ToRigid(
+        {Eigen::Vector3d(u(rng), u(rng), u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.3});
   };
   KinematicTree tree;
   const int pelvis = tree.AddSegment("pelvis", -1, Rigid3{});
@@ -85,7 +86,8 @@ TEST(KinematicTree, RerootingABranchedTreeAtALeafKeepsEveryPose) {
   const KinematicTree back = hand_root.RerootedAt(pelvis);
   for (int i = 0; i < tree.size(); ++i) {
     EXPECT_EQ(back.parent(i), tree.parent(i));
-    if (i != pelvis) ExpectSamePose(back.parent_from_segment(i), tree.parent_from_segment(i), 1e-12, tree.name(i));
+    if (i != pelvis)
+      ExpectSamePose(back.parent_from_segment(i), tree.parent_from_segment(i), 1e-12, tree.name(i));
   }
 }
 

@@ -51,7 +51,8 @@ void Orthonormal(const Eigen::Vector3d& w, Eigen::Vector3d& u, Eigen::Vector3d& 
 Status Mesh::Check() const {
   const std::size_t n = vertices.size();
   if (!normals.empty() && normals.size() != n) {
-    return MakeError(ErrorCode::kInvalidArgument, "mesh has {} normals for {} vertices", normals.size(), n);
+    return MakeError(ErrorCode::kInvalidArgument, "mesh has {} normals for {} vertices",
+                     normals.size(), n);
   }
   if (!segments.empty() && segments.size() != n) {
     return MakeError(ErrorCode::kInvalidArgument, "mesh has {} segment labels for {} vertices",
@@ -71,8 +72,10 @@ Status Mesh::Check() const {
 
 void Mesh::Append(const Mesh& other) {
   const int offset = static_cast<int>(vertices.size());
-  const bool keep_normals = (normals.size() == vertices.size()) && (other.normals.size() == other.vertices.size());
-  const bool keep_segments = (segments.size() == vertices.size()) && (other.segments.size() == other.vertices.size());
+  const bool keep_normals =
+      (normals.size() == vertices.size()) && (other.normals.size() == other.vertices.size());
+  const bool keep_segments =
+      (segments.size() == vertices.size()) && (other.segments.size() == other.vertices.size());
   vertices.insert(vertices.end(), other.vertices.begin(), other.vertices.end());
   if (keep_normals) {
     normals.insert(normals.end(), other.normals.begin(), other.normals.end());
@@ -84,7 +87,8 @@ void Mesh::Append(const Mesh& other) {
   } else {
     segments.clear();
   }
-  for (const Eigen::Vector3i& t : other.triangles) triangles.push_back(t + Eigen::Vector3i::Constant(offset));
+  for (const Eigen::Vector3i& t : other.triangles)
+    triangles.push_back(t + Eigen::Vector3i::Constant(offset));
 }
 
 double Mesh::SignedVolume() const {
@@ -109,7 +113,8 @@ Mesh Tessellate(const PosedPrimitives& primitives, const TessellationOptions& op
   Mesh mesh;
   for (const Capsule& c : primitives.capsules) {
     const Eigen::Vector3d ab = c.b_in_world - c.a_in_world;
-    const Eigen::Vector3d w = ab.norm() > 1e-12 ? Eigen::Vector3d(ab.normalized()) : Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d w =
+        ab.norm() > 1e-12 ? Eigen::Vector3d(ab.normalized()) : Eigen::Vector3d::UnitZ();
     Eigen::Vector3d u, v;
     Orthonormal(w, u, v);
     // Rings 0..rings-1: hemisphere at a (latitude -90 < phi <= 0); rings..2*rings-1:
@@ -126,17 +131,21 @@ Mesh Tessellate(const PosedPrimitives& primitives, const TessellationOptions& op
       } else {
         phi = kPi / 2 * (ring - rings) / rings, centre = &c.b_in_world;
       }
-      const Eigen::Vector3d n = std::cos(phi) * (std::cos(theta) * u + std::sin(theta) * v) + std::sin(phi) * w;
+      const Eigen::Vector3d n =
+          std::cos(phi) * (std::cos(theta) * u + std::sin(theta) * v) + std::sin(phi) * w;
       return std::pair<Eigen::Vector3d, Eigen::Vector3d>(*centre + c.radius * n, n);
     });
   }
   for (const Ellipsoid& e : primitives.ellipsoids) {
     const int ring_count = 2 * rings - 1;
     AddRevolution(mesh, e.segment, slices, ring_count, [&](int ring, double theta) {
-      const double phi = ring < 0 ? -kPi / 2 : ring >= ring_count ? kPi / 2
-                                                                  : -kPi / 2 + kPi * (ring + 1) / (ring_count + 1);
-      const Eigen::Vector3d s(std::cos(phi) * std::cos(theta), std::cos(phi) * std::sin(theta), std::sin(phi));
-      const Eigen::Vector3d p = e.centre_in_world + e.world_from_ellipsoid * e.radii.cwiseProduct(s);
+      const double phi = ring < 0             ? -kPi / 2
+                         : ring >= ring_count ? kPi / 2
+                                              : -kPi / 2 + kPi * (ring + 1) / (ring_count + 1);
+      const Eigen::Vector3d s(std::cos(phi) * std::cos(theta), std::cos(phi) * std::sin(theta),
+                              std::sin(phi));
+      const Eigen::Vector3d p =
+          e.centre_in_world + e.world_from_ellipsoid * e.radii.cwiseProduct(s);
       const Eigen::Vector3d n = (e.world_from_ellipsoid * s.cwiseQuotient(e.radii)).normalized();
       return std::pair<Eigen::Vector3d, Eigen::Vector3d>(p, n);
     });
@@ -152,7 +161,8 @@ Mesh Tessellate(const PosedPrimitives& primitives, const TessellationOptions& op
         if (sign < 0) std::swap(t1, t2);  // keep t1 x t2 = outward normal
         const int base = static_cast<int>(mesh.vertices.size());
         const Eigen::Vector3d h = b.half_extents;
-        for (const auto& [s1, s2] : {std::pair(-1.0, -1.0), std::pair(1.0, -1.0), std::pair(1.0, 1.0), std::pair(-1.0, 1.0)}) {
+        for (const auto& [s1, s2] : {std::pair(-1.0, -1.0), std::pair(1.0, -1.0),
+                                     std::pair(1.0, 1.0), std::pair(-1.0, 1.0)}) {
           const Eigen::Vector3d local = (n_local + s1 * t1 + s2 * t2).cwiseProduct(h);
           mesh.vertices.push_back(b.centre_in_world + b.world_from_box * local);
           mesh.normals.push_back(b.world_from_box * n_local);

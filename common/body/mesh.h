@@ -39,6 +39,7 @@ struct TessellationOptions {
 /// Every primitive as a closed triangle mesh with smooth normals and its segment label.
 Mesh Tessellate(const PosedPrimitives& primitives, const TessellationOptions& options = {});
 /// The body's surface for one pose: Tessellate(Pose(model, pose)).
-Mesh BodyMesh(const BodyModel& model, const BodyPose& pose, const TessellationOptions& options = {});
+Mesh BodyMesh(const BodyModel& model, const BodyPose& pose,
+              const TessellationOptions& options = {});
 
 }  // namespace swimcap::body

@@ -14,7 +14,8 @@ constexpr double kPi = std::numbers::pi;
 
 TEST(BodyMesh, TessellatedPrimitivesAreClosedOutwardAndConvergeToTheirVolume) {
   PosedPrimitives capsule;
-  capsule.capsules.push_back({Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(0.4, -0.1, 0.5), 0.07, 2});
+  capsule.capsules.push_back(
+      {Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(0.4, -0.1, 0.5), 0.07, 2});
   const double length = (capsule.capsules[0].b_in_world - capsule.capsules[0].a_in_world).norm();
   const double volume = kPi * 0.0049 * length + 4.0 / 3.0 * kPi * 0.07 * 0.07 * 0.07;
   const Mesh coarse = Tessellate(capsule, {.slices = 16, .rings = 4});
@@ -35,17 +36,20 @@ TEST(BodyMesh, TessellatedPrimitivesAreClosedOutwardAndConvergeToTheirVolume) {
     EXPECT_EQ(fine.segments[i], 2);
   }
   // Euler characteristic of a closed sphere-like surface: V - E + F = 2 (E = 3F/2).
-  const long v = static_cast<long>(coarse.vertices.size()), f = static_cast<long>(coarse.triangles.size());
+  const long v = static_cast<long>(coarse.vertices.size()),
+             f = static_cast<long>(coarse.triangles.size());
   EXPECT_EQ(v - 3 * f / 2 + f, 2);
 }
 
 TEST(BodyMesh, EllipsoidAndBoxMeshes) {
   PosedPrimitives solid;
-  solid.ellipsoids.push_back({Eigen::Vector3d(1, 2, 3), ExpSO3({0.3, 0.2, -0.5}), Eigen::Vector3d(0.1, 0.2, 0.3), 5});
+  solid.ellipsoids.push_back(
+      {Eigen::Vector3d(1, 2, 3), ExpSO3({0.3, 0.2, -0.5}), Eigen::Vector3d(0.1, 0.2, 0.3), 5});
   const Mesh e = Tessellate(solid, {.slices = 128, .rings = 32});
   EXPECT_NEAR(e.SignedVolume() / (4.0 / 3.0 * kPi * 0.006), 1.0, 0.005);
   PosedPrimitives box;
-  box.boxes.push_back({Eigen::Vector3d(0, 0, 1), ExpSO3({1, 0, 0}), Eigen::Vector3d(0.1, 0.2, 0.3), 1});
+  box.boxes.push_back(
+      {Eigen::Vector3d(0, 0, 1), ExpSO3({1, 0, 0}), Eigen::Vector3d(0.1, 0.2, 0.3), 1});
   const Mesh b = Tessellate(box);
   EXPECT_NEAR(b.SignedVolume(), 0.2 * 0.4 * 0.6, 1e-12);
   EXPECT_NEAR(b.SurfaceArea(), 2 * (0.2 * 0.4 + 0.2 * 0.6 + 0.4 * 0.6), 1e-12);
@@ -54,7 +58,9 @@ TEST(BodyMesh, EllipsoidAndBoxMeshes) {
 
 TEST(BodyMesh, HumanoidMeshCarriesEverySegmentLabel) {
   const BodyModel model = DefaultHumanoid();
-  const BodyPose pose = ForwardKinematics(model, Posture::Rest(model, Rigid3{UprightFacingX(), Eigen::Vector3d(0, 0, model.standing_root_height)}));
+  const BodyPose pose = ForwardKinematics(
+      model, Posture::Rest(model, Rigid3{UprightFacingX(),
+                                         Eigen::Vector3d(0, 0, model.standing_root_height)}));
   const Mesh mesh = BodyMesh(model, pose);
   ASSERT_TRUE(mesh.Check().ok());
   std::vector<int> count(kHumanoidSegmentCount, 0);
@@ -68,8 +74,10 @@ TEST(BodyMesh, HumanoidMeshCarriesEverySegmentLabel) {
   for (std::size_t i = 0; i < mesh.vertices.size(); i += 7) {
     bool on_boundary = false;
     for (const PosedPrimitives& single : singles) {
-      const int label = single.capsules.empty() ? single.ellipsoids[0].segment : single.capsules[0].segment;
-      on_boundary |= label == mesh.segments[i] && single.Contains(mesh.vertices[i] - 1e-6 * mesh.normals[i]) &&
+      const int label =
+          single.capsules.empty() ? single.ellipsoids[0].segment : single.capsules[0].segment;
+      on_boundary |= label == mesh.segments[i] &&
+                     single.Contains(mesh.vertices[i] - 1e-6 * mesh.normals[i]) &&
                      !single.Contains(mesh.vertices[i] + 1e-6 * mesh.normals[i]);
     }
     EXPECT_TRUE(on_boundary) << "vertex " << i;

@@ -34,7 +34,9 @@ const char* PhaseName(double u, const std::vector<std::pair<double, const char*>
 }
 
 /// Seconds as double for the smooth curves (the interface stays integer ns).
-double Seconds(Duration t) { return ToSeconds(t); }
+double Seconds(Duration t) {
+  return ToSeconds(t);
+}
 
 }  // namespace
 
@@ -59,7 +61,9 @@ std::vector<ClinicalAngles> Motion::JointAnglesAt(Duration t) const {
   return out;
 }
 
-BodyPose Motion::PoseAt(Duration t) const { return ForwardKinematics(model(), PostureAt(t)); }
+BodyPose Motion::PoseAt(Duration t) const {
+  return ForwardKinematics(model(), PostureAt(t));
+}
 
 // ---------------------------------------------------------------------------------------
 // Front crawl
@@ -71,13 +75,13 @@ namespace {
 // the body centre line (the water surface is 0.15 m above it by default).
 const VecKeys& WristPath() {
   static const VecKeys keys = {
-      {0.00, {0.48, 0.10, -0.10}},   // entry, in front of the shoulder
+      {0.00, {0.48, 0.10, -0.10}},                              // entry, in front of the shoulder
       {FrontCrawlMotion::kDownsweepStart, {0.56, 0.08, 0.02}},  // end of glide, arm extended
       {FrontCrawlMotion::kInsweepStart, {0.32, 0.48, 0.28}},    // catch: +0.40 out, +0.26 down
       {FrontCrawlMotion::kUpsweepStart, {-0.02, 0.08, 0.40}},   // under the chest, deepest
       {FrontCrawlMotion::kRecoveryStart, {-0.38, 0.26, 0.05}},  // by the hip, before exit
-      {0.78, {-0.40, 0.30, -0.18}},  // out of the water
-      {0.88, {0.05, 0.32, -0.30}},   // mid-recovery, over the water
+      {0.78, {-0.40, 0.30, -0.18}},                             // out of the water
+      {0.88, {0.05, 0.32, -0.30}},                              // mid-recovery, over the water
   };
   return keys;
 }
@@ -85,8 +89,8 @@ const VecKeys& WristPath() {
 // Where the elbow points (forward, outward, up): high elbow under water and in recovery.
 const VecKeys& ElbowPole() {
   static const VecKeys keys = {
-      {0.00, {0.0, 0.4, 1.0}}, {0.16, {0.0, 0.6, 1.0}}, {0.38, {-0.2, 1.0, 0.8}},
-      {0.55, {0.0, 1.0, 0.3}}, {0.70, {0.0, 1.0, 0.8}}, {0.78, {0.0, 0.6, 1.0}},
+      {0.00, {0.0, 0.4, 1.0}},  {0.16, {0.0, 0.6, 1.0}}, {0.38, {-0.2, 1.0, 0.8}},
+      {0.55, {0.0, 1.0, 0.3}},  {0.70, {0.0, 1.0, 0.8}}, {0.78, {0.0, 0.6, 1.0}},
       {0.88, {-0.3, 0.3, 1.0}},
   };
   return keys;
@@ -99,7 +103,7 @@ const Keys& ForearmPronationDeg() {
 }
 
 const Keys& WristFlexionDeg() {
-  static const Keys keys = {{0.00, 10}, {0.16, 0}, {0.38, 20}, {0.55, 10},
+  static const Keys keys = {{0.00, 10},  {0.16, 0}, {0.38, 20}, {0.55, 10},
                             {0.70, -20}, {0.78, 0}, {0.88, 10}};
   return keys;
 }
@@ -118,7 +122,8 @@ ArmSolution SolveArm(const Rigid3& world_from_torso, const Eigen::Vector3d& shou
                      double fore) {
   const Eigen::Vector3d to_wrist = wrist - shoulder;
   const double raw = to_wrist.norm();
-  const Eigen::Vector3d u = raw > 1e-12 ? Eigen::Vector3d(to_wrist / raw) : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d u =
+      raw > 1e-12 ? Eigen::Vector3d(to_wrist / raw) : Eigen::Vector3d::UnitX();
   const double dist = std::clamp(raw, std::abs(upper - fore) + 1e-6, upper + fore - 1e-9);
   const double cos_alpha =
       std::clamp((upper * upper + dist * dist - fore * fore) / (2 * upper * dist), -1.0, 1.0);
@@ -153,7 +158,8 @@ Status FrontCrawlOptions::Check() const {
   }
   SWIMCAP_RETURN_IF_ERROR(CheckRange("kick_hip_amplitude_deg", kick_hip_amplitude_deg, 0.0, 30.0));
   if (!pelvis_start_in_world.allFinite()) {
-    return MakeError(ErrorCode::kInvalidArgument, "motion option 'pelvis_start_in_world' is not finite");
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "motion option 'pelvis_start_in_world' is not finite");
   }
   return OkStatus();
 }
@@ -167,7 +173,8 @@ FrontCrawlMotion::FrontCrawlMotion(const FrontCrawlOptions& options) : options_(
 }
 
 MotionPhase FrontCrawlMotion::ArmPhaseAt(Duration t, bool right) const {
-  MotionPhase phase = CyclePosition(right ? t : t - options_.stroke_period / 2, options_.stroke_period);
+  MotionPhase phase =
+      CyclePosition(right ? t : t - options_.stroke_period / 2, options_.stroke_period);
   phase.name = PhaseName(phase.cycle_fraction, {{0.0, "entry_glide"},
                                                 {kDownsweepStart, "downsweep"},
                                                 {kInsweepStart, "insweep"},
@@ -176,7 +183,9 @@ MotionPhase FrontCrawlMotion::ArmPhaseAt(Duration t, bool right) const {
   return phase;
 }
 
-MotionPhase FrontCrawlMotion::PhaseAt(Duration t) const { return ArmPhaseAt(t, true); }
+MotionPhase FrontCrawlMotion::PhaseAt(Duration t) const {
+  return ArmPhaseAt(t, true);
+}
 
 Eigen::Vector3d FrontCrawlMotion::WristTargetInWorld(Duration t, bool right) const {
   static const PeriodicSpline<Eigen::Vector3d> path(WristPath());
@@ -209,11 +218,12 @@ Posture FrontCrawlMotion::PostureAt(Duration t) const {
   posture.joint_rotations[kTorso] = RotationY(roll - pelvis_roll);
   // Look slightly forward (neck extension) and turn the head back against the roll.
   posture.joint_rotations[kHead] =
-      JointRotationFromClinical(model_.segments[kHead], {-10 * kDeg, 0, 0}) * RotationY(-0.6 * roll);
+      JointRotationFromClinical(model_.segments[kHead], {-10 * kDeg, 0, 0}) *
+      RotationY(-0.6 * roll);
 
   const Rigid3 world_from_torso =
-      posture.world_from_root * Rigid3{posture.joint_rotations[kTorso],
-                                       model_.segments[kTorso].joint_centre_in_parent};
+      posture.world_from_root *
+      Rigid3{posture.joint_rotations[kTorso], model_.segments[kTorso].joint_centre_in_parent};
   for (bool right : {true, false}) {
     const int upper = right ? kRightUpperArm : kLeftUpperArm;
     const int fore = right ? kRightForearm : kLeftForearm;
@@ -222,11 +232,11 @@ Posture FrontCrawlMotion::PostureAt(Duration t) const {
     const Eigen::Vector3d pole_swimmer = pole_curve(arm_u);
     const Eigen::Vector3d pole(pole_swimmer.x(), right ? -pole_swimmer.y() : pole_swimmer.y(),
                                pole_swimmer.z());
-    const Eigen::Vector3d shoulder = world_from_torso * model_.segments[upper].joint_centre_in_parent;
-    const ArmSolution arm =
-        SolveArm(world_from_torso, shoulder, WristTargetInWorld(t, right), pole,
-                 model_.segments[fore].joint_centre_in_parent.norm(),
-                 model_.segments[hand].joint_centre_in_parent.norm());
+    const Eigen::Vector3d shoulder =
+        world_from_torso * model_.segments[upper].joint_centre_in_parent;
+    const ArmSolution arm = SolveArm(world_from_torso, shoulder, WristTargetInWorld(t, right), pole,
+                                     model_.segments[fore].joint_centre_in_parent.norm(),
+                                     model_.segments[hand].joint_centre_in_parent.norm());
     posture.joint_rotations[upper] = arm.torso_from_upper;
     posture.joint_rotations[fore] = JointRotationFromClinical(
         model_.segments[fore], {arm.elbow_flexion, 0, pronation_curve(arm_u) * kDeg});
@@ -262,13 +272,13 @@ namespace {
 constexpr double kPelvicTiltDeg = 10;  // anterior tilt of the pelvis (superior axis forward)
 
 struct GaitCurves {
-  PeriodicSpline<double> hip_flexion{Keys{{0.00, 30}, {0.12, 27}, {0.30, 8}, {0.52, -10},
-                                          {0.62, 0}, {0.75, 22}, {0.87, 32}}};
+  PeriodicSpline<double> hip_flexion{
+      Keys{{0.00, 30}, {0.12, 27}, {0.30, 8}, {0.52, -10}, {0.62, 0}, {0.75, 22}, {0.87, 32}}};
   PeriodicSpline<double> hip_adduction{Keys{{0.00, 0}, {0.15, 6}, {0.50, 0}, {0.72, -5}}};
-  PeriodicSpline<double> knee_flexion{Keys{{0.00, 3}, {0.14, 18}, {0.38, 4}, {0.50, 10},
-                                           {0.62, 40}, {0.73, 62}, {0.87, 30}, {0.95, 2}}};
-  PeriodicSpline<double> ankle_flexion{Keys{{0.00, 0}, {0.07, -6}, {0.30, 5}, {0.47, 10},
-                                            {0.62, -15}, {0.75, -2}, {0.88, 2}}};
+  PeriodicSpline<double> knee_flexion{Keys{
+      {0.00, 3}, {0.14, 18}, {0.38, 4}, {0.50, 10}, {0.62, 40}, {0.73, 62}, {0.87, 30}, {0.95, 2}}};
+  PeriodicSpline<double> ankle_flexion{
+      Keys{{0.00, 0}, {0.07, -6}, {0.30, 5}, {0.47, 10}, {0.62, -15}, {0.75, -2}, {0.88, 2}}};
 };
 
 const GaitCurves& Curves() {
@@ -349,9 +359,11 @@ GaitMotion::GaitMotion(const GaitOptions& options) : options_(options) {
     const BodyPose strike = ForwardKinematics(model_, PostureAtHeight(Duration(0), 1.0));
     const BodyPose off = ForwardKinematics(model_, PostureAtHeight(toe_off, 1.0));
     const double ankle_back = (strike.world_from_segment[kRightFoot].translation -
-                               strike.world_from_segment[kPelvis].translation).x() -
+                               strike.world_from_segment[kPelvis].translation)
+                                  .x() -
                               (off.world_from_segment[kRightFoot].translation -
-                               off.world_from_segment[kPelvis].translation).x();
+                               off.world_from_segment[kPelvis].translation)
+                                  .x();
     speed_ = ankle_back / ToSeconds(toe_off);
   }
 }

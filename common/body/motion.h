@@ -62,15 +62,15 @@ MotionPhase CyclePosition(Duration t, Duration period);
 // the wrist moves 0.40 m outward and 0.26 m down during the downsweep; the path scales
 // with the arm reach for other bodies. Torso roll peaks at the insweep of each arm.
 struct FrontCrawlOptions {
-  HumanoidOptions body{};                      ///< the swimmer (default 1.80 m)
-  Duration stroke_period = Milliseconds(1400); ///< one cycle of both arms, 0.8 - 3 s
-  double forward_speed = 0.25;   ///< m/s along world +x; 0 holds the swimmer in place
+  HumanoidOptions body{};                       ///< the swimmer (default 1.80 m)
+  Duration stroke_period = Milliseconds(1400);  ///< one cycle of both arms, 0.8 - 3 s
+  double forward_speed = 0.25;  ///< m/s along world +x; 0 holds the swimmer in place
   /// Pelvis origin at t = 0, world metres (water surface is z = 0; the body centre line
   /// is horizontal at this depth).
   Eigen::Vector3d pelvis_start_in_world = Eigen::Vector3d(0, 0, -0.15);
-  double torso_roll_deg = 40;    ///< peak roll of the shoulders about the heading, 0 - 70
-  double pelvis_roll_fraction = 0.6;  ///< pelvis roll as a fraction of torso roll, 0 - 1
-  int kicks_per_cycle = 6;       ///< flutter kick beats (both legs) per cycle, even, 0 - 12
+  double torso_roll_deg = 40;          ///< peak roll of the shoulders about the heading, 0 - 70
+  double pelvis_roll_fraction = 0.6;   ///< pelvis roll as a fraction of torso roll, 0 - 1
+  int kicks_per_cycle = 6;             ///< flutter kick beats (both legs) per cycle, even, 0 - 12
   double kick_hip_amplitude_deg = 10;  ///< hip flexion amplitude of the kick, 0 - 30
 
   Status Check() const;
@@ -147,6 +147,7 @@ class GaitMotion final : public Motion {
 };
 
 /// "front_crawl" or "gait" with default options for `body`.
-Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const HumanoidOptions& body = {});
+Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name,
+                                           const HumanoidOptions& body = {});
 
 }  // namespace swimcap::body

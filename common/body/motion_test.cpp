@@ -21,8 +21,10 @@ Duration At(const Motion& motion, double fraction, std::int64_t cycle = 0) {
 std::pair<double, double> PoseChange(const BodyPose& a, const BodyPose& b) {
   double dt = 0, dr = 0;
   for (std::size_t i = 0; i < a.world_from_segment.size(); ++i) {
-    dt = std::max(dt, (a.world_from_segment[i].translation - b.world_from_segment[i].translation).norm());
-    dr = std::max(dr, RotationAngle(a.world_from_segment[i].rotation.transpose() * b.world_from_segment[i].rotation));
+    dt = std::max(
+        dt, (a.world_from_segment[i].translation - b.world_from_segment[i].translation).norm());
+    dr = std::max(dr, RotationAngle(a.world_from_segment[i].rotation.transpose() *
+                                    b.world_from_segment[i].rotation));
   }
   return {dt, dr};
 }
@@ -56,7 +58,8 @@ TEST(FrontCrawl, ArmReachesThePrescribedWristPathExactly) {
     for (bool right : {true, false}) {
       const int hand = right ? kRightHand : kLeftHand;
       worst = std::max(worst, (pose.world_from_segment[hand].translation -
-                               swim.WristTargetInWorld(Duration(t), right)).norm());
+                               swim.WristTargetInWorld(Duration(t), right))
+                                  .norm());
     }
   }
   EXPECT_LT(worst, 1e-9);
@@ -93,7 +96,8 @@ TEST(FrontCrawl, PhasesComeInStrokeOrderAndTheHandLeavesTheWater) {
     const std::string name = swim.PhaseAt(At(swim, i / 200.0)).name;
     if (seen.empty() || seen.back() != name) seen.push_back(name);
   }
-  EXPECT_EQ(seen, (std::vector<std::string>{"entry_glide", "downsweep", "insweep", "upsweep", "recovery"}));
+  EXPECT_EQ(seen, (std::vector<std::string>{"entry_glide", "downsweep", "insweep", "upsweep",
+                                            "recovery"}));
   // Water surface is z = 0: the wrist is over the water in mid-recovery, deepest in the pull.
   EXPECT_GT(swim.PoseAt(At(swim, 0.88)).world_from_segment[kRightHand].translation.z(), 0.05);
   const double deep = swim.PoseAt(At(swim, 0.55)).world_from_segment[kRightHand].translation.z();
@@ -122,7 +126,8 @@ TEST(FrontCrawl, TravelsAtTheSetSpeedOrHoldsStill) {
   const FrontCrawlMotion still({.forward_speed = 0});
   const Duration t = Milliseconds(2500);
   EXPECT_NEAR(moving.PoseAt(t).world_from_segment[kPelvis].translation.x() -
-                  moving.PoseAt(Duration(0)).world_from_segment[kPelvis].translation.x(), 0.75, 1e-9);
+                  moving.PoseAt(Duration(0)).world_from_segment[kPelvis].translation.x(),
+              0.75, 1e-9);
   EXPECT_NEAR(still.PoseAt(t).world_from_segment[kPelvis].translation.x(), 0.0, 1e-12);
   // The stroke itself is the same in both (relative to the pelvis).
   const Eigen::Vector3d rel_moving = moving.PoseAt(t).world_from_segment[kRightHand].translation -
@@ -153,7 +158,8 @@ TEST(FrontCrawl, HandRootedTreeGivesTheSameWorldPoses) {
   for (int i = 0; i < 20; ++i) {
     const Duration t = At(swim, i / 20.0);
     const BodyPose pose = swim.PoseAt(t);
-    const KinematicTree from_hand = ToKinematicTree(swim.model(), swim.PostureAt(t)).RerootedAt(kRightHand);
+    const KinematicTree from_hand =
+        ToKinematicTree(swim.model(), swim.PostureAt(t)).RerootedAt(kRightHand);
     EXPECT_EQ(from_hand.parent(kRightForearm), kRightHand);
     EXPECT_EQ(from_hand.parent(kPelvis), kTorso);
     const auto world = from_hand.ForwardKinematics(pose.world_from_segment[kRightHand]);
@@ -224,7 +230,8 @@ TEST(Gait, GroodSuntayOfThePostureRecoversTheGeneratingAngles) {
       const double flexion = std::atan2(e2.dot(proximal.col(1)), e2.dot(proximal.col(0)));
       EXPECT_NEAR(segment.clinical_sign[0] * flexion, truth[s].flexion, 1e-9) << segment.joint;
       EXPECT_NEAR(segment.clinical_sign[1] * std::asin(std::clamp(e3.dot(e1), -1.0, 1.0)),
-                  truth[s].adduction, 1e-9) << segment.joint;
+                  truth[s].adduction, 1e-9)
+          << segment.joint;
     }
   }
 }
@@ -254,7 +261,9 @@ TEST(Gait, FeetTouchTheFloorAndTheStanceFootBarelySlides) {
   EXPECT_EQ(walk.PhaseAt(At(walk, 0.8, -2)).cycle, -2);
 }
 
-TEST(Gait, IsContinuous) { ExpectContinuous(GaitMotion()); }
+TEST(Gait, IsContinuous) {
+  ExpectContinuous(GaitMotion());
+}
 
 TEST(Motion, FactoryAndOptionErrors) {
   auto crawl = MakeMotion("front_crawl");
@@ -264,8 +273,10 @@ TEST(Motion, FactoryAndOptionErrors) {
   ASSERT_FALSE(unknown.ok());
   EXPECT_NE(unknown.error().message.find("butterfly"), std::string::npos);
   EXPECT_FALSE(MakeMotion("gait", {.height = 9}).ok());
-  EXPECT_NE(FrontCrawlOptions{.kicks_per_cycle = 5}.Check().error().message.find("kicks_per_cycle"), std::string::npos);
-  EXPECT_NE(GaitOptions{.period = Milliseconds(100)}.Check().error().message.find("period"), std::string::npos);
+  EXPECT_NE(FrontCrawlOptions{.kicks_per_cycle = 5}.Check().error().message.find("kicks_per_cycle"),
+            std::string::npos);
+  EXPECT_NE(GaitOptions{.period = Milliseconds(100)}.Check().error().message.find("period"),
+            std::string::npos);
   EXPECT_THROW(FrontCrawlMotion({.torso_roll_deg = 90}), ErrorException);
   const MotionPhase p = CyclePosition(Nanoseconds(-1), Nanoseconds(10));
   EXPECT_EQ(p.cycle, -1);

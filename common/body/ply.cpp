@@ -50,15 +50,25 @@ std::optional<Type> ParseType(std::string_view name) {
 
 std::size_t TypeSize(Type type) {
   switch (type) {
-    case Type::kInt8: case Type::kUint8: return 1;
-    case Type::kInt16: case Type::kUint16: return 2;
-    case Type::kInt32: case Type::kUint32: case Type::kFloat32: return 4;
-    case Type::kFloat64: return 8;
+    case Type::kInt8:
+    case Type::kUint8:
+      return 1;
+    case Type::kInt16:
+    case Type::kUint16:
+      return 2;
+    case Type::kInt32:
+    case Type::kUint32:
+    case Type::kFloat32:
+      return 4;
+    case Type::kFloat64:
+      return 8;
   }
   return 1;
 }
 
-bool IsInteger(Type type) { return type != Type::kFloat32 && type != Type::kFloat64; }
+bool IsInteger(Type type) {
+  return type != Type::kFloat32 && type != Type::kFloat64;
+}
 
 struct Property {
   std::string name;
@@ -86,8 +96,9 @@ class Reader {
     if (format_ == Format::kAscii) return AsciiScalar(type, value);
     const std::size_t size = TypeSize(type);
     if (data_.size() - pos_ < size) {
-      error_ = fmt::format("truncated data: needs {} more bytes at byte offset {}, file has {} bytes",
-                           size, pos_, data_.size());
+      error_ =
+          fmt::format("truncated data: needs {} more bytes at byte offset {}, file has {} bytes",
+                      size, pos_, data_.size());
       return false;
     }
     unsigned char bytes[8];
@@ -98,14 +109,54 @@ class Reader {
       for (std::size_t i = 0; i < size / 2; ++i) std::swap(bytes[i], bytes[size - 1 - i]);
     }
     switch (type) {
-      case Type::kInt8: { std::int8_t v; std::memcpy(&v, bytes, 1); value = v; break; }
-      case Type::kUint8: { std::uint8_t v; std::memcpy(&v, bytes, 1); value = v; break; }
-      case Type::kInt16: { std::int16_t v; std::memcpy(&v, bytes, 2); value = v; break; }
-      case Type::kUint16: { std::uint16_t v; std::memcpy(&v, bytes, 2); value = v; break; }
-      case Type::kInt32: { std::int32_t v; std::memcpy(&v, bytes, 4); value = v; break; }
-      case Type::kUint32: { std::uint32_t v; std::memcpy(&v, bytes, 4); value = v; break; }
-      case Type::kFloat32: { float v; std::memcpy(&v, bytes, 4); value = v; break; }
-      case Type::kFloat64: { double v; std::memcpy(&v, bytes, 8); value = v; break; }
+      case Type::kInt8: {
+        std::int8_t v;
+        std::memcpy(&v, bytes, 1);
+        value = v;
+        break;
+      }
+      case Type::kUint8: {
+        std::uint8_t v;
+        std::memcpy(&v, bytes, 1);
+        value = v;
+        break;
+      }
+      case Type::kInt16: {
+        std::int16_t v;
+        std::memcpy(&v, bytes, 2);
+        value = v;
+        break;
+      }
+      case Type::kUint16: {
+        std::uint16_t v;
+        std::memcpy(&v, bytes, 2);
+        value = v;
+        break;
+      }
+      case Type::kInt32: {
+        std::int32_t v;
+        std::memcpy(&v, bytes, 4);
+        value = v;
+        break;
+      }
+      case Type::kUint32: {
+        std::uint32_t v;
+        std::memcpy(&v, bytes, 4);
+        value = v;
+        break;
+      }
+      case Type::kFloat32: {
+        float v;
+        std::memcpy(&v, bytes, 4);
+        value = v;
+        break;
+      }
+      case Type::kFloat64: {
+        double v;
+        std::memcpy(&v, bytes, 8);
+        value = v;
+        break;
+      }
     }
     return true;
   }
@@ -117,7 +168,9 @@ class Reader {
 
   /// ASCII: the rest of the current line must be empty (one element per line).
   bool EndOfAsciiLine() {
-    while (pos_ < data_.size() && (data_[pos_] == ' ' || data_[pos_] == '\t' || data_[pos_] == '\r')) ++pos_;
+    while (pos_ < data_.size() &&
+           (data_[pos_] == ' ' || data_[pos_] == '\t' || data_[pos_] == '\r'))
+      ++pos_;
     if (pos_ < data_.size() && data_[pos_] != '\n') {
       error_ = fmt::format("unexpected extra value '{}' at the end of the line", Token(pos_));
       return false;
@@ -129,14 +182,17 @@ class Reader {
  private:
   std::string Token(std::size_t at) const {
     std::size_t end = at;
-    while (end < data_.size() && end - at < 32 && !std::isspace(static_cast<unsigned char>(data_[end]))) ++end;
+    while (end < data_.size() && end - at < 32 &&
+           !std::isspace(static_cast<unsigned char>(data_[end])))
+      ++end;
     return std::string(data_.substr(at, end - at));
   }
 
   bool AsciiScalar(Type type, double& value) {
     // Values of one element are on one line; blank lines between elements are allowed.
-    while (pos_ < data_.size() && (data_[pos_] == ' ' || data_[pos_] == '\t' || data_[pos_] == '\r' ||
-                                   (data_[pos_] == '\n' && at_line_start_))) {
+    while (pos_ < data_.size() &&
+           (data_[pos_] == ' ' || data_[pos_] == '\t' || data_[pos_] == '\r' ||
+            (data_[pos_] == '\n' && at_line_start_))) {
       ++pos_;
     }
     if (pos_ >= data_.size() || data_[pos_] == '\n') {
@@ -206,7 +262,8 @@ std::string EncodePly(const Mesh& mesh, PlyEncoding encoding) {
   const bool labels = !mesh.segments.empty() && mesh.segments.size() == mesh.vertices.size();
   const bool ascii = encoding == PlyEncoding::kAscii;
   std::string out = fmt::format(
-      "ply\nformat {} 1.0\ncomment swimcap body mesh: metres; segment = body segment index, -1 = none\n"
+      "ply\nformat {} 1.0\ncomment swimcap body mesh: metres; segment = body segment index, -1 = "
+      "none\n"
       "element vertex {}\nproperty float x\nproperty float y\nproperty float z\n",
       ascii ? "ascii" : "binary_little_endian", mesh.vertices.size());
   if (normals) out += "property float nx\nproperty float ny\nproperty float nz\n";
@@ -259,64 +316,84 @@ Result<Mesh> ParsePly(std::string_view data, const std::string& name) {
   };
   std::string_view line;
   if (!next_line(line) || line != "ply") {
-    return MakeError(ErrorCode::kInvalidArgument, "{}: not a PLY file (first line must be 'ply')", name);
+    return MakeError(ErrorCode::kInvalidArgument, "{}: not a PLY file (first line must be 'ply')",
+                     name);
   }
   std::optional<Format> format;
   std::vector<Element> elements;
   bool ended = false;
   while (!ended) {
-    if (!next_line(line)) return HeaderError(name, line_number + 1, "file ends before 'end_header'");
-    if (line.size() > 4096) return HeaderError(name, line_number, "line longer than 4096 characters");
+    if (!next_line(line))
+      return HeaderError(name, line_number + 1, "file ends before 'end_header'");
+    if (line.size() > 4096)
+      return HeaderError(name, line_number, "line longer than 4096 characters");
     const std::vector<std::string_view> words = Split(line);
     if (words.empty()) continue;
     const std::string_view key = words[0];
     if (key == "comment" || key == "obj_info") continue;
     if (key == "format") {
       if (format) return HeaderError(name, line_number, "second 'format' line");
-      if (words.size() != 3) return HeaderError(name, line_number, "expected 'format <encoding> 1.0'");
+      if (words.size() != 3)
+        return HeaderError(name, line_number, "expected 'format <encoding> 1.0'");
       if (words[2] != "1.0") {
-        return HeaderError(name, line_number, fmt::format("unsupported PLY version '{}'", words[2]));
+        return HeaderError(name, line_number,
+                           fmt::format("unsupported PLY version '{}'", words[2]));
       }
-      if (words[1] == "ascii") format = Format::kAscii;
-      else if (words[1] == "binary_little_endian") format = Format::kBinaryLittle;
-      else if (words[1] == "binary_big_endian") format = Format::kBinaryBig;
-      else return HeaderError(name, line_number, fmt::format("unknown format '{}'", words[1]));
+      if (words[1] == "ascii")
+        format = Format::kAscii;
+      else if (words[1] == "binary_little_endian")
+        format = Format::kBinaryLittle;
+      else if (words[1] == "binary_big_endian")
+        format = Format::kBinaryBig;
+      else
+        return HeaderError(name, line_number, fmt::format("unknown format '{}'", words[1]));
     } else if (key == "element") {
       if (!format) return HeaderError(name, line_number, "'element' before 'format'");
-      if (words.size() != 3) return HeaderError(name, line_number, "expected 'element <name> <count>'");
+      if (words.size() != 3)
+        return HeaderError(name, line_number, "expected 'element <name> <count>'");
       std::uint64_t count = 0;
       auto [ptr, ec] = std::from_chars(words[2].data(), words[2].data() + words[2].size(), count);
       if (ec != std::errc() || ptr != words[2].data() + words[2].size()) {
         return HeaderError(name, line_number,
-                           fmt::format("element '{}' count '{}' is not a non-negative integer", words[1], words[2]));
+                           fmt::format("element '{}' count '{}' is not a non-negative integer",
+                                       words[1], words[2]));
       }
       for (const Element& e : elements) {
-        if (e.name == words[1]) return HeaderError(name, line_number, fmt::format("element '{}' defined twice", words[1]));
+        if (e.name == words[1])
+          return HeaderError(name, line_number,
+                             fmt::format("element '{}' defined twice", words[1]));
       }
       elements.push_back(Element{std::string(words[1]), count, {}, line_number});
     } else if (key == "property") {
-      if (elements.empty()) return HeaderError(name, line_number, "'property' before any 'element'");
+      if (elements.empty())
+        return HeaderError(name, line_number, "'property' before any 'element'");
       Property property;
       if (words.size() == 5 && words[1] == "list") {
         auto count_type = ParseType(words[2]);
         auto item_type = ParseType(words[3]);
         if (!count_type || !item_type) {
-          return HeaderError(name, line_number, fmt::format("unknown type in 'list {} {}'", words[2], words[3]));
+          return HeaderError(name, line_number,
+                             fmt::format("unknown type in 'list {} {}'", words[2], words[3]));
         }
         if (!IsInteger(*count_type)) {
-          return HeaderError(name, line_number, fmt::format("list count type '{}' must be an integer type", words[2]));
+          return HeaderError(name, line_number,
+                             fmt::format("list count type '{}' must be an integer type", words[2]));
         }
         property = Property{std::string(words[4]), *item_type, true, *count_type};
       } else if (words.size() == 3 && words[1] != "list") {
         auto type = ParseType(words[1]);
-        if (!type) return HeaderError(name, line_number, fmt::format("unknown property type '{}'", words[1]));
+        if (!type)
+          return HeaderError(name, line_number,
+                             fmt::format("unknown property type '{}'", words[1]));
         property = Property{std::string(words[2]), *type, false, Type::kUint8};
       } else {
-        return HeaderError(name, line_number,
-                           "expected 'property <type> <name>' or 'property list <count type> <type> <name>'");
+        return HeaderError(
+            name, line_number,
+            "expected 'property <type> <name>' or 'property list <count type> <type> <name>'");
       }
       if (FindProperty(elements.back(), property.name) >= 0) {
-        return HeaderError(name, line_number, fmt::format("property '{}' defined twice", property.name));
+        return HeaderError(name, line_number,
+                           fmt::format("property '{}' defined twice", property.name));
       }
       elements.back().properties.push_back(property);
     } else if (key == "end_header") {
@@ -372,7 +449,8 @@ Result<Mesh> ParsePly(std::string_view data, const std::string& name) {
 
   // --- data
   if (vertex_element->count > static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
-    return MakeError(ErrorCode::kInvalidArgument, "{}: too many vertices ({})", name, vertex_element->count);
+    return MakeError(ErrorCode::kInvalidArgument, "{}: too many vertices ({})", name,
+                     vertex_element->count);
   }
   Reader reader(data, *format, pos);
   Mesh mesh;
@@ -413,23 +491,28 @@ Result<Mesh> ParsePly(std::string_view data, const std::string& name) {
       for (std::size_t k = 0; k < element.properties.size(); ++k) {
         const Property& p = element.properties[k];
         if (!p.is_list) {
-          if (!reader.Scalar(p.type, values[k])) return fail(fmt::format("property '{}': {}", p.name, reader.error()));
+          if (!reader.Scalar(p.type, values[k]))
+            return fail(fmt::format("property '{}': {}", p.name, reader.error()));
           continue;
         }
         double count = 0;
-        if (!reader.Scalar(p.count_type, count)) return fail(fmt::format("list '{}' count: {}", p.name, reader.error()));
+        if (!reader.Scalar(p.count_type, count))
+          return fail(fmt::format("list '{}' count: {}", p.name, reader.error()));
         if (count < 0) return fail(fmt::format("list '{}' has negative count {}", p.name, count));
         const bool keep = is_face && static_cast<int>(k) == indices;
         if (keep) {
-          if (count < 3) return fail(fmt::format("polygon has {} vertices (need at least 3)", count));
+          if (count < 3)
+            return fail(fmt::format("polygon has {} vertices (need at least 3)", count));
           polygon.clear();
         }
         for (double j = 0; j < count; ++j) {
           double v = 0;
-          if (!reader.Scalar(p.type, v)) return fail(fmt::format("list '{}' item {}: {}", p.name, j, reader.error()));
+          if (!reader.Scalar(p.type, v))
+            return fail(fmt::format("list '{}' item {}: {}", p.name, j, reader.error()));
           if (keep) {
             if (v < 0 || v >= static_cast<double>(vertex_element->count)) {
-              return fail(fmt::format("vertex index {} out of range ({} vertices)", v, vertex_element->count));
+              return fail(fmt::format("vertex index {} out of range ({} vertices)", v,
+                                      vertex_element->count));
             }
             polygon.push_back(static_cast<std::int64_t>(v));
           }

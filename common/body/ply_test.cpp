@@ -6,9 +6,9 @@
 #include <fstream>
 #include <map>
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "common/body/humanoid.h"
@@ -33,7 +33,8 @@ void ExpectSameMesh(const Mesh& a, const Mesh& b, double tolerance) {
       ASSERT_LT((a.normals[i] - b.normals[i]).norm(), 1e-6) << i;
     }
   }
-  for (std::size_t i = 0; i < a.triangles.size(); ++i) ASSERT_EQ(a.triangles[i], b.triangles[i]) << i;
+  for (std::size_t i = 0; i < a.triangles.size(); ++i)
+    ASSERT_EQ(a.triangles[i], b.triangles[i]) << i;
 }
 
 std::string Message(std::string_view data) {
@@ -61,12 +62,14 @@ TEST(Ply, IndependentPythonReaderAgrees) {
     GTEST_SKIP() << "SKIP: needs python3 and SWIMCAP_SOURCE_DIR (run through ctest)";
   }
   const Mesh mesh = CrawlMesh();
-  const auto dir = std::filesystem::temp_directory_path() / ("swimcap_ply_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("swimcap_ply_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   for (PlyEncoding encoding : {PlyEncoding::kBinaryLittleEndian, PlyEncoding::kAscii}) {
     const std::string path = (dir / "mesh.ply").string();
     ASSERT_TRUE(WritePlyFile(mesh, path, encoding).ok());
-    const std::string command = std::string("python3 ") + source + "/common/body/ply_check.py " + path;
+    const std::string command =
+        std::string("python3 ") + source + "/common/body/ply_check.py " + path;
     FILE* pipe = popen(command.c_str(), "r");
     ASSERT_NE(pipe, nullptr);
     std::string output;
@@ -108,7 +111,8 @@ TEST(Ply, ReadsForeignLayoutsAndPolygons) {
       "property double x\r\nproperty double y\r\nproperty double z\r\nproperty uchar red\r\n"
       "property uchar label\r\nelement face 1\r\nproperty list uchar uint vertex_index\r\n"
       "property float quality\r\nelement edge 1\r\nproperty int vertex1\r\nproperty int vertex2\r\n"
-      "end_header\r\n0 0 0 255 3\r\n1 0 0 0 3\r\n1 1 0 0 4\r\n0 1 0 9 4\r\n4 0 1 2 3 0.5\r\n0 2\r\n";
+      "end_header\r\n0 0 0 255 3\r\n1 0 0 0 3\r\n1 1 0 0 4\r\n0 1 0 9 4\r\n4 0 1 2 3 0.5\r\n0 "
+      "2\r\n";
   auto mesh = ParsePly(ascii, "foreign.ply");
   ASSERT_TRUE(mesh.ok()) << mesh.error().message;
   EXPECT_EQ(mesh->vertices.size(), 4u);
@@ -118,8 +122,9 @@ TEST(Ply, ReadsForeignLayoutsAndPolygons) {
   EXPECT_TRUE(mesh->normals.empty());
 
   // Big-endian binary with a short count type.
-  std::string big = "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                    "property float z\nelement face 1\nproperty list ushort int vertex_indices\nend_header\n";
+  std::string big =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list ushort int vertex_indices\nend_header\n";
   auto put_be = [&](const void* p, int n) {
     for (int i = n - 1; i >= 0; --i) big += static_cast<const char*>(p)[i];
   };
@@ -135,28 +140,60 @@ TEST(Ply, ReadsForeignLayoutsAndPolygons) {
 
 TEST(Ply, BadHeadersNameTheLine) {
   EXPECT_NE(Message("PLY\n").find("not a PLY file"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 2.0\nend_header\n").find("header line 2: unsupported PLY version '2.0'"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat binary 1.0\n").find("header line 2: unknown format 'binary'"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex -3\nend_header\n").find("header line 3: element 'vertex' count '-3'"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\nend_header\n").find("header line 4: unknown property type 'float128'"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n").find("header line 3: element 'vertex' needs a scalar property 'z'"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 0\n").find("file ends before 'end_header'"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nbanana\nend_header\n").find("header line 3: unknown keyword 'banana'"), std::string::npos);
+  EXPECT_NE(Message("ply\nformat ascii 2.0\nend_header\n")
+                .find("header line 2: unsupported PLY version '2.0'"),
+            std::string::npos);
+  EXPECT_NE(Message("ply\nformat binary 1.0\n").find("header line 2: unknown format 'binary'"),
+            std::string::npos);
+  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex -3\nend_header\n")
+                .find("header line 3: element 'vertex' count '-3'"),
+            std::string::npos);
+  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\nend_header\n")
+                .find("header line 4: unknown property type 'float128'"),
+            std::string::npos);
+  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float "
+                    "y\nend_header\n")
+                .find("header line 3: element 'vertex' needs a scalar property 'z'"),
+            std::string::npos);
+  EXPECT_NE(
+      Message("ply\nformat ascii 1.0\nelement vertex 0\n").find("file ends before 'end_header'"),
+      std::string::npos);
+  EXPECT_NE(Message("ply\nformat ascii 1.0\nbanana\nend_header\n")
+                .find("header line 3: unknown keyword 'banana'"),
+            std::string::npos);
   EXPECT_NE(Message("ply\nproperty float x\n").find("header line 2"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nproperty float segment\nend_header\n0 0 0 1\n").find("'segment' must be a scalar integer"), std::string::npos);
-  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nelement face 0\nproperty int vertex_indices\nend_header\n").find("header line 7: element 'face' needs an integer list"), std::string::npos);
+  EXPECT_NE(Message("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float "
+                    "y\nproperty float z\nproperty float segment\nend_header\n0 0 0 1\n")
+                .find("'segment' must be a scalar integer"),
+            std::string::npos);
+  EXPECT_NE(
+      Message("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float "
+              "y\nproperty float z\nelement face 0\nproperty int vertex_indices\nend_header\n")
+          .find("header line 7: element 'face' needs an integer list"),
+      std::string::npos);
 }
 
 TEST(Ply, BadDataNamesTheElementAndItem) {
-  const std::string head = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-                           "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
   EXPECT_EQ(Message(head + "0 0 0\n1 0 0\n3 0 1 1\n"), "ok");
-  EXPECT_NE(Message(head + "0 0 0\n1 0 abc\n3 0 1 1\n").find("vertex 1 of 2: property 'z': 'abc' is not a number"), std::string::npos);
-  EXPECT_NE(Message(head + "0 0 0\n1 0\n3 0 1 1\n").find("vertex 1 of 2: property 'z': too few values"), std::string::npos);
-  EXPECT_NE(Message(head + "0 0 0 7\n1 0 0\n3 0 1 1\n").find("vertex 0 of 2: unexpected extra value '7'"), std::string::npos);
-  EXPECT_NE(Message(head + "0 0 0\n1 0 0\n3 0 1 2\n").find("face 0 of 1: vertex index 2 out of range (2 vertices)"), std::string::npos);
-  EXPECT_NE(Message(head + "0 0 0\n1 0 0\n2 0 1\n").find("face 0 of 1: polygon has 2 vertices"), std::string::npos);
-  EXPECT_NE(Message(head + "0 0 0\n1 0 0\n3 0 1.5 1\n").find("'1.5' is not an integer"), std::string::npos);
+  EXPECT_NE(Message(head + "0 0 0\n1 0 abc\n3 0 1 1\n")
+                .find("vertex 1 of 2: property 'z': 'abc' is not a number"),
+            std::string::npos);
+  EXPECT_NE(
+      Message(head + "0 0 0\n1 0\n3 0 1 1\n").find("vertex 1 of 2: property 'z': too few values"),
+      std::string::npos);
+  EXPECT_NE(
+      Message(head + "0 0 0 7\n1 0 0\n3 0 1 1\n").find("vertex 0 of 2: unexpected extra value '7'"),
+      std::string::npos);
+  EXPECT_NE(Message(head + "0 0 0\n1 0 0\n3 0 1 2\n")
+                .find("face 0 of 1: vertex index 2 out of range (2 vertices)"),
+            std::string::npos);
+  EXPECT_NE(Message(head + "0 0 0\n1 0 0\n2 0 1\n").find("face 0 of 1: polygon has 2 vertices"),
+            std::string::npos);
+  EXPECT_NE(Message(head + "0 0 0\n1 0 0\n3 0 1.5 1\n").find("'1.5' is not an integer"),
+            std::string::npos);
   EXPECT_NE(Message(head + "0 0 0\n1 0 nan\n3 0 1 1\n").find("not finite"), std::string::npos);
   EXPECT_NE(Message(head + "0 0 0\n").find("truncated data"), std::string::npos);
 
@@ -165,9 +202,11 @@ TEST(Ply, BadDataNamesTheElementAndItem) {
   const std::string message = Message(bin.substr(0, bin.size() - 5));
   EXPECT_NE(message.find("face"), std::string::npos) << message;
   EXPECT_NE(message.find("truncated data"), std::string::npos) << message;
-  EXPECT_NE(Message("ply\nformat binary_little_endian 1.0\nelement vertex 300000000\nproperty float x\n"
-                    "property float y\nproperty float z\nend_header\n\x01\x02")
-                .find("declares 300000000 items"), std::string::npos);
+  EXPECT_NE(
+      Message("ply\nformat binary_little_endian 1.0\nelement vertex 300000000\nproperty float x\n"
+              "property float y\nproperty float z\nend_header\n\x01\x02")
+          .find("declares 300000000 items"),
+      std::string::npos);
 }
 
 TEST(Ply, FileErrorsNameThePath) {

@@ -23,7 +23,7 @@ struct Capsule {
 struct Ellipsoid {
   Eigen::Vector3d centre_in_world = Eigen::Vector3d::Zero();
   Eigen::Matrix3d world_from_ellipsoid = Eigen::Matrix3d::Identity();  ///< rotation only
-  Eigen::Vector3d radii = Eigen::Vector3d::Ones();                       ///< semi-axes
+  Eigen::Vector3d radii = Eigen::Vector3d::Ones();                     ///< semi-axes
   int segment = -1;
 };
 

@@ -43,14 +43,15 @@ Eigen::Vector3d LogSO3(const Eigen::Matrix3d& rotation) {
   const double theta = std::atan2(sin_theta, cos_theta);
   if (cos_theta > -0.99) {
     // theta / sin(theta) is well conditioned here; series below ~1e-4.
-    const double factor = sin_theta < 1e-6 ? 0.5 * (1.0 + theta * theta / 6.0)
-                                           : 0.5 * theta / sin_theta;
+    const double factor =
+        sin_theta < 1e-6 ? 0.5 * (1.0 + theta * theta / 6.0) : 0.5 * theta / sin_theta;
     return factor * skew;
   }
   // Near pi: the symmetric part R + R^T = 2 cos I + 2 (1 - cos) a a^T gives the axis up to
   // sign; the skew part (small but nonzero) fixes the sign.
-  const Eigen::Matrix3d aat = (rotation + rotation.transpose() - 2.0 * cos_theta *
-                               Eigen::Matrix3d::Identity()) / (2.0 * (1.0 - cos_theta));
+  const Eigen::Matrix3d aat =
+      (rotation + rotation.transpose() - 2.0 * cos_theta * Eigen::Matrix3d::Identity()) /
+      (2.0 * (1.0 - cos_theta));
   int k = 0;
   aat.diagonal().maxCoeff(&k);
   Eigen::Vector3d axis = aat.col(k) / std::sqrt(std::max(aat(k, k), 1e-300));

@@ -4,8 +4,9 @@
 #include <numbers>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 
 namespace swimcap::body {
 namespace {
@@ -34,8 +35,8 @@ TEST(BodyRotation, ExpMatchesAngleAxisAndIsOrthonormal) {
 TEST(BodyRotation, LogExpRoundTripIncludingNearZeroAndNearPi) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
-  const double angles[] = {0.0, 1e-14, 1e-10, 1e-7, 1e-5, 1e-3, 0.3, 1.0, 2.0, 3.0,
-                           kPi - 1e-2, kPi - 1e-4, kPi - 1e-6, kPi - 1e-8};
+  const double angles[] = {0.0, 1e-14, 1e-10, 1e-7,       1e-5,       1e-3,       0.3,
+                           1.0, 2.0,   3.0,   kPi - 1e-2, kPi - 1e-4, kPi - 1e-6, kPi - 1e-8};
   for (double angle : angles) {
     for (int i = 0; i < 50; ++i) {
       const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();

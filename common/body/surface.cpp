@@ -31,7 +31,8 @@ double SurfaceArea(const Capsule& c) {
 
 double SurfaceArea(const Ellipsoid& e) {
   constexpr double p = 1.6075;
-  const double a = std::pow(e.radii.x(), p), b = std::pow(e.radii.y(), p), c = std::pow(e.radii.z(), p);
+  const double a = std::pow(e.radii.x(), p), b = std::pow(e.radii.y(), p),
+               c = std::pow(e.radii.z(), p);
   return 4 * kPi * std::pow((a * b + a * c + b * c) / 3.0, 1.0 / p);
 }
 
@@ -52,7 +53,8 @@ std::vector<SurfaceSample> SampleSurface(const PosedPrimitives& primitives,
   auto others = [&](int kind, std::size_t index) {
     PosedPrimitives rest = primitives;
     if (kind == 0) rest.capsules.erase(rest.capsules.begin() + static_cast<std::ptrdiff_t>(index));
-    if (kind == 1) rest.ellipsoids.erase(rest.ellipsoids.begin() + static_cast<std::ptrdiff_t>(index));
+    if (kind == 1)
+      rest.ellipsoids.erase(rest.ellipsoids.begin() + static_cast<std::ptrdiff_t>(index));
     if (kind == 2) rest.boxes.erase(rest.boxes.begin() + static_cast<std::ptrdiff_t>(index));
     return rest;
   };
@@ -65,7 +67,8 @@ std::vector<SurfaceSample> SampleSurface(const PosedPrimitives& primitives,
     const PosedPrimitives rest = others(0, i);
     const Eigen::Vector3d ab = c.b_in_world - c.a_in_world;
     const double length = ab.norm();
-    const Eigen::Vector3d w = length > 1e-12 ? Eigen::Vector3d(ab / length) : Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d w =
+        length > 1e-12 ? Eigen::Vector3d(ab / length) : Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d u = w.unitOrthogonal();
     const Eigen::Vector3d v = w.cross(u);
     const double cylinder = 2 * kPi * c.radius * length;

@@ -39,7 +39,8 @@ TEST(BodySurface, EllipsoidSamplingIsUniformByArea) {
   // A flat ellipsoid: naive sphere mapping would crowd the rim; uniform-by-area puts
   // the same share of points on each half of the long axis and matches the band area.
   PosedPrimitives solid;
-  solid.ellipsoids.push_back({Eigen::Vector3d(1, 0, 0), ExpSO3({0.2, 0.4, 0.1}), Eigen::Vector3d(0.3, 0.1, 0.02), 1});
+  solid.ellipsoids.push_back(
+      {Eigen::Vector3d(1, 0, 0), ExpSO3({0.2, 0.4, 0.1}), Eigen::Vector3d(0.3, 0.1, 0.02), 1});
   const auto samples = SampleSurface(solid, {.points_per_square_metre = 400000, .seed = 5});
   const Eigen::Matrix3d& r = solid.ellipsoids[0].world_from_ellipsoid;
   int central = 0;
@@ -56,7 +57,8 @@ TEST(BodySurface, EllipsoidSamplingIsUniformByArea) {
 TEST(BodySurface, OuterSurfaceOnlyDropsBuriedSamples) {
   PosedPrimitives solid;
   solid.capsules.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, 0, 0), 0.05, 0});
-  solid.ellipsoids.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Matrix3d::Identity(), Eigen::Vector3d::Constant(0.1), 1});
+  solid.ellipsoids.push_back(
+      {Eigen::Vector3d(0, 0, 0), Eigen::Matrix3d::Identity(), Eigen::Vector3d::Constant(0.1), 1});
   const auto all = SampleSurface(solid, {.outer_surface_only = false});
   const auto outer = SampleSurface(solid);
   EXPECT_LT(outer.size(), all.size());
