@@ -89,7 +89,9 @@ void RunIntrinsics(IntrinsicsCli& cli) {
               r.views_used(), r.views.size() - static_cast<std::size_t>(r.views_used()), r.no_board.size());
   for (const ViewError& v : r.views)
     std::printf("  %-9s %7.3f px  %s\n", v.rejected ? "REJECTED" : "used", v.rms_px, v.source.c_str());
-  for (const std::string& s : r.no_board) std::printf("  no board  %s\n", s.c_str());
+  constexpr std::size_t kListed = 12;  // a video can have hundreds of frames without the board
+  for (std::size_t i = 0; i < r.no_board.size() && i < kListed; ++i) std::printf("  no board  %s\n", r.no_board[i].c_str());
+  if (r.no_board.size() > kListed) std::printf("  no board  ... and %zu more\n", r.no_board.size() - kListed);
   std::printf("  fx %.3f fy %.3f cx %.3f cy %.3f  k1 %.6f k2 %.6f p1 %.6f p2 %.6f k3 %.6f\n", in.fx, in.fy, in.cx,
               in.cy, in.k1, in.k2, in.p1, in.p2, in.k3);
   std::printf("  reprojection RMS %.4f px\n", r.rms_px);

@@ -61,7 +61,12 @@ Rig SolveExtrinsics(const Rig& intrinsics_rig, const ControlPoints& points, cons
       throw InputError(observations.source, "camera " + camera.name,
                        fmt::format("sees {} control point(s), at least {} are needed for its pose",
                                    c.pixels.size(), options.min_points_per_camera));
-    camera.cam_from_world = SolvePnPPose(camera.intrinsics, c.points_in_world, c.pixels, options.refine_lm);
+    try {
+      camera.cam_from_world = SolvePnPPose(camera.intrinsics, c.points_in_world, c.pixels, options.refine_lm);
+    } catch (const cv::Exception& e) {
+      throw InputError(observations.source, "camera " + camera.name,
+                       "PnP failed (degenerate control points? all on a line?): " + e.err);
+    }
     for (std::size_t i = 0; i < c.points_in_world.size(); ++i) {
       if ((camera.cam_from_world * c.points_in_world[i]).z() <= 0)
         throw InputError(observations.source, "camera " + camera.name,

@@ -198,7 +198,14 @@ IntrinsicsResult CalibrateFromViews(const std::vector<BoardView>& all_views, cv:
 
   std::vector<const BoardView*> views;
   for (const BoardView& v : chosen) views.push_back(&v);
-  ZhangRun run = RunZhang(views, image_size, options);
+  const auto zhang = [&](const std::vector<const BoardView*>& subset) {
+    try {
+      return RunZhang(subset, image_size, options);
+    } catch (const cv::Exception& e) {
+      throw InputError(source, "", "cv::calibrateCamera failed (degenerate views, e.g. all boards parallel?): " + e.err);
+    }
+  };
+  ZhangRun run = zhang(views);
 
   IntrinsicsResult result;
   result.board = options.board;
@@ -212,7 +219,7 @@ IntrinsicsResult CalibrateFromViews(const std::vector<BoardView>& all_views, cv:
       else kept.push_back(views[i]);
     }
     if (kept.size() < views.size() && static_cast<int>(kept.size()) >= options.min_images) {
-      run = RunZhang(kept, image_size, options);
+      run = zhang(kept);
       std::size_t k = 0;
       for (ViewError& v : result.views) {
         if (!v.rejected) v.rms_px = run.view_rms[k++];
