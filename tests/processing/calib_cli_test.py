@@ -235,6 +235,16 @@ def main():
         check(rms["flatport"] < 0.5 * rms["lavest"], f"flat port {rms['flatport']} mm < half of Lavest {rms['lavest']} mm")
         check(rms["raytrace"] < 2.0, f"ray tracer {rms['raytrace']} mm < 2 mm")
 
+        # ---- the simulator's committed reference rig exports too ----------------------
+        pool6 = os.path.join(os.environ.get("SWIMCAP_SOURCE_DIR", "."), "deploy", "rigs", "pool6.yaml")
+        if os.path.exists(pool6):
+            run("export-toml", "--rig", pool6, "--output", os.path.join(tmp, "pool6.toml"))
+            pool = tomllib.load(open(os.path.join(tmp, "pool6.toml"), "rb"))
+            names = [v["name"] for k, v in pool.items() if k.startswith("cam_")]
+            check(len(names) == 6 and "lat-1" in names, f"deploy/rigs/pool6.yaml exports 6 cameras ({names})")
+        else:
+            print("SKIP: deploy/rigs/pool6.yaml not found (SWIMCAP_SOURCE_DIR unset?)")
+
         # ---- 4. bad input ----------------------------------------------------------
         p = run("intrinsics", "--input", os.path.join(tmp, "missing"), "--output", os.path.join(tmp, "x.yaml"), expect=1)
         check("missing: image folder does not exist" in p.stderr, "missing folder named: " + p.stderr.strip())
