@@ -6,6 +6,11 @@ JOBS ?= $(shell nproc)
 FUZZ_SECONDS ?= 300        # per target, `make fuzz`
 CHECK_FUZZ_SECONDS ?= 20   # per target, inside `make check`
 
+# ccache (installed by install-deps.sh) keyed relative to the checkout, so a second clone
+# on the same machine reuses the first one's objects.
+export CCACHE_BASEDIR := $(CURDIR)
+export CCACHE_NOHASHDIR := true
+
 .PHONY: all deps configure build test check check-asan check-tsan check-fuzz bench fuzz demo clean
 
 all: build
