@@ -9,13 +9,16 @@
 //           real-time need of 6 cameras x 25 fps; the same ratio for live rendering.
 #include <time.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <mutex>
 #include <filesystem>
 #include <unistd.h>
 
 #include "capture/sim/frame_renderer.h"
 #include "capture/sim/prerender_cache.h"
 #include "capture/sim/rigs.h"
+#include "capture/sim/sim_camera.h"
 #include "capture/sim/world.h"
 
 using namespace swimcap;
@@ -91,5 +94,66 @@ int main() {
   std::printf("playback ratio to real time of 6 cameras x 25 fps      %8.2fx\n", playback / realtime);
   std::printf("live     ratio to real time of 6 cameras x 25 fps      %8.3fx  (2 fields per frame)\n",
               culled / 2 / realtime);
+
+  // Six PAL DV sim cameras streaming from their caches at 25 fps, concurrently, through
+  // the capture interface: are frames delivered on schedule? (Caches live in the build
+  // tree and are reused by the next run.)
+  struct LatenessSink : capture::FrameSink {
+    std::mutex mutex;
+    std::vector<std::int64_t> host_ns;
+    void OnFrame(capture::Frame&& f) override {
+      std::lock_guard lock(mutex);
+      host_ns.push_back(f.metadata.host_time.ns());
+    }
+    void OnEvent(const capture::CameraEvent&) override {}
+  };
+  const int cached_frames = 12;
+  std::vector<std::unique_ptr<SimCamera>> rig_cameras;
+  std::vector<LatenessSink> sinks(rig.cameras.size());
+  const double prerender_start = Now();
+  for (const auto& c : rig.cameras) {
+    SimCameraConfig config;
+    config.rig = rig;
+    config.camera_name = c.name;
+    config.motion = "crawl";
+    config.cache_dir = "sim_cache";
+    config.prerender_frames = cached_frames;
+    auto camera = SimCamera::Create(config).ValueOrThrow();
+    camera->Open(capture::Format{capture::PixelFormat::kDv, 720, 576, 25, 1, capture::FieldOrder::kBottomFirst})
+        .ValueOrThrow();
+    rig_cameras.push_back(std::move(camera));
+  }
+  std::printf("playback pre-render of 6 x %d DV frames (CPU s)         %8.1f\n", cached_frames, Now() - prerender_start);
+  // One shared epoch, set once every camera is open: all film the same world from frame 0.
+  const MonotonicTime shared = NowMonotonic() + Milliseconds(200);
+  for (auto& camera : rig_cameras) camera->SetEpoch(shared).ValueOrThrow();
+  for (std::size_t i = 0; i < rig_cameras.size(); ++i) rig_cameras[i]->Start(&sinks[i]).ValueOrThrow();
+  // Stream exactly the cached frames: 12 x 40 ms plus the delivery delay.
+  timespec until{};
+  const MonotonicTime end = shared + Milliseconds(40 * cached_frames) + Milliseconds(30);
+  until.tv_sec = static_cast<time_t>(end.ns() / 1000000000);
+  until.tv_nsec = static_cast<long>(end.ns() % 1000000000);
+  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, nullptr);
+  std::int64_t worst_late = 0, delivered = 0, expected = 0;
+  std::vector<std::int64_t> lateness;
+  for (std::size_t i = 0; i < rig_cameras.size(); ++i) {
+    rig_cameras[i]->Stop().ValueOrThrow();
+    for (const auto& t : rig_cameras[i]->Truth()) {
+      if (t.index >= cached_frames) continue;
+      ++expected;
+      if (!t.delivered) continue;
+      ++delivered;
+      const SimClock& clock = *rig_cameras[i]->clock();
+      lateness.push_back((t.true_delivery - clock.TrueDelivery(t.index)).count());
+      worst_late = std::max(worst_late, lateness.back());
+    }
+  }
+  std::printf("playback 6 cameras live from cache: frames delivered    %5lld / %lld\n",
+              static_cast<long long>(delivered), static_cast<long long>(expected));
+  std::sort(lateness.begin(), lateness.end());
+  const double median = lateness.empty() ? 0.0 : static_cast<double>(lateness[lateness.size() / 2]) * 1e-6;
+  std::printf("playback 6 cameras: median / worst delivery lateness (ms) %6.3f / %.3f  (frame period 40 ms;\n"
+              "         lateness is scheduler delay on this shared machine, see `uptime`)\n",
+              median, static_cast<double>(worst_late) * 1e-6);
   return 0;
 }

@@ -263,6 +263,14 @@ Status SimCamera::Start(capture::FrameSink* sink) {
   return OkStatus();
 }
 
+Status SimCamera::SetEpoch(MonotonicTime epoch) {
+  if (state_ == State::kStreaming) {
+    return MakeError(ErrorCode::kState, "sim camera '{}': cannot move the epoch while streaming", camera_.name);
+  }
+  config_.epoch = epoch;
+  return OkStatus();
+}
+
 Status SimCamera::Stop() {
   if (state_ != State::kStreaming) return OkStatus();
   if (std::this_thread::get_id() == thread_.get_id()) {

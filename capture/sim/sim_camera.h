@@ -79,6 +79,9 @@ class SimCamera final : public capture::Camera {
   capture::CameraStats stats() const override;
   capture::Format format() const override { return format_; }
 
+  /// Sets the world epoch (scene time 0) for the next Start(): cameras of one session
+  /// share it to film the same world. Not while streaming.
+  Status SetEpoch(MonotonicTime epoch);
   /// Ground truth of every frame index from the first to the last streamed (thread-safe).
   std::vector<FrameTruth> Truth() const;
   /// The clock of the current/last stream (valid after Start()).
