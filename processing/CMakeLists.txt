@@ -6,6 +6,9 @@ add_subdirectory(io)
 # (with Register<Stage>Commands, listed in tool/commands.h).
 set(SWIMCAP_PROCESS_STAGES
   calib
+  hull
+  segment
+  track
 )
 
 foreach(stage IN LISTS SWIMCAP_PROCESS_STAGES)

@@ -1,0 +1,13 @@
+# processing/segment: silhouettes from a frozen background model (MOG2 + foam + bottom
+# brightness rule, plain difference for IR), PNG masks and per-frame areas, and the
+# `swimcap-process segment` CLI.
+swimcap_add_library(process_segment
+  SOURCES segmenter.cpp
+  PUBLIC_LIBS swimcap::common swimcap::process_io opencv_core opencv_video
+  PRIVATE_LIBS opencv_imgproc fmt::fmt)
+
+swimcap_add_test(processing/segment_unit SOURCES segmenter_test.cpp LIBS swimcap::process_segment)
+if(TARGET swimcap_sim)
+  swimcap_add_test(processing/segment_sim SOURCES sim_segment_test.cpp
+    LIBS swimcap::process_segment swimcap::sim opencv_imgproc opencv_imgcodecs fmt::fmt TIMEOUT 200)
+endif()
