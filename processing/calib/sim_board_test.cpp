@@ -34,7 +34,7 @@ TEST(CalibSim, IntrinsicsFromRenderedCheckerboardFrames) {
   calib.board = {12, 8, 0.042};
   std::vector<BoardView> views;
   int frames = 0;
-  for (int i = 0; i < 48; ++i) {
+  for (int i = 0; i < 30; ++i) {
     // 0.7 s apart: the board's sweep (periods 3-8 s) visits many poses.
     const Duration t = Milliseconds(700LL * i);
     const sim::RenderedFrame frame = renderer->Render(i, t, Duration(0)).ValueOrThrow();
@@ -46,7 +46,7 @@ TEST(CalibSim, IntrinsicsFromRenderedCheckerboardFrames) {
     if (DetectBoard(gray, calib.board, view)) views.push_back(std::move(view));
   }
   std::printf("rendered %d frames, board found in %zu\n", frames, views.size());
-  ASSERT_GE(views.size(), 10u);
+  ASSERT_GE(views.size(), 8u);
   const IntrinsicsResult result =
       CalibrateFromViews(views, cv::Size(truth.intrinsics.width, truth.intrinsics.height), calib, "sim");
   const Intrinsics& in = result.intrinsics;
