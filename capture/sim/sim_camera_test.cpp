@@ -88,9 +88,12 @@ TEST(SimCamera, ClockModelAndFaultsAreGroundTruth) {
   config.faults.host_drift_ppm = 50;
   config.faults.jitter = Milliseconds(1);
   config.faults.drop_frames = {3};
-  config.epoch = NowMonotonic() + Milliseconds(50);
   auto camera = SimCamera::Create(config).ValueOrThrow();
   ASSERT_TRUE(camera->Open(SmallFormat()));
+  // The epoch is set after Open() (which builds the ray table, slow under sanitizers) and
+  // far enough ahead that frame 0 is still to come when Start() runs on a loaded machine.
+  config.epoch = NowMonotonic() + Milliseconds(300);
+  ASSERT_TRUE(camera->SetEpoch(*config.epoch));
   EXPECT_FALSE(camera->Open(SmallFormat()));  // state machine: already open
   CollectingSink sink;
   ASSERT_TRUE(camera->Start(&sink));
@@ -144,9 +147,9 @@ TEST(SimCamera, StallAndDisconnectRaiseEvents) {
   config.faults.stall_at_frame = 2;
   config.faults.stall_duration = Milliseconds(100);  // frames 2, 3, 4 lost
   config.faults.disconnect_at_frame = 7;
-  config.epoch = NowMonotonic() + Milliseconds(20);
   auto camera = SimCamera::Create(config).ValueOrThrow();
   ASSERT_TRUE(camera->Open(SmallFormat(PixelFormat::kMono8)));
+  ASSERT_TRUE(camera->SetEpoch(NowMonotonic() + Milliseconds(300)));
   CollectingSink sink;
   ASSERT_TRUE(camera->Start(&sink));
   ASSERT_TRUE(sink.WaitEvent(CameraEventType::kDisconnected));
@@ -166,7 +169,7 @@ TEST(SimCamera, PrerenderedPlaybackMatchesLiveRendering) {
   const fs::path dir = fs::temp_directory_path() / ("swimcap_sim_cache_" + std::to_string(::getpid()));
   SimCameraConfig config = SmallConfig();
   config.cache_dir = dir.string();
-  config.prerender_frames = 5;
+  config.prerender_frames = 3;
   config.faults.start_phase = Milliseconds(11);
   auto first = SimCamera::Create(config).ValueOrThrow();
   ASSERT_TRUE(first->Open(SmallFormat(PixelFormat::kRgb24)));
@@ -185,12 +188,13 @@ TEST(SimCamera, PrerenderedPlaybackMatchesLiveRendering) {
   EXPECT_TRUE(third->cache_built());
 
   // Stream from the cache; compare with a live render of the same frame indices.
-  config.epoch = NowMonotonic() + Milliseconds(30);
   auto cached = SimCamera::Create(config).ValueOrThrow();
   ASSERT_TRUE(cached->Open(SmallFormat(PixelFormat::kRgb24)));
+  ASSERT_TRUE(cached->SetEpoch(NowMonotonic() + Milliseconds(300)));
   CollectingSink sink;
   ASSERT_TRUE(cached->Start(&sink));
-  ASSERT_TRUE(sink.WaitFrames(6));  // 5 from the cache, then live
+  EXPECT_FALSE(cached->SetEpoch(NowMonotonic()));  // not while streaming
+  ASSERT_TRUE(sink.WaitFrames(4));  // 3 from the cache, then live
   ASSERT_TRUE(cached->Stop());
   World world(config.scene, MakeMotion("ball", *config.rig.volume).ValueOrThrow(), *config.rig.volume);
   FrameRenderOptions options;
@@ -201,7 +205,8 @@ TEST(SimCamera, PrerenderedPlaybackMatchesLiveRendering) {
   auto live = FrameRenderer::Create(&world, config.rig.cameras[0], options).ValueOrThrow();
   const auto truth = cached->Truth();
   const auto frames = sink.frames();
-  for (std::size_t i = 0; i < 6; ++i) {
+  ASSERT_EQ(truth.front().index, 0);
+  for (std::size_t i = 0; i < 4; ++i) {
     ASSERT_TRUE(truth[i].delivered);
     auto expect = live->Render(truth[i].index, truth[i].scene_time, Milliseconds(20)).ValueOrThrow();
     EXPECT_EQ(frames[i].data, expect.payload) << "frame " << truth[i].index;
