@@ -41,6 +41,7 @@ else()
   # Fuzz-only builds: the small parser libraries of other modules.
   add_subdirectory(capture/recording/sidecar)
   add_subdirectory(capture/backends)
+  add_subdirectory(server/console)
 endif()
 
 swimcap_finalize()

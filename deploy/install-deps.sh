@@ -35,6 +35,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev iproute2 procps psmisc python3
   # formatting (.clang-format)
   clang-format-14
+  # server/console: browser end-to-end test (headless Chromium driven by playwright-core)
+  chromium
 )
 
 stamp=/var/lib/swimcap-deps.stamp

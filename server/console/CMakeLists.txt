@@ -1,0 +1,33 @@
+# server/console/: the operator console (HTTP + WebSocket on Boost.Beast, page in server/web/).
+# console_http is the socket-free part (request checks, logins, REST API, state), small
+# enough for the fuzz preset; console adds the network server and the control-channel
+# backend, and is linked into swimcap-server.
+swimcap_add_library(console_http
+  SOURCES console_state.cpp console_api.cpp console_config.cpp
+  PUBLIC_LIBS swimcap::common Boost::boost nlohmann_json::nlohmann_json
+  PRIVATE_LIBS OpenSSL::Crypto toml11::toml11)
+swimcap_add_fuzzer(console_http SOURCES console_http_fuzzer.cpp LIBS swimcap::console_http)
+
+if(SWIMCAP_FUZZ_ONLY)
+  return()
+endif()
+
+swimcap_add_library(console
+  SOURCES console_server.cpp control_backend.cpp
+  PUBLIC_LIBS swimcap::console_http
+  PRIVATE_LIBS swimcap::server_daemon Threads::Threads)
+# Boost.Asio/Beast trip GCC 12's -Wnull-dereference inside Boost's own headers (as in server/).
+set_source_files_properties(console_server.cpp console_api.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")
+
+swimcap_add_test(console/api SOURCES console_api_test.cpp LIBS swimcap::console_http LABELS parser TIMEOUT 60)
+swimcap_add_test(console/state SOURCES console_state_test.cpp LIBS swimcap::console_http TIMEOUT 60)
+swimcap_add_test(console/server SOURCES console_server_test.cpp LIBS swimcap::console LABELS parser threads TIMEOUT 120)
+set_source_files_properties(console_server_test.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")
+
+# End to end in headless Chromium (tests/console/); 77 = SKIP without chromium/node_modules.
+swimcap_add_script_test(console/browser
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/console/browser_test.sh ${PROJECT_BINARY_DIR}
+  LABELS browser TIMEOUT 180)
+if(SWIMCAP_BUILD_TESTS)
+  set_tests_properties(console/browser PROPERTIES SKIP_RETURN_CODE 77)
+endif()

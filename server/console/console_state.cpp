@@ -1,0 +1,389 @@
+#include "server/console/console_state.h"
+
+#include <algorithm>
+#include <cctype>
+#include <fstream>
+
+namespace swimcap::console {
+
+using nlohmann::json;
+
+namespace {
+
+std::uint64_t U64(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer()) return 0;
+  if (it->is_number_unsigned()) return it->get<std::uint64_t>();
+  const auto v = it->get<std::int64_t>();  // a parsed reply says unsigned; a built one may not
+  return v > 0 ? static_cast<std::uint64_t>(v) : 0;
+}
+std::int64_t I64(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer()) return 0;
+  return it->get<std::int64_t>();
+}
+std::string Str(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_string()) return {};
+  return it->get<std::string>();
+}
+bool Bool(const json& j, const char* key) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_boolean() && it->get<bool>();
+}
+// The daemon's reply is trusted only as far as its shape: anything not an array is none.
+const json& Array(const json& j, const char* key) {
+  static const json empty = json::array();
+  if (!j.is_object()) return empty;
+  const auto it = j.find(key);
+  return it != j.end() && it->is_array() ? *it : empty;
+}
+
+}  // namespace
+
+Status StateOptions::Check() const {
+  if (camera_live_timeout <= Duration(0)) {
+    return MakeError(ErrorCode::kInvalidArgument, "console.camera_live_timeout_ms must be > 0");
+  }
+  if (max_sync_uncertainty <= Duration(0)) {
+    return MakeError(ErrorCode::kInvalidArgument, "console.max_sync_uncertainty_us must be > 0");
+  }
+  if (drops_window <= Duration(0)) {
+    return MakeError(ErrorCode::kInvalidArgument, "console.drops_window_ms must be > 0");
+  }
+  return OkStatus();
+}
+
+std::string NextTakeName(const std::string& last) {
+  if (last.empty()) return "take1";
+  std::size_t digits = 0;
+  while (digits < last.size() && std::isdigit(static_cast<unsigned char>(last[last.size() - 1 - digits]))) ++digits;
+  if (digits == 0 || digits > 9) return last.size() < 64 ? last + "2" : last;
+  const std::string stem = last.substr(0, last.size() - digits);
+  const std::string num = std::to_string(std::stoull(last.substr(last.size() - digits)) + 1);
+  std::string padded = num.size() < digits ? std::string(digits - num.size(), '0') + num : num;
+  std::string out = stem + padded;
+  return out.size() <= 64 ? out : last;
+}
+
+ConsoleState::ConsoleState(StateOptions options) : options_(std::move(options)) {}
+
+void ConsoleState::UpdateStatus(const json& status, MonotonicTime now) {
+  std::lock_guard lock(mu_);
+  status_ = status.is_object() ? status : json::object();
+  status_error_.clear();
+  status_time_ = now;
+  for (const auto& n : Array(status_, "nodes")) {
+    if (!n.is_object()) continue;
+    const std::string id = Str(n, "node");
+    if (id.empty()) continue;
+    auto [it, fresh] = nodes_.try_emplace(id);
+    NodeTrack& t = it->second;
+    const std::uint64_t dropped = U64(n, "frames_dropped");
+    if (fresh) {
+      t.last_dropped = dropped;
+    } else if (dropped > t.last_dropped) {
+      t.drops_changed = now;
+      t.last_dropped = dropped;
+    }
+    const std::uint64_t disk = U64(n, "disk_free_bytes");
+    if (n.contains("disk_free_bytes")) {
+      if (t.disk_time.valid() && now - t.disk_time >= Milliseconds(900)) {
+        const double dt = ToSeconds(now - t.disk_time);
+        const double rate = disk < t.last_disk ? static_cast<double>(t.last_disk - disk) / dt : 0.0;
+        t.disk_rate = 0.7 * t.disk_rate + 0.3 * rate;
+        t.last_disk = disk;
+        t.disk_time = now;
+      } else if (!t.disk_time.valid()) {
+        t.last_disk = disk;
+        t.disk_time = now;
+      }
+    }
+  }
+  // Per-take counters: first and latest node totals seen while the take was current.
+  if (status_.contains("take") && status_["take"].is_object()) {
+    const std::string take = Str(status_["take"], "id");
+    const std::string name = Str(status_["take"], "name");
+    if (!name.empty()) last_take_name_ = name;
+    if (!take.empty()) {
+      TakeCounters& c = take_counters_[take];
+      for (const auto& n : Array(status_, "nodes")) {
+        if (!n.is_object() || !Bool(n, "connected")) continue;
+        const std::string id = Str(n, "node");
+        const auto v = std::make_pair(U64(n, "frames_written"), U64(n, "frames_dropped"));
+        c.start.try_emplace(id, v);
+        c.last[id] = v;
+      }
+    }
+  }
+}
+
+void ConsoleState::UpdateStatusError(const Error& error, MonotonicTime now) {
+  std::lock_guard lock(mu_);
+  status_error_ = error.ToString();
+  status_time_ = now;
+}
+
+void ConsoleState::UpdateTakes(const json& takes) {
+  std::lock_guard lock(mu_);
+  takes_ = json::array();
+  for (const auto& t : Array(takes, "takes")) {
+    if (t.is_object()) takes_.push_back(t);
+  }
+  if (!takes_.empty()) {
+    const std::string name = Str(takes_.back(), "name");
+    if (!name.empty() && !(status_.is_object() && status_.contains("take"))) last_take_name_ = name;
+  }
+}
+
+void ConsoleState::UpdatePreview(Preview preview, MonotonicTime now) {
+  std::lock_guard lock(mu_);
+  CameraTrack& c = cameras_[preview.camera];
+  c.preview = std::move(preview);
+  c.last_ok = now;
+  c.seq++;
+  c.last_error.clear();
+}
+
+void ConsoleState::UpdatePreviewError(const std::string& camera, const Error& error) {
+  std::lock_guard lock(mu_);
+  cameras_[camera].last_error = error.message;
+}
+
+std::vector<std::string> ConsoleState::LiveNodeCameras() const {
+  std::lock_guard lock(mu_);
+  std::vector<std::string> out;
+  for (const auto& n : Array(status_, "nodes")) {
+    if (!n.is_object() || !Bool(n, "connected")) continue;
+    for (const auto& d : Array(n, "devices")) {
+      if (d.is_string()) out.push_back(Str(n, "node") + "/" + d.get<std::string>());
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+Result<json> ConsoleState::AddNote(const std::string& take_id, const std::string& text, RealtimeTime now) {
+  if (text.empty() || text.size() > 2000) {
+    return MakeError(ErrorCode::kInvalidArgument, "note text must be 1..2000 bytes (got {})", text.size());
+  }
+  std::lock_guard lock(mu_);
+  std::string id = take_id;
+  if (id.empty() && status_.is_object() && status_.contains("take") && status_["take"].is_object()) {
+    id = Str(status_["take"], "id");
+  }
+  if (id.empty() && !takes_.empty()) id = Str(takes_.back(), "id");
+  bool known = status_.is_object() && status_.contains("take") && status_["take"].is_object() &&
+               Str(status_["take"], "id") == id;
+  for (const auto& t : takes_) known = known || Str(t, "id") == id;
+  if (id.empty() || !known) {
+    return MakeError(ErrorCode::kNotFound, "no take '{}' in this session", take_id.empty() ? "(current)" : take_id);
+  }
+  json note = {{"take", id}, {"kind", "note"}, {"text", text}, {"time_unix_ns", now.ns()}};
+  notes_[id].push_back(note);
+  AppendNotesFile(note);
+  return note;
+}
+
+void ConsoleState::LogOverride(const std::string& take_id, const std::vector<std::string>& blockers,
+                               const std::string& reason, RealtimeTime now) {
+  std::lock_guard lock(mu_);
+  json note = {{"take", take_id}, {"kind", "override"}, {"blockers", blockers},
+               {"text", "started with override" + (reason.empty() ? std::string() : ": " + reason)},
+               {"time_unix_ns", now.ns()}};
+  notes_[take_id].push_back(note);
+  AppendNotesFile(note);
+}
+
+void ConsoleState::AppendNotesFile(const json& entry) const {
+  if (options_.notes_file.empty()) return;
+  std::ofstream out(options_.notes_file, std::ios::app);
+  out << entry.dump() << '\n';
+}
+
+std::vector<std::string> ConsoleState::StartBlockers(MonotonicTime now) const {
+  std::lock_guard lock(mu_);
+  return StartBlockersLocked(now);
+}
+
+std::vector<std::string> ConsoleState::StartBlockersLocked(MonotonicTime now) const {
+  std::vector<std::string> out;
+  if (!status_error_.empty() || !status_.is_object() || status_.empty()) {
+    out.push_back("session server unreachable" + (status_error_.empty() ? "" : ": " + status_error_));
+    return out;
+  }
+  const auto& nodes = Array(status_, "nodes");
+  std::vector<std::string> seen;
+  std::size_t cameras = 0;
+  for (const auto& n : nodes) {
+    if (!n.is_object()) continue;
+    const std::string id = Str(n, "node");
+    seen.push_back(id);
+    if (!Bool(n, "connected")) {
+      out.push_back("node " + id + " is not connected");
+      continue;
+    }
+    for (const auto& d : Array(n, "devices")) {
+      if (!d.is_string()) continue;
+      ++cameras;
+      const std::string cam = id + "/" + d.get<std::string>();
+      const auto c = cameras_.find(cam);
+      if (c == cameras_.end() || !c->second.last_ok.valid() || now - c->second.last_ok > options_.camera_live_timeout) {
+        out.push_back("camera " + cam + " is not live");
+      }
+    }
+  }
+  for (const auto& e : options_.expected_nodes) {
+    if (std::find(seen.begin(), seen.end(), e) == seen.end()) out.push_back("expected node " + e + " never connected");
+  }
+  if (cameras == 0 && out.empty()) out.push_back("no cameras connected");
+  return out;
+}
+
+json ConsoleState::AlertsLocked(MonotonicTime now) const {
+  json alerts = json::array();
+  auto add = [&](const char* level, const std::string& kind, const std::string& text) {
+    alerts.push_back({{"level", level}, {"kind", kind}, {"text", text}});
+  };
+  if (!status_error_.empty()) add("error", "server", "session server unreachable: " + status_error_);
+  std::vector<std::string> seen;
+  for (const auto& n : Array(status_, "nodes")) {
+    if (!n.is_object()) continue;
+    const std::string id = Str(n, "node");
+    seen.push_back(id);
+    if (!Bool(n, "connected")) {
+      add("error", "node_missing", "node " + id + " is not connected");
+      continue;
+    }
+    for (const auto& d : Array(n, "devices")) {
+      if (!d.is_string()) continue;
+      const std::string cam = id + "/" + d.get<std::string>();
+      const auto c = cameras_.find(cam);
+      if (c != cameras_.end() && c->second.last_ok.valid() && now - c->second.last_ok > options_.camera_live_timeout) {
+        add("error", "camera_lost", "camera " + cam + " sent no picture for " +
+                                        std::to_string((now - c->second.last_ok).count() / 1000000000) + " s");
+      }
+    }
+    const auto t = nodes_.find(id);
+    if (t != nodes_.end() && t->second.drops_changed.valid() && now - t->second.drops_changed <= options_.drops_window) {
+      add("error", "drops", "node " + id + " is dropping frames (" + std::to_string(t->second.last_dropped) + " so far)");
+    }
+    if (n.contains("clock_synced")) {
+      if (!Bool(n, "clock_synced")) {
+        add("warning", "sync", "node " + id + " clock is not synced yet");
+      } else if (I64(n, "clock_uncertainty_ns") > options_.max_sync_uncertainty.count()) {
+        add("warning", "sync", "node " + id + " clock uncertainty +-" +
+                                   std::to_string(I64(n, "clock_uncertainty_ns") / 1000) + " us is above the limit");
+      }
+    }
+    if (n.contains("disk_free_bytes")) {
+      const std::uint64_t free = U64(n, "disk_free_bytes");
+      const double rate = t != nodes_.end() ? t->second.disk_rate : 0.0;
+      if (free < options_.low_disk_bytes) {
+        add("error", "disk", "node " + id + " has only " + std::to_string(free >> 20) + " MiB free");
+      } else if (rate > 1.0 && static_cast<double>(free) / rate < ToSeconds(options_.low_disk_time)) {
+        add("warning", "disk", "node " + id + " disk full in " +
+                                   std::to_string(static_cast<long long>(static_cast<double>(free) / rate / 60)) + " min");
+      }
+    }
+  }
+  for (const auto& e : options_.expected_nodes) {
+    if (std::find(seen.begin(), seen.end(), e) == seen.end()) add("error", "node_missing", "expected node " + e + " never connected");
+  }
+  return alerts;
+}
+
+json ConsoleState::ToJson(MonotonicTime now) const {
+  std::lock_guard lock(mu_);
+  json out = {{"type", "state"}};
+  out["server_reachable"] = status_error_.empty() && status_.is_object() && !status_.empty();
+  out["server_error"] = status_error_;
+  out["session"] = Str(status_, "session");
+  out["take_state"] = status_.is_object() && status_.contains("state") ? Str(status_, "state") : "unknown";
+  out["session_ns"] = I64(status_, "session_ns");
+  out["status_age_ms"] = status_time_.valid() ? (now - status_time_).count() / 1000000 : -1;
+  json nodes = json::array();
+  for (const auto& n : Array(status_, "nodes")) {
+    if (!n.is_object()) continue;
+    const std::string id = Str(n, "node");
+    json node = {{"node", id}, {"host", Str(n, "host")}, {"connected", Bool(n, "connected")},
+                 {"state", Str(n, "state")}, {"software_version", Str(n, "software_version")},
+                 {"clock_synced", Bool(n, "clock_synced")}, {"clock_offset_ns", I64(n, "clock_offset_ns")},
+                 {"clock_uncertainty_ns", I64(n, "clock_uncertainty_ns")},
+                 {"disk_free_bytes", U64(n, "disk_free_bytes")},
+                 {"frames_written", U64(n, "frames_written")}, {"frames_dropped", U64(n, "frames_dropped")},
+                 {"last_seen_ago_ms", I64(n, "last_seen_ago_ms")}};
+    const auto t = nodes_.find(id);
+    const double rate = t != nodes_.end() ? t->second.disk_rate : 0.0;
+    node["disk_write_bytes_per_s"] = static_cast<std::int64_t>(rate);
+    node["disk_seconds_left"] = rate > 1.0 ? json(static_cast<std::int64_t>(static_cast<double>(U64(n, "disk_free_bytes")) / rate)) : json(nullptr);
+    node["drops_rising"] = t != nodes_.end() && t->second.drops_changed.valid() && now - t->second.drops_changed <= options_.drops_window;
+    json cams = json::array();
+    for (const auto& d : Array(n, "devices")) {
+      if (!d.is_string()) continue;
+      const std::string cam = id + "/" + d.get<std::string>();
+      json c = {{"id", cam}, {"camera", d}, {"node", id}};
+      const auto ct = cameras_.find(cam);
+      const bool have = ct != cameras_.end() && ct->second.last_ok.valid();
+      c["live"] = Bool(n, "connected") && have && now - ct->second.last_ok <= options_.camera_live_timeout;
+      c["thumb_seq"] = have ? ct->second.seq : 0;
+      c["thumb_width"] = have ? ct->second.preview.width : 0;
+      c["thumb_height"] = have ? ct->second.preview.height : 0;
+      c["thumb_age_ms"] = have ? json((now - ct->second.last_ok).count() / 1000000) : json(nullptr);
+      c["error"] = ct != cameras_.end() ? ct->second.last_error : "";
+      cams.push_back(c);
+    }
+    node["cameras"] = cams;
+    nodes.push_back(node);
+  }
+  out["nodes"] = nodes;
+  out["alerts"] = AlertsLocked(now);
+  const auto blockers = StartBlockersLocked(now);
+  out["start_blockers"] = blockers;
+  out["can_start"] = blockers.empty() && Str(status_, "state") == "idle";
+  out["next_take_name"] = NextTakeName(last_take_name_);
+  // The take log: finished takes, then the current one.
+  auto log_entry = [&](const json& t, bool current) {
+    json e = t;
+    e["current"] = current;
+    const std::string id = Str(t, "id");
+    const std::int64_t t0 = I64(t, "t0_ns"), t1 = I64(t, "t1_ns");
+    e["duration_ns"] = t0 != 0 && t1 > t0 ? json(t1 - t0) : json(nullptr);
+    json per_node = json::object();
+    if (const auto c = take_counters_.find(id); c != take_counters_.end()) {
+      for (const auto& [node, last] : c->second.last) {
+        const auto& first = c->second.start.at(node);
+        per_node[node] = {{"frames", last.first - std::min(first.first, last.first)},
+                          {"drops", last.second - std::min(first.second, last.second)}};
+      }
+    }
+    e["nodes"] = per_node;
+    const auto nt = notes_.find(id);
+    e["notes"] = nt != notes_.end() ? json(nt->second) : json::array();
+    return e;
+  };
+  json log = json::array();
+  for (const auto& t : takes_) log.push_back(log_entry(t, false));
+  if (status_.is_object() && status_.contains("take") && status_["take"].is_object()) {
+    out["take"] = log_entry(status_["take"], true);
+    log.push_back(out["take"]);
+  } else {
+    out["take"] = nullptr;
+  }
+  out["take_log"] = log;
+  return out;
+}
+
+std::optional<Preview> ConsoleState::LatestPreview(const std::string& camera) const {
+  std::lock_guard lock(mu_);
+  const auto c = cameras_.find(camera);
+  if (c == cameras_.end() || !c->second.last_ok.valid()) return std::nullopt;
+  return c->second.preview;
+}
+
+std::string ConsoleState::session_name() const {
+  std::lock_guard lock(mu_);
+  return Str(status_, "session");
+}
+
+}  // namespace swimcap::console

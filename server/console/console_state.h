@@ -1,0 +1,113 @@
+// The console's view of the session: the daemon's latest status and take list, the latest
+// thumbnail per camera, derived health (drops rising, disk time left at the current write
+// rate, sync uncertainty), alerts, whether Start is allowed, and the take log with the
+// operator's notes. Filled by the poller (console_server.cpp) from a ConsoleBackend; read by
+// HTTP handlers and WebSocket pushes. Thread-safe (one mutex; every call is short).
+// Times: MonotonicTime of this host for ages and rates, RealtimeTime for note stamps.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/result.h"
+#include "common/time.h"
+#include "server/console/console_backend.h"
+
+namespace swimcap::console {
+
+struct StateOptions {
+  /// Nodes that must be connected before Start (besides every node seen so far).
+  std::vector<std::string> expected_nodes;
+  /// A camera is "lost" when its last good thumbnail is older than this.
+  Duration camera_live_timeout = Seconds(5);
+  /// Alert when a node's clock offset uncertainty (+-) is above this, or it is unsynced.
+  Duration max_sync_uncertainty = Milliseconds(2);
+  /// Alert when a node's disk lasts less than this at its current write rate...
+  Duration low_disk_time = Seconds(15 * 60);
+  /// ...or has less than this many bytes free.
+  std::uint64_t low_disk_bytes = std::uint64_t{2} << 30;
+  /// Drops are "rising" (red) when the count grew within this window.
+  Duration drops_window = Seconds(10);
+  /// Notes and start overrides are appended to this JSONL file when not empty.
+  std::string notes_file;
+
+  Status Check() const;
+};
+
+/// "crawl7" -> "crawl8", "gait_09" -> "gait_10", "take" -> "take2", "" -> "take1".
+std::string NextTakeName(const std::string& last);
+
+class ConsoleState {
+ public:
+  explicit ConsoleState(StateOptions options);
+
+  // ---- poller inputs ------------------------------------------------------------------
+  void UpdateStatus(const nlohmann::json& status, MonotonicTime now);
+  void UpdateStatusError(const Error& error, MonotonicTime now);
+  void UpdateTakes(const nlohmann::json& takes);
+  void UpdatePreview(Preview preview, MonotonicTime now);
+  void UpdatePreviewError(const std::string& camera, const Error& error);
+  /// "node/camera" of every camera of a connected node, sorted.
+  std::vector<std::string> LiveNodeCameras() const;
+
+  // ---- operator inputs ----------------------------------------------------------------
+  /// Adds a note to take `take_id` ("" = the current take, else the last one).
+  /// kInvalidArgument for empty or over-long (> 2000 bytes) text, kNotFound for no take.
+  Result<nlohmann::json> AddNote(const std::string& take_id, const std::string& text,
+                                 RealtimeTime now);
+  /// Records that Start was forced past `blockers` (logged in the take log and notes file).
+  void LogOverride(const std::string& take_id, const std::vector<std::string>& blockers,
+                   const std::string& reason, RealtimeTime now);
+
+  // ---- views --------------------------------------------------------------------------
+  /// Reasons Start is not allowed now (empty = allowed): cameras not live, nodes missing,
+  /// no nodes, daemon unreachable.
+  std::vector<std::string> StartBlockers(MonotonicTime now) const;
+  /// Full state for GET /api/state and the WebSocket "state" message (docs/console-api.md).
+  nlohmann::json ToJson(MonotonicTime now) const;
+  std::optional<Preview> LatestPreview(const std::string& camera) const;
+  std::string session_name() const;
+
+ private:
+  struct NodeTrack {
+    std::uint64_t last_dropped = 0;
+    MonotonicTime drops_changed;
+    std::uint64_t last_disk = 0;
+    MonotonicTime disk_time;
+    double disk_rate = 0;  ///< bytes/s being written (EWMA), >= 0
+  };
+  struct CameraTrack {
+    Preview preview;
+    MonotonicTime last_ok;
+    std::uint64_t seq = 0;  ///< thumbnail number (the page reloads the image when it changes)
+    std::string last_error;
+  };
+  struct TakeCounters {
+    std::map<std::string, std::pair<std::uint64_t, std::uint64_t>> start;  ///< node -> written, dropped
+    std::map<std::string, std::pair<std::uint64_t, std::uint64_t>> last;
+  };
+
+  nlohmann::json AlertsLocked(MonotonicTime now) const;
+  std::vector<std::string> StartBlockersLocked(MonotonicTime now) const;
+  void AppendNotesFile(const nlohmann::json& entry) const;
+
+  const StateOptions options_;
+  mutable std::mutex mu_;
+  nlohmann::json status_;          ///< last good status reply (null before the first)
+  std::string status_error_;       ///< last poll error, empty when the last poll was good
+  MonotonicTime status_time_;
+  nlohmann::json takes_ = nlohmann::json::array();
+  std::map<std::string, NodeTrack> nodes_;
+  std::map<std::string, CameraTrack> cameras_;
+  std::map<std::string, TakeCounters> take_counters_;  ///< by take id
+  std::map<std::string, std::vector<nlohmann::json>> notes_;  ///< by take id
+  std::string last_take_name_;
+};
+
+}  // namespace swimcap::console
