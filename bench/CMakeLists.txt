@@ -14,3 +14,14 @@ if(TARGET swimcap_capture_recording)
     LIBS swimcap::capture_recording swimcap::capture_backends fmt::fmt)
   set_target_properties(bench_recording PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+# h7b-segment: segmentation frames/s vs OpenCV MOG2 defaults.
+if(TARGET swimcap_sim AND TARGET swimcap_process_segment)
+  swimcap_add_executable(bench_segment SOURCES bench_segment.cpp LIBS swimcap::process_segment swimcap::sim)
+  set_target_properties(bench_segment PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()
+# h7b-segment: Bobber (bwdif send_field) vs the ffmpeg command line, fields/s.
+if(TARGET swimcap_process_deinterlace)
+  swimcap_add_executable(bench_deinterlace SOURCES bench_deinterlace.cpp
+    LIBS swimcap::process_deinterlace opencv_videoio opencv_imgproc)
+  set_target_properties(bench_deinterlace PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()

@@ -20,3 +20,4 @@ endif()
 # FFmpeg libraries (DV encode/decode, Matroska/FFV1 recording, pixel conversion).
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 find_package(OpenCV 4 REQUIRED COMPONENTS videoio)  # processing/calib: board frames from calibration videos
+pkg_check_modules(LIBAVFILTER REQUIRED IMPORTED_TARGET libavfilter)  # processing/deinterlace: yadif/bwdif bob

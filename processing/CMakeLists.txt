@@ -7,7 +7,9 @@ add_subdirectory(io)
 set(SWIMCAP_PROCESS_STAGES
   calib
   hull
+  deinterlace
   segment
+  timing
   track
 )
 

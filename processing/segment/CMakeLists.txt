@@ -2,12 +2,17 @@
 # brightness rule, plain difference for IR), PNG masks and per-frame areas, and the
 # `swimcap-process segment` CLI.
 swimcap_add_library(process_segment
-  SOURCES segmenter.cpp
-  PUBLIC_LIBS swimcap::common swimcap::process_io opencv_core opencv_video
-  PRIVATE_LIBS opencv_imgproc fmt::fmt)
+  SOURCES segmenter.cpp segment_commands.cpp
+  PUBLIC_LIBS swimcap::common swimcap::process_io opencv_core opencv_video CLI11::CLI11
+  PRIVATE_LIBS opencv_imgproc opencv_imgcodecs opencv_videoio fmt::fmt)
 
 swimcap_add_test(processing/segment_unit SOURCES segmenter_test.cpp LIBS swimcap::process_segment)
 if(TARGET swimcap_sim)
   swimcap_add_test(processing/segment_sim SOURCES sim_segment_test.cpp
     LIBS swimcap::process_segment swimcap::sim opencv_imgproc opencv_imgcodecs fmt::fmt TIMEOUT 200)
 endif()
+
+# CLI end to end: ffmpeg-made empty and moving-box videos, areas checked against the box.
+swimcap_add_script_test(processing/segment_cli
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/processing/segment_cli_test.sh $<TARGET_FILE:swimcap-process>
+  TIMEOUT 120)

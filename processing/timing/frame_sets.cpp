@@ -1,0 +1,226 @@
+#include "processing/timing/frame_sets.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "processing/io/csv.h"
+#include "processing/io/input_error.h"
+
+namespace swimcap::processing::timing {
+
+namespace rec = capture::recording;
+
+void TimingOptions::Check() const {
+  if (field_interval <= Duration{0})
+    throw OptionsError("field-interval", fmt::format("must be > 0, got {} ns", field_interval.count()));
+  if (max_residual <= Duration{0})
+    throw OptionsError("max-residual", fmt::format("must be > 0, got {} ns", max_residual.count()));
+  if (const Status s = estimator.Check(); !s) throw OptionsError("estimator", s.error().message);
+}
+
+std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOptions& options,
+                                  std::string* clock_description) {
+  std::optional<clock::ClockMapping> mapping;
+  if (options.refit_clocks && !camera.clock_samples.empty()) {
+    clock::ClockMapping m = clock::FitOffline(camera.clock_samples, options.estimator);
+    if (m.valid()) mapping = m;
+  }
+  if (clock_description)
+    *clock_description = mapping ? "refit: " + mapping->ToString() : std::string("as recorded");
+  const int fields = camera.interlaced ? 2 : 1;
+  const Duration half = camera.frame_period / 2;
+  std::vector<FieldTime> out;
+  for (const rec::FrameRecord& r : camera.frames) {
+    if (!rec::InMedia(r.status)) continue;
+    std::int64_t t = kInvalidTimeNs;
+    if (mapping && r.host_ns != kInvalidTimeNs)
+      t = mapping->ToSession(MonotonicTime::FromNs(r.host_ns)).ns();
+    else
+      t = r.session_ns;
+    if (t == kInvalidTimeNs)
+      throw InputError(camera.name + ".frames.csv", fmt::format("frame {}", r.index),
+                       mapping ? "no host_ns or session_ns to place it in time" : "no session_ns (and no clock samples)");
+    const SessionTime first = SessionTime::FromNs(t) - camera.delay;
+    for (int f = 0; f < fields; ++f) out.push_back({r.index, f, first + half * f});
+  }
+  return out;
+}
+
+namespace {
+
+std::int64_t FloorDiv(std::int64_t a, std::int64_t b) {
+  std::int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+
+}  // namespace
+
+TimingResult BuildFrameSets(const std::vector<CameraTimeline>& cameras, const TimingOptions& options) {
+  options.Check();
+  if (cameras.empty()) throw InputError("", "", "timing: no camera");
+  std::vector<std::vector<FieldTime>> fields;
+  TimingResult result;
+  SessionTime begin = SessionTime::FromNs(std::numeric_limits<std::int64_t>::min() + 1);
+  SessionTime end = SessionTime::FromNs(std::numeric_limits<std::int64_t>::max());
+  for (const CameraTimeline& cam : cameras) {
+    CameraTimingReport report;
+    report.name = cam.name;
+    fields.push_back(FieldTimes(cam, options, &report.clock));
+    std::vector<FieldTime>& f = fields.back();
+    if (f.empty()) throw InputError(cam.name + ".frames.csv", "", "no frame in the media");
+    std::stable_sort(f.begin(), f.end(), [](const FieldTime& a, const FieldTime& b) { return a.time < b.time; });
+    report.fields = static_cast<std::int64_t>(f.size());
+    for (const rec::FrameRecord& r : cam.frames)
+      if (r.status != rec::FrameStatus::kWritten) report.dropped_frames += r.count;
+    begin = std::max(begin, f.front().time);
+    end = std::min(end, f.back().time);
+    result.cameras.push_back(report);
+  }
+  if (end < begin)
+    throw InputError("", "", fmt::format("timing: the cameras do not overlap in time (latest start {} ns after "
+                                         "earliest end)", (begin - end).count()));
+  // Grid aligned to multiples of the interval in session time, so takes of one session
+  // share instants.
+  const std::int64_t step = options.field_interval.count();
+  const std::int64_t first_k = -FloorDiv(-begin.ns(), step);  // ceil
+  const std::int64_t last_k = FloorDiv(end.ns(), step);
+  std::vector<std::size_t> cursor(cameras.size(), 0);
+  std::vector<std::vector<std::int64_t>> residuals(cameras.size());
+  for (std::int64_t k = first_k; k <= last_k; ++k) {
+    FrameSet set;
+    set.index = k - first_k;
+    set.instant = SessionTime::FromNs(k * step);
+    for (std::size_t c = 0; c < cameras.size(); ++c) {
+      const std::vector<FieldTime>& f = fields[c];
+      std::size_t& i = cursor[c];
+      while (i + 1 < f.size() && f[i + 1].time <= set.instant) ++i;
+      std::size_t best = i;
+      if (i + 1 < f.size() && (f[i + 1].time - set.instant) < (set.instant - f[i].time)) best = i + 1;
+      FieldRef ref;
+      ref.residual = f[best].time - set.instant;
+      CameraTimingReport& rep = result.cameras[c];
+      if (std::abs(ref.residual.count()) > options.max_residual.count()) {
+        ++rep.missing_sets;
+      } else {
+        ref.frame = f[best].frame;
+        ref.field = f[best].field;
+        residuals[c].push_back(ref.residual.count());
+        if (2 * std::abs(ref.residual.count()) > step) ++rep.displaced_sets;
+      }
+      set.cameras.push_back(ref);
+    }
+    result.sets.push_back(std::move(set));
+  }
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    std::vector<std::int64_t>& r = residuals[c];
+    CameraTimingReport& rep = result.cameras[c];
+    if (r.empty()) continue;
+    double sum = 0;
+    std::int64_t worst = 0;
+    for (std::int64_t v : r) sum += std::abs(static_cast<double>(v)), worst = std::max(worst, std::abs(v));
+    rep.mean_abs_residual = Duration(static_cast<std::int64_t>(std::llround(sum / static_cast<double>(r.size()))));
+    rep.max_abs_residual = Duration(worst);
+    std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+    rep.phase = Duration(r[r.size() / 2]);
+  }
+  return result;
+}
+
+std::string FrameSetsCsv(const std::vector<CameraTimeline>& cameras, const TimingResult& result) {
+  std::string out = "set,instant_ns";
+  for (const CameraTimeline& c : cameras) out += fmt::format(",{0}_frame,{0}_field,{0}_residual_ns", c.name);
+  out += '\n';
+  for (const FrameSet& s : result.sets) {
+    out += fmt::format("{},{}", s.index, s.instant.ns());
+    for (const FieldRef& f : s.cameras) {
+      if (f.frame < 0)
+        out += fmt::format(",-1,,{}", f.residual.count());
+      else
+        out += fmt::format(",{},{},{}", f.frame, f.field, f.residual.count());
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+std::string FormatReport(const TimingResult& result) {
+  std::string out = fmt::format("{} frame sets\n{:<12} {:>8} {:>8} {:>10} {:>10} {:>10} {:>8} {:>9}  clock\n",
+                                result.sets.size(), "camera", "fields", "dropped", "phase_ms", "mean_ms", "max_ms",
+                                "missing", "displaced");
+  for (const CameraTimingReport& c : result.cameras)
+    out += fmt::format("{:<12} {:>8} {:>8} {:>10.3f} {:>10.3f} {:>10.3f} {:>8} {:>9}  {}\n", c.name, c.fields,
+                       c.dropped_frames, ToMilliseconds(c.phase), ToMilliseconds(c.mean_abs_residual),
+                       ToMilliseconds(c.max_abs_residual), c.missing_sets, c.displaced_sets, c.clock);
+  return out;
+}
+
+std::vector<clock::SyncSample> ParseClockSamplesCsv(const std::string& text, const std::string& source) {
+  const CsvTable table = ParseCsv(text, source,
+                                  {"sequence", "burst", "t1_local_ns", "t2_session_ns", "t3_session_ns", "t4_local_ns",
+                                   "rtt_ns", "offset_ns", "burst_best"});
+  auto int64 = [&](const CsvRecord& r, std::size_t col) {
+    const std::string& s = table.Text(r, col);
+    std::int64_t v = 0;
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || p != s.data() + s.size())
+      throw InputError(source, fmt::format("line {}: column '{}'", r.line, table.columns[col]),
+                       fmt::format("expected an integer (ns), got '{}'", s));
+    return v;
+  };
+  std::vector<clock::SyncSample> out;
+  for (const CsvRecord& r : table.records) {
+    clock::SyncSample s{MonotonicTime::FromNs(int64(r, 2)), SessionTime::FromNs(int64(r, 3)),
+                        SessionTime::FromNs(int64(r, 4)), MonotonicTime::FromNs(int64(r, 5))};
+    if (!s.Plausible())
+      throw InputError(source, fmt::format("line {}", r.line), "timestamps out of order (t1 <= t4, t2 <= t3)");
+    out.push_back(s);
+  }
+  return out;
+}
+
+Duration EstimateDelay(const std::vector<double>& reference, const std::vector<double>& signal, Duration interval,
+                       Duration max_lag) {
+  if (interval <= Duration{0}) throw std::invalid_argument("EstimateDelay: interval must be > 0");
+  const int n = static_cast<int>(std::min(reference.size(), signal.size()));
+  const int max_k = static_cast<int>(max_lag.count() / interval.count());
+  if (max_k < 1 || n < 4 * max_k + 8)
+    throw std::invalid_argument(fmt::format("EstimateDelay: {} samples are too few for a +-{} sample search", n, max_k));
+  // Normalized correlation at lag k: signal[i + k] against reference[i].
+  auto corr = [&](int k) {
+    double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+    int m = 0;
+    for (int i = std::max(0, -k); i < n && i + k < n; ++i) {
+      const double a = reference[static_cast<std::size_t>(i)], b = signal[static_cast<std::size_t>(i + k)];
+      if (std::isnan(a) || std::isnan(b)) continue;
+      sa += a, sb += b, saa += a * a, sbb += b * b, sab += a * b, ++m;
+    }
+    if (m < 3) return -2.0;
+    const double va = saa - sa * sa / m, vb = sbb - sb * sb / m;
+    if (va <= 0 || vb <= 0) return -2.0;
+    return (sab - sa * sb / m) / std::sqrt(va * vb);
+  };
+  std::vector<double> c(static_cast<std::size_t>(2 * max_k + 1));
+  int best = 0;
+  for (int k = -max_k; k <= max_k; ++k) {
+    c[static_cast<std::size_t>(k + max_k)] = corr(k);
+    if (c[static_cast<std::size_t>(k + max_k)] > c[static_cast<std::size_t>(best + max_k)]) best = k;
+  }
+  if (c[static_cast<std::size_t>(best + max_k)] <= -2.0)
+    throw std::invalid_argument("EstimateDelay: the signals are flat (no motion)");
+  double frac = 0;
+  if (best > -max_k && best < max_k) {
+    const double y0 = c[static_cast<std::size_t>(best + max_k - 1)], y1 = c[static_cast<std::size_t>(best + max_k)],
+                 y2 = c[static_cast<std::size_t>(best + max_k + 1)];
+    const double den = y0 - 2 * y1 + y2;
+    if (den < 0) frac = std::clamp(0.5 * (y0 - y2) / den, -0.5, 0.5);
+  }
+  return Duration(std::llround((best + frac) * static_cast<double>(interval.count())));
+}
+
+}  // namespace swimcap::processing::timing
