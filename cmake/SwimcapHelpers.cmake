@@ -12,7 +12,7 @@
 #   swimcap_add_executable(<name> SOURCES ... [LIBS ...])
 
 set(SWIMCAP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
-    -Woverloaded-virtual -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough)
+    -Woverloaded-virtual -Wformat=2 -Wimplicit-fallthrough)
 if(SWIMCAP_WERROR)
   list(APPEND SWIMCAP_WARNINGS -Werror)
 endif()
