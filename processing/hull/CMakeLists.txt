@@ -1,0 +1,15 @@
+# processing/hull: visual hull carving (lookup tables, hierarchical blocks, threads),
+# marching-cubes surfaces, phantom-volume report and the `swimcap-process hull` CLI.
+swimcap_add_library(process_hull
+  SOURCES carver.cpp surface.cpp phantom.cpp hull_stage.cpp hull_commands.cpp
+  PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io Eigen3::Eigen opencv_core
+  PRIVATE_LIBS opencv_imgproc opencv_imgcodecs fmt::fmt Threads::Threads CLI11::CLI11)
+
+if(TARGET swimcap_sim)
+  swimcap_add_test(processing/hull_carver SOURCES carver_test.cpp hull_test_scenes.cpp
+    LIBS swimcap::process_hull swimcap::sim LABELS threads TIMEOUT 120)
+endif()
+if(TARGET swimcap_sim)
+  swimcap_add_test(processing/hull_surface SOURCES surface_test.cpp hull_test_scenes.cpp
+    LIBS swimcap::process_hull swimcap::sim TIMEOUT 120)
+endif()

@@ -1,0 +1,193 @@
+#include "processing/hull/hull_stage.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/body/ply.h"
+#include "common/time.h"
+#include "processing/hull/phantom.h"
+#include "processing/io/input_error.h"
+#include "processing/io/progress.h"
+
+namespace swimcap::processing::hull {
+
+namespace fs = std::filesystem;
+
+void HullStageOptions::Check() const {
+  if (rig_path.empty()) throw OptionsError("rig", "required");
+  if (silhouettes_dir.empty()) throw OptionsError("silhouettes", "required");
+  if (out_dir.empty()) throw OptionsError("out", "required");
+  if (first_frame >= 0 && last_frame >= 0 && last_frame < first_frame)
+    throw OptionsError("frames", "last frame before the first");
+  hull.Check();
+  surface.Check();
+}
+
+namespace {
+
+std::string FramePath(const std::string& dir, const std::string& camera, int frame) {
+  return (fs::path(dir) / camera / fmt::format("frame_{:06}.png", frame)).string();
+}
+
+std::set<int> FramesOf(const std::string& dir, const std::string& camera) {
+  const fs::path folder = fs::path(dir) / camera;
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec))
+    throw InputError(folder.string(), "camera " + camera, "no silhouette folder for this rig camera");
+  static const std::regex pattern("frame_([0-9]{6,9})\\.png");
+  std::set<int> frames;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    std::smatch m;
+    const std::string name = entry.path().filename().string();
+    if (std::regex_match(name, m, pattern)) frames.insert(std::stoi(m[1].str()));
+  }
+  return frames;
+}
+
+cv::Mat ReadSilhouette(const std::string& path, const CameraModel& camera) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError(path, "camera " + camera.name, "silhouette file missing");
+  cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw InputError(path, "", "cannot decode the image");
+  if (image.type() != CV_8UC1)
+    throw InputError(path, "", "expected an 8-bit single-channel silhouette (0/255)");
+  if (image.cols != camera.intrinsics.width || image.rows != camera.intrinsics.height)
+    throw InputError(path, "size",
+                     fmt::format("image is {}x{}, rig camera '{}' is {}x{}", image.cols, image.rows, camera.name,
+                                 camera.intrinsics.width, camera.intrinsics.height));
+  return image;
+}
+
+bool TouchesRoi(const HullReport& report, const VoxelGrid& grid, const VoxelRange& roi) {
+  if (report.voxels == 0) return true;
+  const VoxelRange hull = VoxelRange::FromBox(grid, report.bounds);
+  const Eigen::Vector3i n(grid.nx, grid.ny, grid.nz);
+  for (int a = 0; a < 3; ++a) {
+    if (hull.lo[a] <= roi.lo[a] && roi.lo[a] > 0) return true;
+    if (hull.hi[a] >= roi.hi[a] && roi.hi[a] < n[a]) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
+  options.Check();
+  Result<Rig> rig = ReadRigFile(options.rig_path);
+  if (!rig) throw InputError(options.rig_path, "", rig.error().message);
+  const Carver carver(*rig, options.hull);
+  const VoxelGrid& grid = carver.grid();
+  const std::vector<CameraModel>& cameras = carver.cameras();
+  const int n_cams = static_cast<int>(cameras.size());
+
+  // Frames: the union over the used cameras, then every camera must have each.
+  std::set<int> frames;
+  std::vector<std::set<int>> per_camera;
+  for (int idx : carver.rig_indices()) {
+    per_camera.push_back(FramesOf(options.silhouettes_dir, rig->cameras[idx].name));
+    frames.insert(per_camera.back().begin(), per_camera.back().end());
+  }
+  std::vector<int> selected;
+  for (int f : frames)
+    if ((options.first_frame < 0 || f >= options.first_frame) && (options.last_frame < 0 || f <= options.last_frame))
+      selected.push_back(f);
+  if (selected.empty())
+    throw InputError(options.silhouettes_dir, "", "no frame_NNNNNN.png silhouettes (in the frame range)");
+  for (int c = 0; c < n_cams; ++c)
+    for (int f : selected)
+      if (!per_camera[c].count(f))
+        throw InputError(FramePath(options.silhouettes_dir, rig->cameras[carver.rig_indices()[c]].name, f),
+                         "camera " + cameras[c].name, "silhouette file missing (other cameras have this frame)");
+
+  std::error_code ec;
+  fs::create_directories(options.out_dir, ec);
+  if (ec) throw InputError(options.out_dir, "", "cannot create the output folder: " + ec.message());
+  const std::string csv_path = (fs::path(options.out_dir) / "hull.csv").string();
+  std::ofstream csv(csv_path);
+  if (!csv) throw InputError(csv_path, "", "cannot write");
+  csv << kHullCsvColumns << '\n';
+  const int low_view = options.hull.report_min_views ? options.hull.report_min_views : n_cams;
+
+  if (log)
+    std::fprintf(log, "hull: %d cameras, %dx%dx%d voxels of %.1f mm, tables %.1f MiB, %zu frames\n", n_cams, grid.nx,
+                 grid.ny, grid.nz, grid.voxel_size * 1e3, carver.table_bytes() / 1048576.0, selected.size());
+  HullStageSummary summary;
+  summary.table_bytes = carver.table_bytes();
+  ProgressBar progress("hull", static_cast<long>(selected.size()), log);
+  Occupancy occ, largest;
+  HullReport previous;
+  std::vector<cv::Mat> sils(n_cams);
+  for (int f : selected) {
+    std::vector<std::string> empty;
+    for (int c = 0; c < n_cams; ++c) {
+      const CameraModel& full = rig->cameras[carver.rig_indices()[c]];
+      const std::string path = FramePath(options.silhouettes_dir, full.name, f);
+      sils[c] = FieldRows(ReadSilhouette(path, full), options.hull.field);
+      if (cv::countNonZero(sils[c]) == 0) empty.push_back(full.name);
+    }
+    const MonotonicTime t0 = NowMonotonic();
+    VoxelRange roi = VoxelRange::All(grid);
+    bool used_roi = false;
+    if (options.hull.roi_margin > 0 && previous.voxels > 0) {
+      Eigen::AlignedBox3d box = previous.bounds;
+      box.min().array() -= options.hull.roi_margin;
+      box.max().array() += options.hull.roi_margin;
+      roi = VoxelRange::FromBox(grid, box);
+      used_roi = true;
+    }
+    carver.CarveInto(sils, roi, occ);
+    HullReport report = AnalyzeHull(occ, grid, carver.views(), low_view, &largest);
+    if (used_roi && TouchesRoi(report, grid, roi)) {  // the subject left the ROI: carve everything
+      roi = VoxelRange::All(grid);
+      used_roi = false;
+      carver.CarveInto(sils, roi, occ);
+      report = AnalyzeHull(occ, grid, carver.views(), low_view, &largest);
+    }
+    const MonotonicTime t1 = NowMonotonic();
+    const body::Mesh mesh = SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface);
+    const MonotonicTime t2 = NowMonotonic();
+    const std::string stem = (fs::path(options.out_dir) / fmt::format("frame_{:06}", f)).string();
+    if (Status s = body::WritePlyFile(mesh, stem + ".ply"); !s) throw InputError(stem + ".ply", "", s.error().message);
+    if (options.write_points) {
+      body::Mesh points;
+      points.vertices = mesh.vertices;
+      points.normals = mesh.normals;
+      if (Status s = body::WritePlyFile(points, stem + ".points.ply"); !s)
+        throw InputError(stem + ".points.ply", "", s.error().message);
+    }
+    const double carve_ms = ToMilliseconds(t1 - t0), mesh_ms = ToMilliseconds(t2 - t1);
+    std::string empty_list;
+    for (const std::string& e : empty) empty_list += (empty_list.empty() ? "" : ";") + e;
+    csv << fmt::format("{},{},{:.6f},{},{},{},{},{},{},{},{},{},{:.3f},{:.3f}\n", f, report.voxels, report.volume_m3,
+                       mesh.vertices.size(), mesh.triangles.size(), report.components,
+                       report.largest_component_voxels, report.phantom_component_voxels, report.low_view_voxels,
+                       low_view, used_roi ? "tracked" : "full", empty_list, carve_ms, mesh_ms);
+    if (log && !empty.empty())
+      std::fprintf(log, "hull: frame %d: empty silhouette from %s%s\n", f, empty_list.c_str(),
+                   carver.allowed_rejections() == 0 ? ": the hull is empty (use --min-agree to outvote a bad camera)"
+                                                    : "");
+    if (log && report.voxels == 0) std::fprintf(log, "hull: frame %d: EMPTY HULL (no voxel survives)\n", f);
+    if (log && (report.phantom_component_voxels > 0))
+      std::fprintf(log, "hull: frame %d: phantom volume: %zu voxels in %zu components apart from the largest\n", f,
+                   report.phantom_component_voxels, report.components - 1);
+    summary.frames_with_empty_hull += report.voxels == 0;
+    summary.mean_carve_ms += carve_ms;
+    summary.mean_mesh_ms += mesh_ms;
+    ++summary.frames;
+    previous = report;
+    progress.Advance();
+  }
+  progress.Finish();
+  summary.mean_carve_ms /= summary.frames;
+  summary.mean_mesh_ms /= summary.frames;
+  return summary;
+}
+
+}  // namespace swimcap::processing::hull

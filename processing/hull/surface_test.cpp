@@ -1,0 +1,194 @@
+// Marching cubes: closed, outward, edge-manifold meshes; accuracy against the exact
+// visual hull (carved 4x finer) and against the true swimmer (volume, chamfer distance).
+#include "processing/hull/surface.h"
+
+#include <cstdio>
+#include <map>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <nanoflann.hpp>
+
+#include "capture/sim/rigs.h"
+#include "common/body/surface.h"
+#include "processing/hull/hull_test_scenes.h"
+#include "processing/hull/phantom.h"
+
+namespace swimcap::processing::hull {
+namespace {
+
+struct PointCloud {
+  std::vector<Eigen::Vector3d> pts;
+  std::size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
+  template <class B>
+  bool kdtree_get_bbox(B&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloud>, PointCloud, 3>;
+
+struct Distances {
+  double mean = 0, max = 0;
+};
+Distances NearestDistances(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to) {
+  PointCloud cloud{to};
+  KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  Distances d;
+  for (const Eigen::Vector3d& p : from) {
+    unsigned index = 0;
+    double sq = 0;
+    tree.knnSearch(p.data(), 1, &index, &sq);
+    d.mean += std::sqrt(sq);
+    d.max = std::max(d.max, std::sqrt(sq));
+  }
+  d.mean /= static_cast<double>(from.size());
+  return d;
+}
+
+// Closed and consistently oriented: every edge is used as often in each direction (an
+// edge shared by two loops of one ambiguous cube face can be used twice each way).
+void ExpectClosedManifold(const body::Mesh& mesh) {
+  std::map<std::pair<int, int>, int> directed;
+  for (const Eigen::Vector3i& t : mesh.triangles)
+    for (int e = 0; e < 3; ++e) ++directed[{t[e], t[(e + 1) % 3]}];
+  for (const auto& [edge, count] : directed) {
+    const auto twin = directed.find({edge.second, edge.first});
+    ASSERT_TRUE(twin != directed.end()) << "edge without a twin: hole";
+    ASSERT_EQ(twin->second, count) << "edge used more often one way: inconsistent orientation";
+  }
+}
+
+TEST(HullSurface, EveryCubeCaseClosesAndFacesOutward) {
+  VoxelGrid grid;
+  grid.nx = grid.ny = grid.nz = 2;
+  grid.voxel_size = 1;
+  SurfaceOptions raw;
+  raw.smoothing_iterations = 0;
+  for (int config = 1; config < 256; ++config) {
+    Occupancy occ(8);
+    for (int c = 0; c < 8; ++c) occ[grid.Index(c & 1, (c >> 1) & 1, c >> 2)] = (config >> c) & 1;
+    const body::Mesh mesh = SurfaceMesh(occ, grid, raw);
+    ExpectClosedManifold(mesh);
+    EXPECT_GT(mesh.SignedVolume(), 0) << "config " << config;
+  }
+  EXPECT_TRUE(CubeCase(0).empty());
+  EXPECT_TRUE(CubeCase(255).empty());
+  EXPECT_EQ(CubeCase(1).size(), 1u);
+}
+
+TEST(HullSurface, RandomOccupancyGivesClosedMeshWithSmoothing) {
+  VoxelGrid grid;
+  grid.nx = 14, grid.ny = 12, grid.nz = 10;
+  grid.voxel_size = 0.01;
+  std::mt19937 rng(7);
+  Occupancy occ(grid.size());
+  for (auto& v : occ) v = rng() % 2;
+  const body::Mesh mesh = SurfaceMesh(occ, grid);
+  ASSERT_TRUE(mesh.Check());
+  ExpectClosedManifold(mesh);
+  EXPECT_EQ(mesh.normals.size(), mesh.vertices.size());
+  EXPECT_TRUE(SurfaceMesh(Occupancy(grid.size(), 0), grid).vertices.empty());
+}
+
+TEST(HullSurface, BoxVolumeAndPhantomReport) {
+  VoxelGrid grid;
+  grid.nx = 30, grid.ny = 20, grid.nz = 20;
+  grid.voxel_size = 0.01;
+  Occupancy occ(grid.size(), 0);
+  for (int k = 5; k < 15; ++k)
+    for (int j = 4; j < 16; ++j)
+      for (int i = 3; i < 23; ++i) occ[grid.Index(i, j, k)] = 1;
+  occ[grid.Index(27, 2, 2)] = 1;  // a lone phantom voxel
+  std::vector<std::uint8_t> views(grid.size(), 6);
+  views[grid.Index(3, 4, 5)] = 2;
+  Occupancy largest;
+  const HullReport report = AnalyzeHull(occ, grid, views, 6, &largest);
+  EXPECT_EQ(report.voxels, 20u * 12 * 10 + 1);
+  EXPECT_EQ(report.components, 2u);
+  EXPECT_EQ(report.largest_component_voxels, 2400u);
+  EXPECT_EQ(report.phantom_component_voxels, 1u);
+  EXPECT_EQ(report.low_view_voxels, 1u);
+  EXPECT_NEAR(report.volume_m3, 2401e-6, 1e-12);
+  EXPECT_EQ(largest[grid.Index(27, 2, 2)], 0);
+  SurfaceOptions raw;
+  raw.smoothing_iterations = 0;
+  const body::Mesh mesh = SurfaceMesh(largest, grid, raw);
+  // Faces half a voxel outside the boundary centres, bevelled edges: 20x12x10 box minus
+  // half-voxel bevels = 2400 - (edges 2*(19+11+9)*... ) within 10 %.
+  EXPECT_NEAR(mesh.SignedVolume(), 2400e-6, 240e-6);
+}
+
+struct Carved {
+  Occupancy occ;
+  VoxelGrid grid;
+  std::vector<std::uint8_t> views;
+};
+Carved CarveScene(const body::PosedPrimitives& solid, double voxel, const Eigen::AlignedBox3d& volume) {
+  const Rig rig = sim::Pool6Rig();
+  HullOptions options;
+  options.voxel_size = voxel;
+  options.volume = volume;
+  const Carver carver(rig, options);
+  return {carver.Carve(testing::RenderSilhouettes(carver.cameras(), solid)), carver.grid(), carver.views()};
+}
+
+TEST(HullSurface, MeshWithinHalfAVoxelOfTheExactVisualHull) {
+  body::PosedPrimitives solid;
+  solid.capsules.push_back({Eigen::Vector3d(-0.12, -0.05, -0.75), Eigen::Vector3d(0.14, 0.08, -0.62), 0.11, -1});
+  const Eigen::AlignedBox3d volume(Eigen::Vector3d(-0.32, -0.28, -0.98), Eigen::Vector3d(0.32, 0.28, -0.40));
+  const double coarse = 0.02;
+  const Carved c = CarveScene(solid, coarse, volume);
+  const Carved f = CarveScene(solid, coarse / 4, volume);
+  SurfaceOptions raw;
+  raw.smoothing_iterations = 0;
+  const body::Mesh exact = SurfaceMesh(f.occ, f.grid, raw);
+  for (int smoothing : {0, 4}) {
+    SurfaceOptions o;
+    o.smoothing_iterations = smoothing;
+    const body::Mesh mesh = SurfaceMesh(c.occ, c.grid, o);
+    const Distances to_exact = NearestDistances(mesh.vertices, exact.vertices);
+    const Distances from_exact = NearestDistances(exact.vertices, mesh.vertices);
+    std::printf("2 cm mesh (%d smoothing iterations) vs exact visual hull (5 mm): mean %.2f mm, max %.2f mm; "
+                "back: mean %.2f mm; volume %.1f vs %.1f cm^3\n",
+                smoothing, to_exact.mean * 1e3, to_exact.max * 1e3, from_exact.mean * 1e3, mesh.SignedVolume() * 1e6,
+                exact.SignedVolume() * 1e6);
+    EXPECT_LT(to_exact.mean, 0.5 * coarse);
+    EXPECT_LT(from_exact.mean, 0.5 * coarse);
+    EXPECT_LT(to_exact.max, 2.0 * coarse);
+  }
+}
+
+TEST(HullSurface, SwimmerVolumeAndChamferDistance) {
+  const body::PosedPrimitives solid = testing::SwimmerAt(Milliseconds(700));
+  const double voxel = 0.015;
+  const Carved c = CarveScene(solid, voxel, sim::Pool6Rig().volume.value());
+  const HullReport report = AnalyzeHull(c.occ, c.grid, c.views, 6);
+  const body::Mesh mesh = SurfaceMesh(c.occ, c.grid);
+  // True volume: voxel centres of the same grid inside the body.
+  std::size_t inside = 0;
+  for (int k = 0; k < c.grid.nz; ++k)
+    for (int j = 0; j < c.grid.ny; ++j)
+      for (int i = 0; i < c.grid.nx; ++i) inside += solid.Contains(c.grid.Centre(i, j, k));
+  const double true_volume = static_cast<double>(inside) * voxel * voxel * voxel;
+  body::SurfaceSamplingOptions sampling;
+  sampling.points_per_square_metre = 20000;
+  std::vector<Eigen::Vector3d> truth;
+  for (const auto& s : body::SampleSurface(solid, sampling))
+    if (c.grid.Bounds().contains(s.point_in_world)) truth.push_back(s.point_in_world);
+  const Distances to_truth = NearestDistances(mesh.vertices, truth);
+  const Distances from_truth = NearestDistances(truth, mesh.vertices);
+  std::printf("swimmer at 1.5 cm: hull %.2f l (mesh %.2f l) vs true body %.2f l in the volume (+%.0f %%); "
+              "chamfer hull->body %.1f mm (max %.1f), body->hull %.1f mm (max %.1f); %zu components, "
+              "%zu phantom voxels, %zu voxels seen by < 6 cameras\n",
+              report.volume_m3 * 1e3, mesh.SignedVolume() * 1e3, true_volume * 1e3,
+              100 * (report.volume_m3 / true_volume - 1), to_truth.mean * 1e3, to_truth.max * 1e3,
+              from_truth.mean * 1e3, from_truth.max * 1e3, report.components, report.phantom_component_voxels,
+              report.low_view_voxels);
+  EXPECT_GT(report.volume_m3, 0.97 * true_volume);
+  EXPECT_LT(report.volume_m3, 2.0 * true_volume);
+  EXPECT_LT(from_truth.mean, voxel);
+  EXPECT_LT(to_truth.mean, 3 * voxel);
+}
+
+}  // namespace
+}  // namespace swimcap::processing::hull
