@@ -262,6 +262,44 @@ TEST_F(RecorderTest, DvIsWrittenAsRawDifAndDecodes) {
   EXPECT_EQ(f.height, 576);
 }
 
+TEST_F(RecorderTest, MjpegIsPassedThrough) {
+  auto result = Record({{"usb0", Format{PixelFormat::kMjpeg, 320, 240, 30, 1, FieldOrder::kProgressive}, {}, {}}},
+                       Seconds(1));
+  ASSERT_TRUE(result.ok()) << result.error().ToString();
+  auto take = TakeReader::Open(Folder());
+  ASSERT_TRUE(take.ok());
+  const ManifestCamera& mc = take->manifest().cameras[0];
+  EXPECT_EQ(mc.codec, "mjpeg");
+  EXPECT_NEAR(static_cast<double>(mc.frames_written), 30.0, 1.0);
+  EXPECT_EQ(*CountMediaFrames(Folder() + "/usb0.mkv"), static_cast<std::int64_t>(mc.frames_written));
+  auto cam = take->OpenCamera("usb0", DecodeTo::kYuv420p);
+  ASSERT_TRUE(cam.ok());
+  DecodedFrame f;
+  auto more = (*cam)->Next(f);
+  ASSERT_TRUE(more.ok()) << more.error().ToString();
+  ASSERT_TRUE(*more);
+  EXPECT_EQ(f.width, 320);
+  EXPECT_EQ(f.data.size(), 320u * 240u * 3u / 2u);
+}
+
+TEST_F(RecorderTest, LowSpaceThresholdStopsCleanly) {
+  CameraRecorderOptions picky;
+  picky.low_space_bytes = 1ull << 62;  // more than any disk: trips at the first commit
+  auto result = Record({{"cam0", kSmall, {}, picky}}, Seconds(3));
+  ASSERT_TRUE(result.ok()) << result.error().ToString();
+  EXPECT_EQ(result->manifest.state, "failed");
+  const ManifestCamera& mc = result->manifest.cameras[0];
+  EXPECT_EQ(mc.status, "error");
+  EXPECT_NE(mc.error.find("low-space threshold"), std::string::npos) << mc.error;
+  // Stopped after the first 1 s commit, with the file finished properly: media == csv.
+  EXPECT_GT(mc.frames_written, 0u);
+  EXPECT_LT(mc.frames_written, 50u);
+  auto csv = ReadFramesCsv(Folder() + "/cam0.frames.csv");
+  ASSERT_TRUE(csv.ok());
+  EXPECT_EQ(Count(*csv, FrameStatus::kWritten), mc.frames_written);
+  EXPECT_EQ(*CountMediaFrames(Folder() + "/cam0.mkv"), static_cast<std::int64_t>(mc.frames_written));
+}
+
 TEST_F(RecorderTest, RefusesAnExistingTakeAndBadNames) {
   ASSERT_TRUE(Record({{"cam0", kSmall, {}, {}}}, Milliseconds(200)).ok());
   auto again = Record({{"cam0", kSmall, {}, {}}}, Milliseconds(200));

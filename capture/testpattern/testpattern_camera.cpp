@@ -77,7 +77,9 @@ Result<std::vector<std::uint8_t>> EncodeFrame(AVCodecID id, const Format& format
   ctx->field_order = format.field_order == FieldOrder::kBottomFirst ? AV_FIELD_BB
                      : format.field_order == FieldOrder::kTopFirst  ? AV_FIELD_TT
                                                                     : AV_FIELD_PROGRESSIVE;
-  ctx->flags |= AV_CODEC_FLAG_INTERLACED_DCT;
+  if (id == AV_CODEC_ID_DVVIDEO && format.field_order != FieldOrder::kProgressive) {
+    ctx->flags |= AV_CODEC_FLAG_INTERLACED_DCT;
+  }
   std::vector<std::uint8_t> out;
   Status error;
   if (avcodec_open2(ctx, codec, nullptr) < 0) {
