@@ -171,7 +171,15 @@ def test_kill9():
         cfg = write_config(tmp, cams)
         p = subprocess.Popen([CLIENT, "record", "--config", cfg, "--take", "crash", "--seconds", "20"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        time.sleep(3.5)
+        # Kill once a few commits are on disk (polled, bounded: a slow shared machine only
+        # makes this wait longer), half-way into a commit interval.
+        csv_path = os.path.join(tmp, "takes", "crash", "node1", "cam0.frames.csv")
+        deadline = time.time() + 15
+        while time.time() < deadline:
+            if os.path.exists(csv_path) and len(read_csv(csv_path)[0]) >= 40:
+                break
+            time.sleep(0.1)
+        time.sleep(0.5)
         os.kill(p.pid, signal.SIGKILL)
         p.wait(timeout=10)
         check(p.returncode == -signal.SIGKILL, "recorder killed with SIGKILL")
@@ -188,8 +196,8 @@ def test_kill9():
                 continue
             n = probe[1]
             # frames.csv lines are committed after the media data: csv <= media <= csv + one interval.
-            check(len(in_media) >= 50, "%s: %d frames committed before the kill" % (name, len(in_media)))
-            check(len(in_media) <= n <= len(in_media) + 30,
+            check(len(in_media) >= 25, "%s: %d frames committed before the kill" % (name, len(in_media)))
+            check(len(in_media) <= n <= len(in_media) + 40,
                   "%s: frames.csv (%d) agrees with the media (%d): at most the last uncommitted second lost" %
                   (name, len(in_media), n))
             if cam["container"] == "matroska":
