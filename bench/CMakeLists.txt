@@ -25,3 +25,9 @@ if(TARGET swimcap_process_deinterlace)
     LIBS swimcap::process_deinterlace opencv_videoio opencv_imgproc)
   set_target_properties(bench_deinterlace PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+# h8-hull: carving speed vs the straightforward carver, meshing time, table memory.
+if(TARGET swimcap_process_hull AND TARGET swimcap_sim)
+  swimcap_add_executable(bench_hull SOURCES bench_hull.cpp ${PROJECT_SOURCE_DIR}/processing/hull/hull_test_scenes.cpp
+    LIBS swimcap::process_hull swimcap::sim)
+  set_target_properties(bench_hull PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()
