@@ -21,3 +21,4 @@ endif()
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 find_package(OpenCV 4 REQUIRED COMPONENTS videoio)  # processing/calib: board frames from calibration videos
 pkg_check_modules(LIBAVFILTER REQUIRED IMPORTED_TARGET libavfilter)  # processing/deinterlace: yadif/bwdif bob
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)  # common/preflight: sd_notify READY/STATUS/WATCHDOG

@@ -15,3 +15,4 @@ swimcap_add_test(common/log SOURCES log_test.cpp LIBS swimcap::common LABELS thr
 swimcap_add_test(common/json_file SOURCES json_file_test.cpp LIBS swimcap::common LABELS parser)
 add_subdirectory(clock)
 add_subdirectory(body)
+add_subdirectory(preflight)
