@@ -14,11 +14,13 @@ trap 'rm -rf "$tmp"' EXIT
 
 for unit in "$src"/deploy/systemd/*.service; do
   name=$(basename "$unit")
-  bin=/usr/bin/${name%.service}
-  real=/bin/true
-  if [ -n "$destdir" ] && [ -x "$destdir$bin" ]; then real="$destdir$bin"; fi
-  sed "s#$bin#$real#g" "$unit" >"$tmp/$name"
-  echo "verify $name (binary: $real)"
+  cp "$unit" "$tmp/$name"
+  for bin in $(grep -o '/usr/bin/swimcap[a-z-]*' "$unit" | sort -u); do
+    real=/bin/true
+    if [ -n "$destdir" ] && [ -x "$destdir$bin" ]; then real="$destdir$bin"; fi
+    sed -i "s#$bin\b#$real#g" "$tmp/$name"
+    echo "verify $name: $bin -> $real"
+  done
 done
 
 out=$(cd "$tmp" && systemd-analyze verify ./*.service 2>&1) || { echo "$out"; echo "FAIL: verify exit status"; exit 1; }
