@@ -13,4 +13,4 @@ swimcap_add_test(capture/media_writer SOURCES media_writer_test.cpp
   LIBS swimcap::capture_recording PkgConfig::LIBAV)
 
 swimcap_add_test(capture/recorder SOURCES recorder_test.cpp
-  LIBS swimcap::capture_recording swimcap::capture_backends LABELS threads TIMEOUT 120)
+  LIBS swimcap::capture_recording swimcap::capture_testpattern LABELS threads TIMEOUT 120)
