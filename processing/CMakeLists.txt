@@ -10,6 +10,7 @@ set(SWIMCAP_PROCESS_STAGES
   deinterlace
   segment
   timing
+  kinematics
   track
 )
 

@@ -1,0 +1,610 @@
+#include "processing/track/articulated_icp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <stdexcept>
+#include <thread>
+
+#include <Eigen/Cholesky>
+#include <nanoflann.hpp>
+
+#include "common/body/rotation.h"
+#include "common/body/surface.h"
+#include "processing/io/input_error.h"
+
+namespace swimcap::track {
+namespace {
+
+using body::BodyModel;
+using body::BodyPose;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+// nanoflann adaptor over a vector of points.
+struct Cloud {
+  const std::vector<Vector3d>* points = nullptr;
+  std::size_t kdtree_get_point_count() const { return points->size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3,
+                                                   std::uint32_t>;
+
+class Index {
+ public:
+  explicit Index(const std::vector<Vector3d>& points)
+      : cloud_{&points}, tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(12)) {
+    tree_.buildIndex();
+  }
+  // Nearest point and its squared distance; false when the cloud is empty.
+  bool Nearest(const Vector3d& query, std::uint32_t& index, double& distance_sq) const {
+    if (cloud_.points->empty()) return false;
+    nanoflann::KNNResultSet<double, std::uint32_t> result(1);
+    result.init(&index, &distance_sq);
+    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
+    return true;
+  }
+
+ private:
+  Cloud cloud_;
+  KdTree tree_;
+};
+
+Matrix3d Skew(const Vector3d& v) {
+  Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Runs body(begin, end, thread) over [0, n) split across `threads` threads.
+void ParallelFor(int threads, std::size_t n, const std::function<void(std::size_t, std::size_t, int)>& body) {
+  threads = std::max(1, std::min<int>(threads, static_cast<int>(n / 256) + 1));
+  if (threads == 1) {
+    body(0, n, 0);
+    return;
+  }
+  std::vector<std::thread> workers;
+  const std::size_t chunk = (n + threads - 1) / threads;
+  for (int t = 1; t < threads; ++t) {
+    const std::size_t begin = std::min(n, chunk * t), end = std::min(n, chunk * (t + 1));
+    workers.emplace_back([&body, begin, end, t] { body(begin, end, t); });
+  }
+  body(0, std::min(n, chunk), 0);
+  for (auto& w : workers) w.join();
+}
+
+// Returns the adjacent segments (anatomical parent and children).
+std::vector<std::vector<int>> Adjacency(const BodyModel& model) {
+  std::vector<std::vector<int>> adjacent(model.segments.size());
+  for (std::size_t s = 0; s < model.segments.size(); ++s) {
+    const int p = model.segments[s].parent;
+    if (p >= 0) {
+      adjacent[s].push_back(p);
+      adjacent[p].push_back(static_cast<int>(s));
+    }
+  }
+  return adjacent;
+}
+
+double Huber(double r, double delta) { return std::abs(r) <= delta ? 1.0 : delta / std::abs(r); }
+
+}  // namespace
+
+TrackModel BuildTrackModel(const BodyModel& model, const TrackModelOptions& options) {
+  if (!(options.points_per_square_metre > 0)) {
+    throw processing::OptionsError("points_per_square_metre", "must be > 0");
+  }
+  TrackModel out;
+  out.body = &model;
+  const BodyPose rest = body::ForwardKinematics(model, body::Posture::Rest(model));
+  const body::PosedPrimitives all = body::Pose(model, rest);
+  const auto adjacent = Adjacency(model);
+  for (int s = 0; s < static_cast<int>(model.segments.size()); ++s) {
+    body::PosedPrimitives own, neighbours;
+    for (const auto& c : all.capsules) {
+      if (c.segment == s) own.capsules.push_back(c);
+      if (std::find(adjacent[s].begin(), adjacent[s].end(), c.segment) != adjacent[s].end()) {
+        neighbours.capsules.push_back(c);
+      }
+    }
+    for (const auto& e : all.ellipsoids) {
+      if (e.segment == s) own.ellipsoids.push_back(e);
+      if (std::find(adjacent[s].begin(), adjacent[s].end(), e.segment) != adjacent[s].end()) {
+        neighbours.ellipsoids.push_back(e);
+      }
+    }
+    body::SurfaceSamplingOptions sampling;
+    sampling.points_per_square_metre = options.points_per_square_metre;
+    sampling.seed = options.seed + static_cast<std::uint64_t>(s);
+    sampling.outer_surface_only = true;
+    const Rigid3 segment_from_world = rest.world_from_segment[s].Inverse();
+    for (const auto& sample : body::SampleSurface(own, sampling)) {
+      if (neighbours.Contains(sample.point_in_world)) continue;
+      out.point_in_segment.push_back(segment_from_world * sample.point_in_world);
+      out.normal_in_segment.push_back(segment_from_world.rotation * sample.normal_in_world);
+      out.segment.push_back(s);
+    }
+  }
+  return out;
+}
+
+Chain Chain::SwimArm(const BodyModel& model, bool right) {
+  const std::string side = right ? "right_" : "left_";
+  const int hand = model.FindSegment(side + "hand"), forearm = model.FindSegment(side + "forearm"),
+            upper = model.FindSegment(side + "upper_arm"), torso = model.FindSegment("torso");
+  if (hand < 0 || forearm < 0 || upper < 0 || torso < 0) {
+    throw std::invalid_argument("Chain::SwimArm: model lacks hand/forearm/upper_arm/torso segments");
+  }
+  Chain chain;
+  chain.root = hand;
+  chain.active.assign(model.segments.size(), false);
+  for (int s : {hand, forearm, upper, torso}) chain.active[s] = true;
+  chain.matched = chain.active;
+  return chain;
+}
+
+Chain Chain::GaitLegs(const BodyModel& model) {
+  Chain chain;
+  chain.root = model.root();
+  chain.active.assign(model.segments.size(), false);
+  chain.active[chain.root] = true;
+  for (const char* name : {"right_thigh", "right_shank", "right_foot", "left_thigh", "left_shank", "left_foot"}) {
+    const int s = model.FindSegment(name);
+    if (s < 0) throw std::invalid_argument(std::string("Chain::GaitLegs: model lacks segment ") + name);
+    chain.active[s] = true;
+  }
+  chain.matched.assign(model.segments.size(), true);
+  return chain;
+}
+
+Chain Chain::FullBody(const BodyModel& model, int root) {
+  Chain chain;
+  chain.root = root;
+  chain.active.assign(model.segments.size(), true);
+  chain.matched.assign(model.segments.size(), true);
+  return chain;
+}
+
+void Chain::Check(const BodyModel& model) const {
+  const std::size_t n = model.segments.size();
+  if (root < 0 || static_cast<std::size_t>(root) >= n) throw std::invalid_argument("Chain: root out of range");
+  if (active.size() != n || matched.size() != n) {
+    throw std::invalid_argument("Chain: active/matched must have one entry per segment");
+  }
+  if (std::none_of(matched.begin(), matched.end(), [](bool b) { return b; })) {
+    throw std::invalid_argument("Chain: no segment is matched");
+  }
+}
+
+void IcpOptions::Check() const {
+  using processing::OptionsError;
+  if (max_iterations < 1) throw OptionsError("max_iterations", "must be >= 1");
+  if (lm_steps_per_iteration < 1) throw OptionsError("lm_steps_per_iteration", "must be >= 1");
+  if (!(max_distance > 0)) throw OptionsError("max_distance", "must be > 0");
+  if (!(min_normal_dot >= -1 && min_normal_dot <= 1)) throw OptionsError("min_normal_dot", "must be in [-1, 1]");
+  if (!(huber_delta > 0)) throw OptionsError("huber_delta", "must be > 0");
+  if (!(point_to_point_weight >= 0)) throw OptionsError("point_to_point_weight", "must be >= 0");
+  if (!(rotation_weight > 0)) throw OptionsError("rotation_weight", "must be > 0");
+  if (!(translation_limit >= 0)) throw OptionsError("translation_limit", "must be >= 0");
+  if (!(shoulder_translation_limit >= 0)) throw OptionsError("shoulder_translation_limit", "must be >= 0");
+  if (!(translation_stiffness >= 0)) throw OptionsError("translation_stiffness", "must be >= 0");
+  if (!(joint_limit_stiffness >= 0)) throw OptionsError("joint_limit_stiffness", "must be >= 0");
+  if (!(convergence_rotation > 0)) throw OptionsError("convergence_rotation", "must be > 0");
+  if (!(convergence_translation > 0)) throw OptionsError("convergence_translation", "must be > 0");
+  if (threads < 1 || threads > 64) throw OptionsError("threads", "must be in [1, 64]");
+  if (!(lost_rms > 0)) throw OptionsError("lost_rms", "must be > 0");
+  if (lost_min_correspondences < 0) throw OptionsError("lost_min_correspondences", "must be >= 0");
+}
+
+ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions options)
+    : model_(model), chain_(std::move(chain)), options_(options) {
+  if (model_.body == nullptr) throw std::invalid_argument("ArticulatedIcp: TrackModel without body");
+  const BodyModel& body = *model_.body;
+  chain_.Check(body);
+  options_.Check();
+  const int n = static_cast<int>(body.segments.size());
+  const auto adjacent = Adjacency(body);
+  tree_parent_.assign(n, -1);
+  std::vector<bool> seen(n, false);
+  order_ = {chain_.root};
+  seen[chain_.root] = true;
+  for (std::size_t i = 0; i < order_.size(); ++i) {
+    for (int next : adjacent[order_[i]]) {
+      if (!seen[next]) {
+        seen[next] = true;
+        tree_parent_[next] = order_[i];
+        order_.push_back(next);
+      }
+    }
+  }
+  if (static_cast<int>(order_.size()) != n) throw std::invalid_argument("ArticulatedIcp: model tree is not connected");
+  subtree_.assign(n, {});
+  for (auto it = order_.rbegin(); it != order_.rend(); ++it) {
+    subtree_[*it].insert(subtree_[*it].begin(), *it);
+    if (tree_parent_[*it] >= 0) {
+      auto& p = subtree_[tree_parent_[*it]];
+      p.insert(p.end(), subtree_[*it].begin(), subtree_[*it].end());
+    }
+  }
+  unknown_of_.assign(n, -1);
+  int unknowns = 0;
+  for (int s : order_) {
+    if (s == chain_.root || chain_.active[s]) unknown_of_[s] = 6 * unknowns++;
+  }
+  active_ancestors_.assign(n, {});
+  for (int s : order_) {
+    if (tree_parent_[s] >= 0) active_ancestors_[s] = active_ancestors_[tree_parent_[s]];
+    if (unknown_of_[s] >= 0) active_ancestors_[s].push_back(s);
+  }
+  joint_in_child_.assign(n, Vector3d::Zero());
+  joint_in_parent_.assign(n, Vector3d::Zero());
+  anatomical_child_.assign(n, -1);
+  reversed_.assign(n, false);
+  slip_limit_.assign(n, options_.translation_limit);
+  angle_limited_.assign(n, true);
+  for (int s = 0; s < n; ++s) {
+    const int p = tree_parent_[s];
+    if (p < 0) continue;
+    if (body.segments[s].parent == p) {
+      joint_in_parent_[s] = body.segments[s].joint_centre_in_parent;
+      anatomical_child_[s] = s;
+    } else {
+      joint_in_child_[s] = body.segments[p].joint_centre_in_parent;
+      anatomical_child_[s] = p;
+      reversed_[s] = true;
+    }
+    if (body.segments[anatomical_child_[s]].joint.find("shoulder") != std::string::npos) {
+      slip_limit_[s] = options_.shoulder_translation_limit;
+      angle_limited_[s] = options_.shoulder_angle_limits;
+    }
+  }
+}
+
+namespace {
+// Moves every segment of `segments` by world transform `motion`.
+void MoveSegments(BodyPose& pose, const std::vector<int>& segments, const Rigid3& motion) {
+  for (int s : segments) pose.world_from_segment[s] = motion * pose.world_from_segment[s];
+}
+}  // namespace
+
+void ArticulatedIcp::Clip(BodyPose& pose) const {
+  const BodyModel& body = *model_.body;
+  for (int s : order_) {
+    const int p = tree_parent_[s];
+    if (p < 0 || !chain_.active[s]) continue;
+    const Rigid3& parent = pose.world_from_segment[p];
+    const Rigid3 child = pose.world_from_segment[s];
+    const body::Segment& joint = body.segments[anatomical_child_[s]];
+    // Joint rotation anatomical parent_from_child.
+    Matrix3d joint_rotation = reversed_[s] ? Matrix3d(child.rotation.transpose() * parent.rotation)
+                                           : Matrix3d(parent.rotation.transpose() * child.rotation);
+    body::ClinicalAngles angles = body::ClinicalFromJointRotation(joint, joint_rotation);
+    bool changed = false;
+    if (!angle_limited_[s]) angles = {};  // nothing to clamp
+    double* values[3] = {&angles.flexion, &angles.adduction, &angles.internal_rotation};
+    for (int d = 0; d < 3; ++d) {
+      const double clamped = std::clamp(*values[d], joint.limits[d].min, joint.limits[d].max);
+      if (clamped != *values[d]) {
+        *values[d] = clamped;
+        changed = true;
+      }
+    }
+    Rigid3 updated = child;
+    if (changed && angle_limited_[s]) {
+      joint_rotation = body::JointRotationFromClinical(joint, angles);
+      updated.rotation = reversed_[s] ? Matrix3d(parent.rotation * joint_rotation.transpose())
+                                      : Matrix3d(parent.rotation * joint_rotation);
+      const Vector3d pivot = child * joint_in_child_[s];
+      updated.translation = pivot - updated.rotation * joint_in_child_[s];
+    }
+    // Slip: joint centre seen from the child minus seen from the parent.
+    const Vector3d slip = updated * joint_in_child_[s] - parent * joint_in_parent_[s];
+    const double norm = slip.norm();
+    if (norm > slip_limit_[s]) {
+      updated.translation -= slip * (1.0 - slip_limit_[s] / norm);
+      changed = true;
+    }
+    if (changed) MoveSegments(pose, subtree_[s], updated * child.Inverse());
+  }
+}
+
+FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) const {
+  const BodyModel& body = *model_.body;
+  const int n = static_cast<int>(body.segments.size());
+  if (data.points_in_world.empty()) throw std::invalid_argument("ArticulatedIcp::Fit: empty point set");
+  if (static_cast<int>(initial.world_from_segment.size()) != n) {
+    throw std::invalid_argument("ArticulatedIcp::Fit: pose has the wrong number of segments");
+  }
+  const bool data_normals = data.normals_in_world.size() == data.points_in_world.size();
+  const bool use_d2m = options_.matching != Matching::kModelToData;
+  const bool use_m2d = options_.matching != Matching::kDataToModel;
+  const int unknowns = 6 * static_cast<int>(std::count_if(unknown_of_.begin(), unknown_of_.end(), [](int u) { return u >= 0; }));
+
+  std::vector<std::uint32_t> model_points;  // indices of matched model points
+  for (std::size_t i = 0; i < model_.segment.size(); ++i) {
+    if (chain_.matched[model_.segment[i]]) model_points.push_back(static_cast<std::uint32_t>(i));
+  }
+  const Index data_index(data.points_in_world);
+
+  FitResult result;
+  result.pose = initial;
+  Clip(result.pose);
+
+  struct Pair {
+    std::uint32_t model;  // index into model_ arrays
+    Vector3d target;      // data point in the world
+  };
+  std::vector<Vector3d> posed(model_points.size()), posed_normals(model_points.size());
+  auto pose_model = [&](const BodyPose& pose) {
+    for (std::size_t k = 0; k < model_points.size(); ++k) {
+      const std::uint32_t i = model_points[k];
+      const Rigid3& w = pose.world_from_segment[model_.segment[i]];
+      posed[k] = w * model_.point_in_segment[i];
+      posed_normals[k] = w.rotation * model_.normal_in_segment[i];
+    }
+  };
+
+  const double max_sq = options_.max_distance * options_.max_distance;
+  const double wp = options_.point_to_point_weight;
+  // Cost of a pair at a pose: plane^2 + wp * point^2 with the Huber weight of the distance.
+  auto pair_terms = [&](const BodyPose& pose, const Pair& pair, Vector3d& x, Vector3d& normal) {
+    const std::uint32_t i = pair.model;
+    const Rigid3& w = pose.world_from_segment[model_.segment[i]];
+    x = w * model_.point_in_segment[i];
+    normal = w.rotation * model_.normal_in_segment[i];
+  };
+
+  std::vector<Pair> pairs;
+  std::vector<std::vector<Pair>> thread_pairs(options_.threads);
+  double lambda = 1e-3;
+  for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
+    result.iterations = iteration + 1;
+    pose_model(result.pose);
+    // --- correspondences
+    for (auto& tp : thread_pairs) tp.clear();
+    if (use_d2m) {
+      const Index model_index(posed);
+      ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int t) {
+        for (std::size_t j = b; j < e; ++j) {
+          std::uint32_t k;
+          double d2;
+          if (!model_index.Nearest(data.points_in_world[j], k, d2) || d2 > max_sq) continue;
+          if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
+          thread_pairs[t].push_back({model_points[k], data.points_in_world[j]});
+        }
+      });
+    }
+    std::size_t d2m_count = 0;
+    pairs.clear();
+    for (auto& tp : thread_pairs) {
+      pairs.insert(pairs.end(), tp.begin(), tp.end());
+      tp.clear();
+    }
+    d2m_count = pairs.size();
+    if (use_m2d) {
+      ParallelFor(options_.threads, posed.size(), [&](std::size_t b, std::size_t e, int t) {
+        for (std::size_t k = b; k < e; ++k) {
+          std::uint32_t j;
+          double d2;
+          if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;
+          if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
+          thread_pairs[t].push_back({model_points[k], data.points_in_world[j]});
+        }
+      });
+      for (auto& tp : thread_pairs) pairs.insert(pairs.end(), tp.begin(), tp.end());
+    }
+    if (pairs.empty()) break;
+    const double pair_scale = 1.0 / static_cast<double>(pairs.size());
+
+    // --- cost and normal equations with fixed pairs
+    auto prior_cost = [&](const BodyPose& pose, Eigen::MatrixXd* h, Eigen::VectorXd* g) {
+      double cost = 0;
+      for (int s : order_) {
+        const int p = tree_parent_[s];
+        if (p < 0 || unknown_of_[s] < 0) continue;
+        const int u = unknown_of_[s];
+        const Rigid3& parent = pose.world_from_segment[p];
+        const Rigid3& child = pose.world_from_segment[s];
+        // Slip spring: residual sqrt(k) * slip / limit; d slip / d v_s = I.
+        const double limit = std::max(slip_limit_[s], 1e-4);
+        const double ks = options_.translation_stiffness / (limit * limit);
+        const Vector3d slip = child * joint_in_child_[s] - parent * joint_in_parent_[s];
+        cost += ks * slip.squaredNorm();
+        if (h) {
+          h->block<3, 3>(u + 3, u + 3) += ks * Matrix3d::Identity();
+          g->segment<3>(u + 3) += ks * slip;
+        }
+        // Joint limits: rotation error to the clipped rotation, d e / d w_s = I.
+        if (!angle_limited_[s]) continue;
+        const body::Segment& joint = body.segments[anatomical_child_[s]];
+        const Matrix3d joint_rotation = reversed_[s] ? Matrix3d(child.rotation.transpose() * parent.rotation)
+                                                     : Matrix3d(parent.rotation.transpose() * child.rotation);
+        body::ClinicalAngles angles = body::ClinicalFromJointRotation(joint, joint_rotation);
+        body::ClinicalAngles clamped = angles;
+        clamped.flexion = std::clamp(angles.flexion, joint.limits[0].min, joint.limits[0].max);
+        clamped.adduction = std::clamp(angles.adduction, joint.limits[1].min, joint.limits[1].max);
+        clamped.internal_rotation = std::clamp(angles.internal_rotation, joint.limits[2].min, joint.limits[2].max);
+        if (clamped.flexion == angles.flexion && clamped.adduction == angles.adduction &&
+            clamped.internal_rotation == angles.internal_rotation) {
+          continue;
+        }
+        const Matrix3d target_joint = body::JointRotationFromClinical(joint, clamped);
+        const Matrix3d target = reversed_[s] ? Matrix3d(parent.rotation * target_joint.transpose())
+                                             : Matrix3d(parent.rotation * target_joint);
+        const Vector3d error = body::LogSO3(child.rotation * target.transpose());
+        const double kj = options_.joint_limit_stiffness;
+        cost += kj * error.squaredNorm();
+        if (h) {
+          h->block<3, 3>(u, u) += kj * Matrix3d::Identity();
+          g->segment<3>(u) += kj * error;
+        }
+      }
+      return cost;
+    };
+
+    auto data_cost = [&](const BodyPose& pose) {
+      std::vector<double> partial(options_.threads, 0.0);
+      ParallelFor(options_.threads, pairs.size(), [&](std::size_t b, std::size_t e, int t) {
+        double c = 0;
+        Vector3d x, normal;
+        for (std::size_t k = b; k < e; ++k) {
+          pair_terms(pose, pairs[k], x, normal);
+          const Vector3d d = x - pairs[k].target;
+          const double w = Huber(d.norm(), options_.huber_delta);
+          const double plane = normal.dot(d);
+          c += w * (plane * plane + wp * d.squaredNorm());
+        }
+        partial[t] = c;
+      });
+      double c = 0;
+      for (double p : partial) c += p;
+      return c * pair_scale;
+    };
+
+    for (int step = 0; step < options_.lm_steps_per_iteration; ++step) {
+      std::vector<Eigen::MatrixXd> hs(options_.threads, Eigen::MatrixXd::Zero(unknowns, unknowns));
+      std::vector<Eigen::VectorXd> gs(options_.threads, Eigen::VectorXd::Zero(unknowns));
+      std::vector<double> costs(options_.threads, 0.0);
+      ParallelFor(options_.threads, pairs.size(), [&](std::size_t b, std::size_t e, int t) {
+        Eigen::MatrixXd& h = hs[t];
+        Eigen::VectorXd& g = gs[t];
+        Vector3d x, normal;
+        Eigen::Matrix<double, 3, Eigen::Dynamic> jp;  // d x / d unknowns (ancestor blocks)
+        Eigen::Matrix<double, 1, Eigen::Dynamic> jn;
+        for (std::size_t k = b; k < e; ++k) {
+          const Pair& pair = pairs[k];
+          pair_terms(result.pose, pair, x, normal);
+          const Vector3d d = x - pair.target;
+          const double w = Huber(d.norm(), options_.huber_delta);
+          const double plane = normal.dot(d);
+          costs[t] += w * (plane * plane + wp * d.squaredNorm());
+          const auto& links = active_ancestors_[model_.segment[pair.model]];
+          const int m = static_cast<int>(links.size());
+          jp.resize(3, 6 * m);
+          for (int a = 0; a < m; ++a) {
+            const int s = links[a];
+            const Vector3d pivot = result.pose.world_from_segment[s] * joint_in_child_[s];
+            jp.block<3, 3>(0, 6 * a) = -Skew(x - pivot);
+            jp.block<3, 3>(0, 6 * a + 3) = Matrix3d::Identity();
+          }
+          jn = normal.transpose() * jp;
+          const Eigen::MatrixXd local = w * (jn.transpose() * jn + wp * jp.transpose() * jp);
+          const Eigen::VectorXd local_g = w * (jn.transpose() * plane + wp * jp.transpose() * d);
+          for (int a = 0; a < m; ++a) {
+            const int ua = unknown_of_[links[a]];
+            g.segment<6>(ua) += local_g.segment<6>(6 * a);
+            for (int c = 0; c < m; ++c) {
+              h.block<6, 6>(ua, unknown_of_[links[c]]) += local.block<6, 6>(6 * a, 6 * c);
+            }
+          }
+        }
+      });
+      Eigen::MatrixXd h = Eigen::MatrixXd::Zero(unknowns, unknowns);
+      Eigen::VectorXd g = Eigen::VectorXd::Zero(unknowns);
+      double cost = 0;
+      for (int t = 0; t < options_.threads; ++t) {
+        h += hs[t];
+        g += gs[t];
+        cost += costs[t];
+      }
+      h *= pair_scale;
+      g *= pair_scale;
+      cost *= pair_scale;
+      cost += prior_cost(result.pose, &h, &g);
+
+      // LM: damping scaled per unknown; rotations weighted by rotation_weight^2.
+      Eigen::VectorXd damping(unknowns);
+      const double scale = h.diagonal().mean();
+      for (int u = 0; u < unknowns; u += 6) {
+        damping.segment<3>(u).setConstant(scale * options_.rotation_weight * options_.rotation_weight);
+        damping.segment<3>(u + 3).setConstant(scale);
+      }
+      bool accepted = false;
+      double max_rotation = 0, max_translation = 0;
+      for (int attempt = 0; attempt < 8 && !accepted; ++attempt) {
+        Eigen::MatrixXd a = h;
+        a.diagonal() += lambda * damping;
+        const Eigen::VectorXd delta = -a.ldlt().solve(g);
+        if (!delta.allFinite()) {
+          lambda *= 10;
+          continue;
+        }
+        BodyPose candidate = result.pose;
+        // Compose world motions root first: segment motion = parent motion * own twist.
+        std::vector<Rigid3> motion(n);
+        max_rotation = max_translation = 0;
+        for (int s : order_) {
+          const int p = tree_parent_[s];
+          Rigid3 own;
+          if (unknown_of_[s] >= 0) {
+            const Vector3d w = delta.segment<3>(unknown_of_[s]);
+            const Vector3d v = delta.segment<3>(unknown_of_[s] + 3);
+            const Vector3d pivot = result.pose.world_from_segment[s] * joint_in_child_[s];
+            own.rotation = body::ExpSO3(w);
+            own.translation = pivot - own.rotation * pivot + v;
+            max_rotation = std::max(max_rotation, w.norm());
+            max_translation = std::max(max_translation, v.norm());
+          }
+          motion[s] = p >= 0 ? motion[p] * own : own;
+          candidate.world_from_segment[s] = motion[s] * result.pose.world_from_segment[s];
+        }
+        const double new_cost = data_cost(candidate) + prior_cost(candidate, nullptr, nullptr);
+        if (new_cost <= cost) {
+          result.pose = std::move(candidate);
+          lambda = std::max(lambda / 3, 1e-7);
+          accepted = true;
+        } else {
+          lambda *= 4;
+        }
+      }
+      if (!accepted) break;
+      if (max_rotation < options_.convergence_rotation && max_translation < options_.convergence_translation) {
+        result.converged = true;
+        break;
+      }
+    }
+    Clip(result.pose);
+    if (result.converged) break;
+    (void)d2m_count;
+  }
+
+  // --- residuals per segment with the final pose (fresh pairs, both directions).
+  pose_model(result.pose);
+  result.segments.assign(n, {});
+  std::vector<double> sum_sq(n, 0.0);
+  std::vector<int> d2m_per_segment(n, 0);
+  double total_sq = 0;
+  int total = 0;
+  {
+    const Index model_index(posed);
+    for (const Vector3d& q : data.points_in_world) {
+      std::uint32_t k;
+      double d2;
+      if (!model_index.Nearest(q, k, d2) || d2 > max_sq) continue;
+      const int s = model_.segment[model_points[k]];
+      sum_sq[s] += d2;
+      ++result.segments[s].correspondences;
+      ++d2m_per_segment[s];
+      total_sq += d2;
+      ++total;
+    }
+    for (std::size_t k = 0; k < posed.size(); ++k) {
+      std::uint32_t j;
+      double d2;
+      if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;
+      ++result.segments[model_.segment[model_points[k]]].correspondences;
+    }
+  }
+  for (int s = 0; s < n; ++s) {
+    SegmentFit& fit = result.segments[s];
+    fit.matched = chain_.matched[s];
+    fit.rms = d2m_per_segment[s] > 0 ? std::sqrt(sum_sq[s] / d2m_per_segment[s]) : 0;
+    fit.lost = fit.matched && (fit.rms > options_.lost_rms || d2m_per_segment[s] < options_.lost_min_correspondences);
+  }
+  result.rms = total > 0 ? std::sqrt(total_sq / total) : 0;
+  return result;
+}
+
+}  // namespace swimcap::track

@@ -1,0 +1,158 @@
+// Articulated ICP (DESIGN.md "track"): fits the body model to a point set of one frame.
+//
+// Model: surface points fixed in each segment frame (sampled once from the model's
+// primitives). Chain: any segment as root (6 DOF in the world) and any subset of segments
+// active (6 DOF relative to their parent in the tree re-rooted at the root: rotation about
+// the shared joint centre plus a small joint translation); inactive segments ride rigidly
+// on their parent in the re-rooted tree.
+//
+// Each iteration matches points (data-to-model, model-to-data or both) through KD-trees
+// (nanoflann), then takes Levenberg-Marquardt steps on point-to-plane + point-to-point
+// residuals with a Huber loss. Increments are world-frame twists per link: a point x of
+// segment s moves by sum over active ancestors k of (w_k x (x - c_k) + v_k), c_k the
+// pivot (joint centre) of link k, so the Jacobian is analytic and the normal equations
+// have 6 x (active links) unknowns (<= 90): a small dense LM solved with Eigen is exact
+// and cheaper than a general solver's per-residual bookkeeping. Joint translations are
+// held by a soft spring (limit per joint, relaxed at the shoulders as in the reference
+// study) and clipped to the limit; joint angles outside their limits are pulled back by a
+// soft penalty and clipped after every iteration.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/body/body_model.h"
+#include "common/camera.h"
+
+namespace swimcap::track {
+
+/// Surface points of the model, fixed in their segment frames.
+struct TrackModel {
+  const body::BodyModel* body = nullptr;  ///< not owned; must outlive the TrackModel
+  std::vector<Eigen::Vector3d> point_in_segment;
+  std::vector<Eigen::Vector3d> normal_in_segment;  ///< unit, outward
+  std::vector<int> segment;                        ///< label of each point
+};
+
+struct TrackModelOptions {
+  double points_per_square_metre = 4000;  ///< sample density (4000 ~ 1.6 cm spacing), > 0
+  std::uint64_t seed = 7;                 ///< sampling seed
+};
+
+/// Samples every segment's primitives in the rest posture. Points inside the segment's
+/// own other primitives or inside an adjacent segment's primitives (joint overlaps, never
+/// visible) are dropped.
+TrackModel BuildTrackModel(const body::BodyModel& model, const TrackModelOptions& options = {});
+
+/// Which segments move and from where the chain hangs.
+struct Chain {
+  int root = 0;                  ///< segment with 6 DOF in the world
+  std::vector<bool> active;      ///< per segment: 6 DOF relative to its parent (root: always)
+  std::vector<bool> matched;     ///< per segment: its model points take part in matching
+  /// Swim arm (reference study): hand root -> forearm -> upper arm -> torso active; head,
+  /// the other arm, pelvis and legs rigid with the torso; matched = the active four (the
+  /// head turns to breathe and the pelvis rolls less than the torso).
+  static Chain SwimArm(const body::BodyModel& model, bool right = true);
+  /// Gait: pelvis root, both thighs, shanks and feet active; trunk, head, arms rigid with
+  /// the pelvis; every segment matched.
+  static Chain GaitLegs(const body::BodyModel& model);
+  /// Every segment active and matched, rooted at `root`.
+  static Chain FullBody(const body::BodyModel& model, int root = 0);
+  /// Throws std::invalid_argument when sizes do not match the model or root is invalid.
+  void Check(const body::BodyModel& model) const;
+};
+
+enum class Matching { kDataToModel, kModelToData, kSymmetric };
+
+struct IcpOptions {
+  Matching matching = Matching::kSymmetric;  ///< which nearest-neighbour directions are used
+  int max_iterations = 30;             ///< correspondence updates per frame, >= 1
+  int lm_steps_per_iteration = 2;      ///< LM steps with fixed correspondences, >= 1
+  double max_distance = 0.08;          ///< correspondences farther apart are dropped, m
+  double min_normal_dot = 0.3;         ///< data with normals: drop pairs facing apart
+  double huber_delta = 0.01;           ///< Huber loss threshold on the residual, m
+  double point_to_point_weight = 0.3;  ///< weight of the point-to-point term (plane = 1)
+  /// Rotational DOF weight: the LM damping of a rotation unknown is this length squared
+  /// times that of a translation unknown, so a radian counts like this many metres.
+  double rotation_weight = 0.15;
+  double translation_limit = 0.01;           ///< max joint-centre slip, m (every joint)
+  double shoulder_translation_limit = 0.04;  ///< relaxed at the shoulders (shoulder girdle)
+  /// Clinical angle limits at the shoulders. Off by default: the Z-X-Y Cardan sequence of
+  /// the joint coordinate system wraps for an overhead arm (ISB recommends Y-X-Y for the
+  /// humerus), and the crawl's recovery leaves any box of Z-X-Y angles.
+  bool shoulder_angle_limits = false;
+  double translation_stiffness = 30;  ///< spring weight on slip, per (slip / limit)
+  double joint_limit_stiffness = 30;  ///< penalty weight per radian outside the limits
+  double convergence_rotation = 2e-5;     ///< stop when every link turns less (rad) ...
+  double convergence_translation = 2e-6;  ///< ... and moves less (m) in one iteration
+  int threads = 2;                        ///< threads for matching and normal equations
+  /// A segment lost its fit when its residual RMS exceeds this (m) ...
+  double lost_rms = 0.015;
+  /// ... or fewer data-to-model correspondences than this reach it.
+  int lost_min_correspondences = 20;
+  /// Throws swimcap::processing::OptionsError naming the field.
+  void Check() const;
+};
+
+/// A point set of one frame (e.g. hull surface points); normals are optional.
+struct PointSet {
+  std::vector<Eigen::Vector3d> points_in_world;
+  std::vector<Eigen::Vector3d> normals_in_world;  ///< empty or one per point
+};
+
+struct SegmentFit {
+  /// RMS distance of data points to their nearest model point on this segment, m (the
+  /// model-to-data direction is left out: it includes model surface hidden in the data).
+  double rms = 0;
+  int correspondences = 0;       ///< data-to-model + model-to-data pairs
+  bool lost = false;             ///< see IcpOptions::lost_rms / lost_min_correspondences
+  bool matched = false;          ///< whether the segment took part in matching
+};
+
+struct FitResult {
+  body::BodyPose pose;               ///< world_from_segment of every segment
+  std::vector<SegmentFit> segments;  ///< per segment
+  int iterations = 0;
+  bool converged = false;
+  double rms = 0;  ///< data-to-model RMS over all matched segments, m
+};
+
+class ArticulatedIcp {
+ public:
+  /// Throws on invalid options or chain. `model` must outlive this object.
+  ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions options = {});
+  /// Fits from `initial` (a pose of every segment; joint slips of `initial` are kept as
+  /// the starting point). Throws std::invalid_argument for an empty point set or a pose
+  /// of the wrong size.
+  FitResult Fit(const PointSet& data, const body::BodyPose& initial) const;
+  /// Joint angle and slip limits applied to a pose (the clipping step), exposed for the
+  /// tracker's predictions.
+  void Clip(body::BodyPose& pose) const;
+
+  const Chain& chain() const { return chain_; }
+  const IcpOptions& options() const { return options_; }
+  /// Parent of each segment in the re-rooted tree (-1 for the root).
+  const std::vector<int>& tree_parent() const { return tree_parent_; }
+
+ private:
+  struct Link;
+  const TrackModel& model_;
+  Chain chain_;
+  IcpOptions options_;
+  std::vector<int> tree_parent_;
+  std::vector<int> order_;  ///< root first, parents before children
+  std::vector<std::vector<int>> subtree_;  ///< segment -> itself and all tree descendants
+  std::vector<int> unknown_of_;            ///< segment -> index of its 6 unknowns, -1
+  std::vector<std::vector<int>> active_ancestors_;  ///< segment -> active links moving it
+  // Joint geometry per segment (link to its tree parent).
+  std::vector<Eigen::Vector3d> joint_in_child_, joint_in_parent_;
+  std::vector<int> anatomical_child_;  ///< segment whose joint this link is
+  std::vector<bool> reversed_;         ///< tree parent is the anatomical child
+  std::vector<double> slip_limit_;
+  std::vector<bool> angle_limited_;
+};
+
+}  // namespace swimcap::track

@@ -1,0 +1,196 @@
+#include "processing/track/articulated_icp.h"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "common/body/humanoid.h"
+#include "common/body/motion.h"
+#include "common/body/rotation.h"
+#include "common/body/surface.h"
+#include "processing/io/input_error.h"
+
+namespace swimcap::track {
+namespace {
+
+using body::BodyPose;
+using body::Posture;
+
+PointSet SampleData(const body::BodyModel& model, const BodyPose& pose, const std::vector<bool>& keep,
+                    std::uint64_t seed, double density = 6000) {
+  body::SurfaceSamplingOptions options;
+  options.points_per_square_metre = density;
+  options.seed = seed;
+  PointSet data;
+  for (const auto& s : body::SampleSurface(body::Pose(model, pose), options)) {
+    if (!keep[s.segment]) continue;
+    data.points_in_world.push_back(s.point_in_world);
+    data.normals_in_world.push_back(s.normal_in_world);
+  }
+  return data;
+}
+
+double MaxJointError(const body::BodyModel& model, const BodyPose& a, const BodyPose& b,
+                     const std::vector<std::string>& joints) {
+  const auto ca = body::JointCentresInWorld(model, a), cb = body::JointCentresInWorld(model, b);
+  double worst = 0;
+  for (std::size_t i = 0; i < ca.size(); ++i) {
+    if (!joints.empty() && std::find(joints.begin(), joints.end(), ca[i].joint) == joints.end()) continue;
+    worst = std::max(worst, (ca[i].point_in_world - cb[i].point_in_world).norm());
+  }
+  return worst;
+}
+
+// Rotates each listed joint by `degrees` about a random axis and shifts the root.
+Posture Perturb(const Posture& truth, const std::vector<int>& joints, double degrees, double root_mm,
+                std::mt19937& rng) {
+  std::normal_distribution<double> normal;
+  Posture p = truth;
+  for (int s : joints) {
+    Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+    p.joint_rotations[s] = p.joint_rotations[s] * body::ExpSO3(axis.normalized() * degrees * M_PI / 180);
+  }
+  Eigen::Vector3d dir(normal(rng), normal(rng), normal(rng));
+  p.world_from_root.translation += dir.normalized() * root_mm * 1e-3;
+  Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+  p.world_from_root.rotation = body::ExpSO3(axis.normalized() * 0.3 * degrees * M_PI / 180) * p.world_from_root.rotation;
+  return p;
+}
+
+const std::vector<std::string> kArmJoints = {"right_shoulder", "right_elbow", "right_wrist"};
+
+TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
+  body::GaitMotion gait;
+  const auto& model = gait.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Posture truth = gait.PostureAt(Milliseconds(300));
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  const Chain chain = Chain::FullBody(model);
+  const PointSet data = SampleData(model, truth_pose, chain.matched, 99);
+  ArticulatedIcp icp(track_model, chain);
+  std::mt19937 rng(3);
+  std::vector<int> all;
+  for (int s = 1; s < body::kHumanoidSegmentCount; ++s) all.push_back(s);
+  const BodyPose start = body::ForwardKinematics(model, Perturb(truth, all, 6, 20, rng));
+  const FitResult fit = icp.Fit(data, start);
+  const double error = MaxJointError(model, fit.pose, truth_pose, {});
+  std::printf("full body: start error %.1f mm -> %.2f mm after %d iterations, rms %.2f mm\n",
+              1e3 * MaxJointError(model, start, truth_pose, {}), 1e3 * error, fit.iterations, 1e3 * fit.rms);
+  EXPECT_LT(error, 0.002);
+  for (int s = 0; s < body::kHumanoidSegmentCount; ++s) EXPECT_FALSE(fit.segments[s].lost) << s;
+}
+
+TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Chain chain = Chain::SwimArm(model);
+  EXPECT_EQ(chain.root, body::kRightHand);
+  ArticulatedIcp icp(track_model, chain);
+  EXPECT_EQ(icp.tree_parent()[body::kRightForearm], body::kRightHand);
+  EXPECT_EQ(icp.tree_parent()[body::kTorso], body::kRightUpperArm);
+  std::mt19937 rng(5);
+  const std::vector<int> arm = {body::kRightUpperArm, body::kRightForearm, body::kRightHand, body::kTorso};
+  // Basin: every arm joint and the torso joint turned by `deg` about a random axis, the
+  // pelvis shifted by `mm` (and turned by 0.3 deg): the hand-rooted chain starts this far
+  // off. Cells: max shoulder/elbow/wrist error before -> after the fit (2 poses each).
+  std::printf("swim arm basin: start -> final max joint-centre error (mm)\n");
+  std::printf("  deg\\mm            0                30\n");
+  for (double degrees : {0.0, 5.0, 10.0, 20.0}) {
+    std::printf("  %5.0f", degrees);
+    for (double mm : {0.0, 30.0}) {
+      double worst = 0, start_worst = 0;
+      for (int k = 0; k < 2; ++k) {
+        const Posture truth = swim.PostureAt(Milliseconds(200 + 550 * k));
+        const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+        const PointSet data = SampleData(model, truth_pose, chain.matched, 10 + k);
+        const BodyPose start = body::ForwardKinematics(model, Perturb(truth, arm, degrees, mm, rng));
+        const FitResult fit = icp.Fit(data, start);
+        worst = std::max(worst, MaxJointError(model, fit.pose, truth_pose, kArmJoints));
+        start_worst = std::max(start_worst, MaxJointError(model, start, truth_pose, kArmJoints));
+      }
+      std::printf("  %6.1f -> %6.1f", 1e3 * start_worst, 1e3 * worst);
+      if ((degrees <= 10 && mm == 0) || degrees <= 5) {
+        EXPECT_LT(worst, 0.002) << degrees << " deg " << mm << " mm";
+      }
+    }
+    std::printf("\n");
+  }
+}
+
+TEST(ArticulatedIcp, MatchingDirectionsAllRecoverASmallPerturbation) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Chain chain = Chain::SwimArm(model);
+  const Posture truth = swim.PostureAt(Milliseconds(500));
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  const PointSet data = SampleData(model, truth_pose, chain.matched, 21);
+  std::mt19937 rng(8);
+  const BodyPose start = body::ForwardKinematics(
+      model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, 5, 10, rng));
+  for (Matching m : {Matching::kDataToModel, Matching::kModelToData, Matching::kSymmetric}) {
+    IcpOptions options;
+    options.matching = m;
+    options.threads = 1;
+    const FitResult fit = ArticulatedIcp(track_model, chain, options).Fit(data, start);
+    EXPECT_LT(MaxJointError(model, fit.pose, truth_pose, kArmJoints), 0.003) << static_cast<int>(m);
+  }
+}
+
+TEST(ArticulatedIcp, FlagsASegmentWithoutDataAsLost) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Chain chain = Chain::SwimArm(model);
+  const BodyPose truth_pose = swim.PoseAt(Milliseconds(500));
+  std::vector<bool> keep = chain.matched;
+  keep[body::kRightHand] = false;  // the hand left the volume
+  const FitResult fit = ArticulatedIcp(track_model, chain).Fit(SampleData(model, truth_pose, keep, 4), truth_pose);
+  EXPECT_TRUE(fit.segments[body::kRightHand].lost);
+  EXPECT_FALSE(fit.segments[body::kTorso].lost);
+  EXPECT_FALSE(fit.segments[body::kLeftHand].matched);
+}
+
+TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  ArticulatedIcp icp(track_model, Chain::FullBody(model));
+  Posture posture = Posture::Rest(model);
+  posture.joint_rotations[body::kRightShank] = body::RotationZ(1.0);  // knee hyperextended or flexed past limit
+  posture.joint_rotations[body::kRightForearm] = body::RotationZ(-3.0);
+  BodyPose pose = body::ForwardKinematics(model, posture);
+  pose.world_from_segment[body::kLeftForearm].translation += Eigen::Vector3d(0.05, 0, 0);
+  icp.Clip(pose);
+  for (int s = 1; s < body::kHumanoidSegmentCount; ++s) {
+    const int p = model.segments[s].parent;
+    const Eigen::Matrix3d joint = pose.world_from_segment[p].rotation.transpose() * pose.world_from_segment[s].rotation;
+    EXPECT_TRUE(body::WithinLimits(model.segments[s], joint, 1e-6)) << model.segments[s].name;
+    const Eigen::Vector3d slip = pose.world_from_segment[s].translation -
+                                 pose.world_from_segment[p] * model.segments[s].joint_centre_in_parent;
+    EXPECT_LE(slip.norm(), 0.04 + 1e-9) << model.segments[s].name;
+  }
+  const Eigen::Vector3d elbow_slip = pose.world_from_segment[body::kLeftForearm].translation -
+                                     pose.world_from_segment[body::kLeftUpperArm] *
+                                         model.segments[body::kLeftForearm].joint_centre_in_parent;
+  EXPECT_NEAR(elbow_slip.norm(), 0.01, 1e-9);
+}
+
+TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
+  body::FrontCrawlMotion swim;
+  const TrackModel track_model = BuildTrackModel(swim.model());
+  IcpOptions bad;
+  bad.max_distance = 0;
+  EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad), processing::OptionsError);
+  ArticulatedIcp icp(track_model, Chain::FullBody(swim.model()));
+  EXPECT_THROW(icp.Fit(PointSet{}, swim.PoseAt(Duration{0})), std::invalid_argument);
+  Chain wrong = Chain::FullBody(swim.model());
+  wrong.active.pop_back();
+  EXPECT_THROW(ArticulatedIcp(track_model, wrong), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace swimcap::track
