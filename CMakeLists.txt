@@ -44,4 +44,5 @@ else()
   add_subdirectory(server/console)
 endif()
 
+include(cmake/SwimcapInstall.cmake)
 swimcap_finalize()

@@ -61,3 +61,9 @@ demo: build
 
 clean:
 	rm -rf build
+
+# h11-deploy: Debian package of everything built (cmake/SwimcapInstall.cmake):
+# build/release/swimcap_<version>_<arch>.deb
+.PHONY: package
+package: build
+	cd build/release && cpack -G DEB

@@ -4,3 +4,8 @@
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/net/CMakeLists.txt)
   add_subdirectory(net)
 endif()
+
+# --- h11-deploy: units, install layout, .deb, preflight against broken setups (tests/deploy/) ---
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/deploy/CMakeLists.txt)
+  add_subdirectory(deploy)
+endif()

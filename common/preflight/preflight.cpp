@@ -121,6 +121,9 @@ Finding CheckDiskSpace(const std::string& data_root, std::int64_t free_bytes, st
                    "copy finished takes off this laptop (rsync, docs/deployment.md) and delete them, or point "
                    "output_root at a bigger disk"};
   }
+  if (write_bytes_per_second <= 0) {
+    return Ok("disk-space", fmt::format("{}: {} free (no camera write rate given)", data_root, Gib(free_bytes)));
+  }
   return Ok("disk-space", fmt::format("{}: {} free, room for {:.1f} min at {}", data_root, Gib(free_bytes),
                                       minutes_left, MibPerS(write_bytes_per_second)));
 }
