@@ -28,6 +28,6 @@ endif()
 # h8-hull: carving speed vs the straightforward carver, meshing time, table memory.
 if(TARGET swimcap_process_hull AND TARGET swimcap_sim)
   swimcap_add_executable(bench_hull SOURCES bench_hull.cpp ${PROJECT_SOURCE_DIR}/processing/hull/hull_test_scenes.cpp
-    LIBS swimcap::process_hull swimcap::sim)
+    LIBS swimcap::process_hull swimcap::sim opencv_imgcodecs opencv_imgproc)
   set_target_properties(bench_hull PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()

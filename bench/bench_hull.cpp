@@ -9,6 +9,10 @@
 #include <vector>
 
 #include "capture/sim/rigs.h"
+#include "common/body/ply.h"
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <limits>
 #include "capture/sim/world.h"
 #include "common/time.h"
 #include "processing/hull/carver.h"
@@ -82,7 +86,83 @@ void Run(const char* label, const swimcap::Rig& rig, const char* motion_name, do
 
 }  // namespace
 
+// Orthographic z-buffer picture of a mesh seen from `view_from_world` (x right, y down,
+// z toward the viewer is -z_view), Lambert shading with a head light.
+void DrawMesh(const swimcap::body::Mesh& mesh, const Eigen::Matrix3d& view_from_world, const Eigen::Vector3d& centre,
+              double px_per_m, cv::Mat& image, cv::Rect panel) {
+  cv::Mat depth(panel.height, panel.width, CV_64F, cv::Scalar(std::numeric_limits<double>::infinity()));
+  std::vector<Eigen::Vector3d> v;
+  for (const auto& p : mesh.vertices) {
+    Eigen::Vector3d q = view_from_world * (p - centre);
+    v.emplace_back(panel.width / 2.0 + q.x() * px_per_m, panel.height / 2.0 + q.y() * px_per_m, q.z());
+  }
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d &a = v[t[0]], &b = v[t[1]], &c = v[t[2]];
+    const Eigen::Vector3d n =
+        (view_from_world * (mesh.vertices[t[1]] - mesh.vertices[t[0]]))
+            .cross(view_from_world * (mesh.vertices[t[2]] - mesh.vertices[t[0]])).normalized();
+    const double shade = std::abs(n.z());
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(panel.width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(panel.height - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
+    const double area = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+    if (std::abs(area) < 1e-12) continue;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const double w0 = ((b.x() - x) * (c.y() - y) - (c.x() - x) * (b.y() - y)) / area;
+        const double w1 = ((c.x() - x) * (a.y() - y) - (a.x() - x) * (c.y() - y)) / area;
+        const double w2 = 1 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const double z = w0 * a.z() + w1 * b.z() + w2 * c.z();
+        if (z >= depth.at<double>(y, x)) continue;
+        depth.at<double>(y, x) = z;
+        const auto g = static_cast<unsigned char>(40 + 200 * shade);
+        image.at<cv::Vec3b>(panel.y + y, panel.x + x) = cv::Vec3b(g, static_cast<unsigned char>(g * 0.9), 
+                                                                   static_cast<unsigned char>(g * 0.75));
+      }
+  }
+}
+
+// --ply DIR: write the 1 cm swimmer meshes of three instants and a picture of them
+// (side and bottom views) to DIR/hull_frames.png.
+void WriteMeshes(const std::string& dir) {
+  const swimcap::Rig rig = swimcap::sim::Pool6Rig();
+  auto motion = swimcap::sim::MakeMotion("crawl", *rig.volume);
+  if (!motion) return;
+  hull::HullOptions options;
+  const hull::Carver carver(rig, options);
+  std::vector<swimcap::body::Mesh> meshes;
+  for (int f = 0; f < 3; ++f) {
+    const auto sils = hull::testing::RenderSilhouettes(rig.cameras, (*motion)->Pose(Milliseconds(100 + 450 * f)));
+    const auto mesh = hull::SurfaceMesh(carver.Carve(sils), carver.grid());
+    const std::string path = dir + "/hull_" + std::to_string(f) + ".ply";
+    if (!swimcap::body::WritePlyFile(mesh, path)) std::fprintf(stderr, "cannot write %s\n", path.c_str());
+    meshes.push_back(mesh);
+  }
+  const int pw = 560, ph = 300;
+  cv::Mat image(2 * ph, 3 * pw, CV_8UC3, cv::Scalar(30, 30, 30));
+  Eigen::Matrix3d side;  // looking along +y: x right, z up
+  side << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  Eigen::Matrix3d below;  // looking up from the bottom: x right, y down
+  below << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  for (int f = 0; f < 3; ++f) {
+    const Eigen::Vector3d centre = rig.volume->center();
+    DrawMesh(meshes[f], side, centre, 250, image, cv::Rect(f * pw, 0, pw, ph));
+    DrawMesh(meshes[f], below, centre, 250, image, cv::Rect(f * pw, ph, pw, ph));
+    cv::putText(image, "t = " + std::to_string(100 + 450 * f) + " ms, side", cv::Point(f * pw + 10, 22),
+                cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(220, 220, 220), 1);
+    cv::putText(image, "from below", cv::Point(f * pw + 10, ph + 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                cv::Scalar(220, 220, 220), 1);
+  }
+  cv::imwrite(dir + "/hull_frames.png", image);
+}
+
 int main(int argc, char** argv) {
+  if (argc > 2 && std::string(argv[1]) == "--ply") {
+    WriteMeshes(argv[2]);
+    return 0;
+  }
   const bool quick = argc > 1 && std::string(argv[1]) == "--quick";
   Run("pool6 1 cm", swimcap::sim::Pool6Rig(), "crawl", 0.01, quick ? 20 : 200);
   Run("pool6 5 mm", swimcap::sim::Pool6Rig(), "crawl", 0.005, quick ? 4 : 20);
