@@ -147,9 +147,11 @@ void WriteMeshes(const std::string& dir) {
   Eigen::Matrix3d below;  // looking up from the bottom: x right, y down
   below << 1, 0, 0, 0, -1, 0, 0, 0, -1;
   for (int f = 0; f < 3; ++f) {
-    const Eigen::Vector3d centre = rig.volume->center();
-    DrawMesh(meshes[f], side, centre, 250, image, cv::Rect(f * pw, 0, pw, ph));
-    DrawMesh(meshes[f], below, centre, 250, image, cv::Rect(f * pw, ph, pw, ph));
+    Eigen::AlignedBox3d box;
+    for (const auto& p : meshes[f].vertices) box.extend(p);
+    const Eigen::Vector3d centre = box.isEmpty() ? rig.volume->center() : box.center();
+    DrawMesh(meshes[f], side, centre, 230, image, cv::Rect(f * pw, 0, pw, ph));
+    DrawMesh(meshes[f], below, centre, 230, image, cv::Rect(f * pw, ph, pw, ph));
     cv::putText(image, "t = " + std::to_string(100 + 450 * f) + " ms, side", cv::Point(f * pw + 10, 22),
                 cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(220, 220, 220), 1);
     cv::putText(image, "from below", cv::Point(f * pw + 10, ph + 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
