@@ -99,6 +99,13 @@ struct FieldTime {
 std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOptions& options,
                                   std::string* clock_description = nullptr);
 
+/// Every camera of a take: `folder` is a node folder (manifest.json) or a take folder whose
+/// subfolders are node folders (sorted by name). Frames from each camera's frames.csv,
+/// interlacing and frame period from the manifest format, the node's clock samples from
+/// clock.samples_file or else clock_samples.csv beside the manifest (none: recorded
+/// session times are used). Throws InputError naming the file and field.
+std::vector<CameraTimeline> ReadTakeTimelines(const std::string& folder);
+
 /// Builds the frame sets. Throws InputError (camera named) when a camera has no frame
 /// or the cameras do not overlap in time.
 TimingResult BuildFrameSets(const std::vector<CameraTimeline>& cameras, const TimingOptions& options);

@@ -4,10 +4,15 @@
 // The frame sets must pick the truly nearest field, with residuals within 0.1 ms of the
 // truth; cross-correlation must recover an injected 7 ms converter delay within 2 ms.
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <random>
+
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include "capture/recording/sidecar/manifest.h"
 #include "processing/io/input_error.h"
 #include "processing/timing/frame_sets.h"
 
@@ -229,6 +234,66 @@ TEST(TimingTest, CrossCorrelationRecoversAConverterDelay) {
   EXPECT_THROW(EstimateDelay(std::vector<double>(100, 1.0), std::vector<double>(100, 1.0), Milliseconds(20),
                              Milliseconds(200)),
                std::invalid_argument);
+}
+
+TEST(TimingTest, ReadsATakeFolderOfNodes) {
+  // Two node folders as the recorder writes them: manifest.json, <camera>.frames.csv and,
+  // for node-b, clock_samples.csv (client/clocksync format).
+  const auto take = std::filesystem::temp_directory_path() / ("swimcap_timing_" + std::to_string(::getpid()));
+  const std::vector<CameraModelT> models = Models();
+  const std::vector<std::pair<std::string, std::vector<int>>> nodes = {{"node-a", {0}}, {"node-b", {1, 2}}};
+  for (const auto& [node, cams] : nodes) {
+    const auto dir = take / node;
+    std::filesystem::create_directories(dir);
+    rec::Manifest m;
+    m.take = "t1";
+    m.node = node;
+    m.state = "stopped";
+    m.clock.mapping = "clock-sync";
+    for (int c : cams) {
+      const CameraTimeline t = Synthesize(models[static_cast<std::size_t>(c)], node == "node-b");
+      rec::ManifestCamera mc;
+      mc.name = t.name;
+      mc.format = {"dv", 720, 576, 25, 1, "bottom-first"};
+      mc.container = "dv", mc.codec = "dv", mc.status = "ok";
+      mc.frames_csv = t.name + ".frames.csv";
+      std::ofstream csv(dir / mc.frames_csv);
+      csv << rec::FramesCsvHeader() << '\n';
+      for (const rec::FrameRecord& r : t.frames) csv << rec::FormatFrameRecord(r);
+      m.cameras.push_back(mc);
+      if (node == "node-b" && c == 1) {
+        std::ofstream samples(dir / "clock_samples.csv");
+        samples << "sequence,burst,t1_local_ns,t2_session_ns,t3_session_ns,t4_local_ns,rtt_ns,offset_ns,burst_best\n";
+        int i = 0;
+        for (const clock::SyncSample& x : t.clock_samples)
+          samples << i << ',' << i << ',' << x.t1.ns() << ',' << x.t2.ns() << ',' << x.t3.ns() << ',' << x.t4.ns()
+                  << ',' << x.Rtt().count() << ',' << x.Offset().count() << ",1\n", ++i;
+      }
+    }
+    ASSERT_TRUE(rec::WriteManifest((dir / "manifest.json").string(), m));
+  }
+  const std::vector<CameraTimeline> cams = ReadTakeTimelines(take.string());
+  ASSERT_EQ(cams.size(), 3u);
+  EXPECT_EQ(cams[0].name, "lat-1");
+  EXPECT_EQ(cams[2].name, "bottom-1");
+  EXPECT_TRUE(cams[1].interlaced);
+  EXPECT_EQ(cams[1].frame_period, Milliseconds(40));
+  EXPECT_TRUE(cams[0].clock_samples.empty());
+  EXPECT_EQ(cams[2].clock_samples.size(), 30u);  // the node's samples serve both its cameras
+  const TimingResult result = BuildFrameSets(cams, TimingOptions{});
+  EXPECT_NE(result.cameras[2].clock.find("refit"), std::string::npos);
+  EXPECT_NEAR(ToMilliseconds(result.cameras[0].phase), 3.1, 0.01);
+  EXPECT_EQ(result.cameras[1].dropped_frames, 2);
+  // A node folder alone works too; a folder without manifests is named in the error.
+  EXPECT_EQ(ReadTakeTimelines((take / "node-b").string()).size(), 2u);
+  std::filesystem::create_directories(take / "empty");
+  try {
+    ReadTakeTimelines((take / "empty").string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(e.file().find("empty"), std::string::npos);
+  }
+  std::filesystem::remove_all(take);
 }
 
 }  // namespace

@@ -8,8 +8,8 @@ dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 bg="color=c=0x3070a0:size=320x240:rate=25,noise=alls=4:allf=t"
 ffmpeg -v error -f lavfi -i "$bg" -frames:v 30 -c:v ffv1 "$dir/empty.mkv"
-ffmpeg -v error -f lavfi -i "$bg" -vf "drawbox=x='40+8*n':y=90:w=80:h=60:color=0x202020:t=fill" \
-  -frames:v 10 -c:v ffv1 "$dir/swim.mkv"
+ffmpeg -v error -f lavfi -i "$bg" -f lavfi -i "color=c=0x202020:size=80x60:rate=25" \
+  -filter_complex "[0][1]overlay=x='40+8*n':y=90" -frames:v 10 -c:v ffv1 "$dir/swim.mkv"
 "$tool" segment --empty "$dir/empty.mkv" --input "$dir/swim.mkv" --output "$dir/out" --camera lat-1 2>/dev/null
 test "$(ls "$dir/out"/lat-1_*.png | wc -l)" -eq 10
 head -1 "$dir/out/lat-1.area.csv" | grep -qx 'frame,area_px'
