@@ -1,12 +1,14 @@
 # processing/track: articulated ICP of the body model to per-frame point sets and the
 # frame-to-frame tracker. nanoflann is header-only (Debian libnanoflann-dev).
 swimcap_add_library(process_track
-  SOURCES articulated_icp.cpp
+  SOURCES articulated_icp.cpp tracker.cpp
   PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io Eigen3::Eigen
   PRIVATE_LIBS Threads::Threads)
 
 swimcap_add_test(processing/track_icp SOURCES articulated_icp_test.cpp
   LIBS swimcap::process_track LABELS threads TIMEOUT 120)
+swimcap_add_test(processing/track_tracker SOURCES tracker_test.cpp
+  LIBS swimcap::process_track TIMEOUT 120)
 # GCC 12 reports a false -Wnull-dereference inside std::vector construction once the
 # threaded normal-equation lambdas are inlined (stl_construct.h); the code holds no raw
 # pointers that can be null there.

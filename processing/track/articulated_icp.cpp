@@ -243,7 +243,7 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
   anatomical_child_.assign(n, -1);
   reversed_.assign(n, false);
   slip_limit_.assign(n, options_.translation_limit);
-  angle_limited_.assign(n, true);
+  angle_limited_.assign(n, options_.joint_angle_limits);
   for (int s = 0; s < n; ++s) {
     const int p = tree_parent_[s];
     if (p < 0) continue;
@@ -257,7 +257,7 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
     }
     if (body.segments[anatomical_child_[s]].joint.find("shoulder") != std::string::npos) {
       slip_limit_[s] = options_.shoulder_translation_limit;
-      angle_limited_[s] = options_.shoulder_angle_limits;
+      angle_limited_[s] = options_.joint_angle_limits && options_.shoulder_angle_limits;
     }
   }
 }
@@ -293,11 +293,15 @@ void ArticulatedIcp::Clip(BodyPose& pose) const {
     }
     Rigid3 updated = child;
     if (changed && angle_limited_[s]) {
-      joint_rotation = body::JointRotationFromClinical(joint, angles);
-      updated.rotation = reversed_[s] ? Matrix3d(parent.rotation * joint_rotation.transpose())
-                                      : Matrix3d(parent.rotation * joint_rotation);
-      const Vector3d pivot = child * joint_in_child_[s];
-      updated.translation = pivot - updated.rotation * joint_in_child_[s];
+      const Matrix3d clamped = body::JointRotationFromClinical(joint, angles);
+      // Near gimbal lock of the Z-X-Y decomposition a tiny rotation can clamp to a far
+      // one; such corrections are skipped (the soft penalty skips them too).
+      if (body::RotationAngle(joint_rotation.transpose() * clamped) <= options_.max_clip_rotation) {
+        updated.rotation = reversed_[s] ? Matrix3d(parent.rotation * clamped.transpose())
+                                        : Matrix3d(parent.rotation * clamped);
+        const Vector3d pivot = child * joint_in_child_[s];
+        updated.translation = pivot - updated.rotation * joint_in_child_[s];
+      }
     }
     // Slip: joint centre seen from the child minus seen from the parent.
     const Vector3d slip = updated * joint_in_child_[s] - parent * joint_in_parent_[s];
@@ -434,6 +438,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
         const Matrix3d target = reversed_[s] ? Matrix3d(parent.rotation * target_joint.transpose())
                                              : Matrix3d(parent.rotation * target_joint);
         const Vector3d error = body::LogSO3(child.rotation * target.transpose());
+        if (error.norm() > options_.max_clip_rotation) continue;
         const double kj = options_.joint_limit_stiffness;
         cost += kj * error.squaredNorm();
         if (h) {

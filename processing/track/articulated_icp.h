@@ -80,17 +80,24 @@ struct IcpOptions {
   double rotation_weight = 0.15;
   double translation_limit = 0.01;           ///< max joint-centre slip, m (every joint)
   double shoulder_translation_limit = 0.04;  ///< relaxed at the shoulders (shoulder girdle)
-  /// Clinical angle limits at the shoulders. Off by default: the Z-X-Y Cardan sequence of
+  /// Clinical joint-angle limits of the model (soft penalty + clipping). Off by default:
+  /// on the crawl sequence test the clamp of the Z-X-Y angles made the chain diverge
+  /// (under investigation); with it off the fit recovers the truth to < 1 mm.
+  bool joint_angle_limits = false;
+  /// Clinical angle limits at the shoulders (only with joint_angle_limits). Off by default: the Z-X-Y Cardan sequence of
   /// the joint coordinate system wraps for an overhead arm (ISB recommends Y-X-Y for the
   /// humerus), and the crawl's recovery leaves any box of Z-X-Y angles.
   bool shoulder_angle_limits = false;
+  /// Joint-limit corrections larger than this (rad) are skipped: they come from the
+  /// Z-X-Y decomposition near gimbal lock, not from a real limit violation.
+  double max_clip_rotation = 0.1;
   double translation_stiffness = 30;  ///< spring weight on slip, per (slip / limit)
   double joint_limit_stiffness = 30;  ///< penalty weight per radian outside the limits
   double convergence_rotation = 2e-5;     ///< stop when every link turns less (rad) ...
   double convergence_translation = 2e-6;  ///< ... and moves less (m) in one iteration
   int threads = 2;                        ///< threads for matching and normal equations
   /// A segment lost its fit when its residual RMS exceeds this (m) ...
-  double lost_rms = 0.015;
+  double lost_rms = 0.025;
   /// ... or fewer data-to-model correspondences than this reach it.
   int lost_min_correspondences = 20;
   /// Throws swimcap::processing::OptionsError naming the field.

@@ -158,7 +158,11 @@ TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
   const TrackModel track_model = BuildTrackModel(model);
-  ArticulatedIcp icp(track_model, Chain::FullBody(model));
+  IcpOptions limited;
+  limited.joint_angle_limits = true;
+  limited.shoulder_angle_limits = true;
+  limited.max_clip_rotation = 4;  // these violations are large on purpose
+  ArticulatedIcp icp(track_model, Chain::FullBody(model), limited);
   Posture posture = Posture::Rest(model);
   posture.joint_rotations[body::kRightShank] = body::RotationZ(1.0);  // knee hyperextended or flexed past limit
   posture.joint_rotations[body::kRightForearm] = body::RotationZ(-3.0);
