@@ -31,3 +31,8 @@ if(TARGET swimcap_process_hull AND TARGET swimcap_sim)
     LIBS swimcap::process_hull swimcap::sim opencv_imgcodecs opencv_imgproc)
   set_target_properties(bench_hull PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+# h9-track: articulated ICP frames/s (swim chain, full body; 1 and 2 threads) with accuracy.
+if(TARGET swimcap_process_track)
+  swimcap_add_executable(bench_track SOURCES bench_track.cpp LIBS swimcap::process_track)
+  set_target_properties(bench_track PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()
