@@ -55,9 +55,10 @@ bench: build
 fuzz: fuzz-build
 	./tests/run_fuzzers.sh build/fuzz $(FUZZ_SECONDS)
 
+# make demo: one capture node with simulated + GigE cameras, then a 3-node networked
+# session (namespaces as root, loopback otherwise), then the simulator's ground truth.
 demo: build
-	@echo "make demo arrives with the capture node (issue 4); see README.md." >&2
-	@exit 1
+	./deploy/demo/demo.sh build/release
 
 clean:
 	rm -rf build
