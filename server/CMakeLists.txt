@@ -28,3 +28,8 @@ set_source_files_properties(session_server.cpp server_main.cpp ctl_main.cpp PROP
   COMPILE_OPTIONS "${h5_asio_flags}")
 swimcap_add_test(server/session_server SOURCES session_server_test.cpp
   LIBS swimcap::server_daemon LABELS parser threads)
+
+# Operator console (server/console/, h6): HTTP + WebSocket library, linked into swimcap-server.
+add_subdirectory(console)
+target_link_libraries(swimcap-server PRIVATE swimcap::console)
+target_compile_definitions(swimcap-server PRIVATE SWIMCAP_DEFAULT_WEB_ROOT="${CMAKE_CURRENT_SOURCE_DIR}/web")

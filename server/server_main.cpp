@@ -2,11 +2,16 @@
 //   swimcap-server --config /etc/swimcap/server.toml [--flag overrides]
 #include <csignal>
 #include <cstdio>
+#include <memory>
 
 #include <CLI/CLI.hpp>
 
 #include "proto/datagram.h"
 #include "server/session_server.h"
+// Operator console (server/console/): HTTP + WebSocket on console.listen.
+#include "server/console/console_config.h"
+#include "server/console/console_server.h"
+#include "server/console/control_backend.h"
 
 int main(int argc, char** argv) {
   using namespace swimcap;
@@ -37,6 +42,9 @@ int main(int argc, char** argv) {
   app.add_option("--token-file", token_file, "file holding the control token");
   app.add_option("--lead-ms", lead_ms, "start/stop lead in ms (default 250)");
   app.add_option("--stop-ack-timeout-ms", stop_timeout_ms, "finish a take this long after T1");
+  std::string console_listen, console_web_root;
+  app.add_option("--console-listen", console_listen, "operator console host:port (also [console] listen)");
+  app.add_option("--console-web-root", console_web_root, "folder with the console page (default: server/web)");
   CLI11_PARSE(app, argc, argv);
 
   auto read_file = [](const std::string& path, std::string& out) -> bool {
@@ -92,7 +100,49 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr, "swimcap-server: session '%s' nodes tcp:%u clock udp:%u control tcp:%u\n",
                options.session_name.c_str(), srv.node_port(), srv.clock_port(), srv.control_port());
+  // ---- operator console: talks to the session only through the control channel --------------
+  console::ConsoleOptions console_options;
+  bool console_on = !console_listen.empty();
+  if (!config.empty()) {
+    auto configured = console::ConsoleConfigured(config);
+    auto loaded = configured ? console::LoadConsoleConfig(config, console_options) : Status(configured.error());
+    if (!loaded) {
+      std::fprintf(stderr, "swimcap-server: %s\n", loaded.error().ToString().c_str());
+      srv.Stop();
+      return 2;
+    }
+    console_on = console_on || *configured;
+  }
+  std::unique_ptr<console::ControlChannelBackend> console_backend;
+  std::unique_ptr<console::ConsoleServer> console_server;
+  if (console_on) {
+    if (!console_listen.empty()) console_options.listen = console_listen;
+    if (!console_web_root.empty()) console_options.web_root = console_web_root;
+    if (console_options.web_root.empty()) console_options.web_root = SWIMCAP_DEFAULT_WEB_ROOT;
+    bool created = false;
+    if (auto st = console::ResolveConsoleToken(console_options, options.log_dir, created); !st) {
+      std::fprintf(stderr, "swimcap-server: console: %s\n", st.error().ToString().c_str());
+      srv.Stop();
+      return 2;
+    }
+    if (created) {
+      std::fprintf(stderr, "swimcap-server: console login token (saved in %s/console.token): %s\n",
+                   options.log_dir.c_str(), console_options.token.c_str());
+    }
+    console_backend = std::make_unique<console::ControlChannelBackend>(
+        options.control_host == "0.0.0.0" ? "127.0.0.1" : options.control_host, srv.control_port(),
+        options.control_token);
+    console_server = std::make_unique<console::ConsoleServer>(console_options, *console_backend);
+    if (auto st = console_server->Start(); !st) {
+      std::fprintf(stderr, "swimcap-server: console: %s\n", st.error().ToString().c_str());
+      srv.Stop();
+      return 1;
+    }
+    std::fprintf(stderr, "swimcap-server: console http://%s/ (port %u)\n", console_options.listen.c_str(),
+                 console_server->port());
+  }
   srv.Wait();
+  if (console_server) console_server->Stop();
   srv.Stop();
   return 0;
 }

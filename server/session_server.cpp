@@ -130,7 +130,8 @@ Status LoadServerConfig(const std::string& path, ServerOptions& o) {
       }
     };
     for (const auto& [table, _] : root.as_table()) {
-      static const char* known[] = {"session", "network", "control", "trigger", "security"};
+      static const char* known[] = {"session", "network", "control", "trigger", "security",
+                                    "console"};  // [console]: server/console/console_config.h
       bool ok = false;
       for (const char* k : known) ok = ok || table == k;
       if (!ok) return MakeError(ErrorCode::kInvalidArgument, "{}: unknown table [{}]", path, table);
@@ -561,7 +562,8 @@ struct SessionServer::Impl {
     for (const auto& n : registry.Snapshot()) {
       json j = {{"node", n.node_id}, {"host", n.host}, {"address", n.address},
                 {"connected", n.connected}, {"connections", n.connections},
-                {"devices", n.devices}, {"last_seen_ago_ms", (now - n.last_seen).count() / 1000000}};
+                {"devices", n.devices}, {"last_seen_ago_ms", (now - n.last_seen).count() / 1000000},
+                {"software_version", n.software_version}};
       if (n.has_status) {
         j["state"] = n.status.state;
         j["take"] = n.status.take_id;

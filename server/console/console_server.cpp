@@ -1,5 +1,6 @@
 #include "server/console/console_server.h"
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -11,6 +12,7 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
 #include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -227,6 +229,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       if (ec) return;
       if (!res->keep_alive()) {
         self->stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+        self->Drain();
         return;
       }
       self->buffer_.consume(self->buffer_.size());
@@ -234,6 +237,17 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     });
   }
 
+  // Lingering close (RFC 9112 9.6): read and discard what the client still sends (say the
+  // rest of an oversized request) for up to 2 s, so closing does not reset the connection
+  // and destroy the error response before the client has read it.
+  void Drain() {
+    stream_.expires_after(std::chrono::seconds(2));
+    stream_.async_read_some(asio::buffer(drain_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (!ec) self->Drain();
+    });
+  }
+
+  std::array<char, 4096> drain_{};
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
   std::optional<beast::http::request_parser<beast::http::string_body>> parser_;
@@ -284,7 +298,7 @@ void ConsoleServer::Impl::PollLoop() {
         p->camera = cam;
         state.UpdatePreview(std::move(*p), NowMonotonic());
       } else {
-        state.UpdatePreviewError(cam, p.error());
+        state.UpdatePreviewError(cam, p.error(), NowMonotonic());
       }
     }
     lock.lock();

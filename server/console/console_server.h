@@ -36,8 +36,9 @@ class ConsoleServer {
   ConsoleState& state();
   ConsoleApi& api();
 
+  struct Impl;  ///< opaque; public only so the .cpp's session classes can name it
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

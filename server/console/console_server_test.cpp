@@ -132,24 +132,22 @@ TEST_F(ConsoleServerTest, MalformedAndOversizedRequestsGetTheirStatus) {
 }
 
 TEST_F(ConsoleServerTest, WebSocketNeedsSameOriginAndLogin) {
-  asio::io_context io;
   const std::string cookie = Cookie();
-  {
-    websocket::stream<tcp::socket> ws(io);
-    EXPECT_EQ(Handshake(ws, "http://evil.example", cookie), 403u);
-  }
-  {
-    websocket::stream<tcp::socket> ws(io);
-    EXPECT_EQ(Handshake(ws, "", cookie), 403u);
-  }
-  {
-    websocket::stream<tcp::socket> ws(io);
-    EXPECT_EQ(Handshake(ws, "http://" + host_, ""), 401u);
-  }
-  {
-    websocket::stream<tcp::socket> ws(io);
-    EXPECT_EQ(Handshake(ws, "http://" + host_, "swimcap_session=ffffffffffffffffffffffffffffffff"), 401u);
-  }
+  auto upgrade = [&](const std::string& extra) {
+    const std::string res = Raw("GET /ws HTTP/1.1\r\nHost: " + host_ +
+                                "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Version: 13\r\n"
+                                "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n" + extra + "\r\n");
+    return res.substr(0, res.find("\r\n"));
+  };
+  EXPECT_EQ(upgrade("Origin: http://evil.example\r\nCookie: " + cookie + "\r\n"), "HTTP/1.1 403 Forbidden");
+  EXPECT_EQ(upgrade("Cookie: " + cookie + "\r\n"), "HTTP/1.1 403 Forbidden");  // no Origin
+  EXPECT_EQ(upgrade("Origin: http://" + host_ + "\r\n"), "HTTP/1.1 401 Unauthorized");
+  EXPECT_EQ(upgrade("Origin: http://" + host_ + "\r\nCookie: swimcap_session=ffffffffffffffffffffffffffffffff\r\n"),
+            "HTTP/1.1 401 Unauthorized");
+  // The same request with the right Origin and cookie is accepted.
+  asio::io_context io;
+  websocket::stream<tcp::socket> ws(io);
+  EXPECT_EQ(Handshake(ws, "http://" + host_, cookie), 101u);
 }
 
 TEST_F(ConsoleServerTest, WebSocketPushesStateAndAnswersPing) {

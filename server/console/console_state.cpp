@@ -141,13 +141,16 @@ void ConsoleState::UpdatePreview(Preview preview, MonotonicTime now) {
   CameraTrack& c = cameras_[preview.camera];
   c.preview = std::move(preview);
   c.last_ok = now;
+  c.last_answer = now;
   c.seq++;
   c.last_error.clear();
 }
 
-void ConsoleState::UpdatePreviewError(const std::string& camera, const Error& error) {
+void ConsoleState::UpdatePreviewError(const std::string& camera, const Error& error, MonotonicTime now) {
   std::lock_guard lock(mu_);
-  cameras_[camera].last_error = error.message;
+  CameraTrack& c = cameras_[camera];
+  c.last_error = error.message;
+  if (error.code == ErrorCode::kUnavailable) c.last_answer = now;
 }
 
 std::vector<std::string> ConsoleState::LiveNodeCameras() const {
@@ -228,7 +231,7 @@ std::vector<std::string> ConsoleState::StartBlockersLocked(MonotonicTime now) co
       ++cameras;
       const std::string cam = id + "/" + d.get<std::string>();
       const auto c = cameras_.find(cam);
-      if (c == cameras_.end() || !c->second.last_ok.valid() || now - c->second.last_ok > options_.camera_live_timeout) {
+      if (c == cameras_.end() || !c->second.last_answer.valid() || now - c->second.last_answer > options_.camera_live_timeout) {
         out.push_back("camera " + cam + " is not live");
       }
     }
@@ -259,9 +262,9 @@ json ConsoleState::AlertsLocked(MonotonicTime now) const {
       if (!d.is_string()) continue;
       const std::string cam = id + "/" + d.get<std::string>();
       const auto c = cameras_.find(cam);
-      if (c != cameras_.end() && c->second.last_ok.valid() && now - c->second.last_ok > options_.camera_live_timeout) {
-        add("error", "camera_lost", "camera " + cam + " sent no picture for " +
-                                        std::to_string((now - c->second.last_ok).count() / 1000000000) + " s");
+      if (c != cameras_.end() && c->second.last_answer.valid() && now - c->second.last_answer > options_.camera_live_timeout) {
+        add("error", "camera_lost", "camera " + cam + " has not answered for " +
+                                        std::to_string((now - c->second.last_answer).count() / 1000000000) + " s");
       }
     }
     const auto t = nodes_.find(id);
@@ -325,7 +328,9 @@ json ConsoleState::ToJson(MonotonicTime now) const {
       json c = {{"id", cam}, {"camera", d}, {"node", id}};
       const auto ct = cameras_.find(cam);
       const bool have = ct != cameras_.end() && ct->second.last_ok.valid();
-      c["live"] = Bool(n, "connected") && have && now - ct->second.last_ok <= options_.camera_live_timeout;
+      c["live"] = Bool(n, "connected") && ct != cameras_.end() && ct->second.last_answer.valid() &&
+                  now - ct->second.last_answer <= options_.camera_live_timeout;
+      c["streaming"] = Bool(n, "connected") && have && now - ct->second.last_ok <= options_.camera_live_timeout;
       c["thumb_seq"] = have ? ct->second.seq : 0;
       c["thumb_width"] = have ? ct->second.preview.width : 0;
       c["thumb_height"] = have ? ct->second.preview.height : 0;

@@ -52,7 +52,9 @@ class ConsoleState {
   void UpdateStatusError(const Error& error, MonotonicTime now);
   void UpdateTakes(const nlohmann::json& takes);
   void UpdatePreview(Preview preview, MonotonicTime now);
-  void UpdatePreviewError(const std::string& camera, const Error& error);
+  /// A failed thumbnail. kUnavailable ("not streaming": the node streams only while a take is
+  /// armed) still proves the node answers for the camera, so it stays live (not streaming).
+  void UpdatePreviewError(const std::string& camera, const Error& error, MonotonicTime now);
   /// "node/camera" of every camera of a connected node, sorted.
   std::vector<std::string> LiveNodeCameras() const;
 
@@ -84,7 +86,8 @@ class ConsoleState {
   };
   struct CameraTrack {
     Preview preview;
-    MonotonicTime last_ok;
+    MonotonicTime last_ok;      ///< last thumbnail
+    MonotonicTime last_answer;  ///< last thumbnail or "not streaming" answer
     std::uint64_t seq = 0;  ///< thumbnail number (the page reloads the image when it changes)
     std::string last_error;
   };

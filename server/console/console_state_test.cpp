@@ -60,6 +60,25 @@ TEST(ConsoleState, CamerasAreLiveOnlyWithFreshThumbnails) {
   EXPECT_TRUE(HasAlert(st, "camera_lost"));
 }
 
+TEST(ConsoleState, NotStreamingAnswerIsReadyButATimeoutIsNot) {
+  StateOptions o;
+  o.camera_live_timeout = Milliseconds(500);
+  ConsoleState s(o);
+  const MonotonicTime t = NowMonotonic();
+  s.UpdateStatus(Status({Node("n1", true), Node("n2", true)}), t);
+  // Nodes stream only while armed: "not streaming" proves the camera is there.
+  s.UpdatePreviewError("n1/cam0", MakeError(ErrorCode::kUnavailable, "camera 'cam0' is not streaming"), t);
+  s.UpdatePreviewError("n2/cam0", MakeError(ErrorCode::kTimeout, "node did not answer"), t);
+  const auto blockers = s.StartBlockers(t);
+  ASSERT_EQ(blockers.size(), 1u);
+  EXPECT_NE(blockers[0].find("n2/cam0"), std::string::npos);
+  const json st = s.ToJson(t);
+  EXPECT_TRUE(st["nodes"][0]["cameras"][0]["live"].get<bool>());
+  EXPECT_FALSE(st["nodes"][0]["cameras"][0]["streaming"].get<bool>());
+  EXPECT_FALSE(st["nodes"][1]["cameras"][0]["live"].get<bool>());
+  EXPECT_EQ(st["nodes"][1]["cameras"][0]["error"], "node did not answer");
+}
+
 TEST(ConsoleState, MissingNodesBlockAndAlert) {
   StateOptions o;
   o.expected_nodes = {"n1", "n3"};

@@ -175,12 +175,13 @@ function renderNodes(st) {
       if (c.thumb_seq > 0 && c.thumb_seq !== t.seq) {
         t.seq = c.thumb_seq;
         t.img.src = '/api/preview?camera=' + encodeURIComponent(c.id) + '&v=' + c.thumb_seq;
-        if (t.noimg.isConnected) t.noimg.replaceWith(t.img);
+        if (t.noimg.parentNode === t.tile) t.tile.replaceChild(t.img, t.noimg);
       }
-      t.tile.className = 'cam' + (c.live ? ' live' : ' lost');
+      t.tile.className = 'cam' + (c.live ? ' live' : ' lost') + (c.streaming ? ' streaming' : '');
+      if (!c.streaming && t.noimg.parentNode === t.tile) t.noimg.textContent = c.live ? 'ready (pictures while armed)' : 'no answer';
       t.meta.replaceChildren(el('strong', '', c.camera),
         el('span', '', c.thumb_width ? c.thumb_width + '×' + c.thumb_height : ''),
-        el('span', c.live ? 'state-ok' : 'state-bad', c.live ? 'LIVE' : 'LOST'));
+        el('span', c.live ? 'state-ok' : 'state-bad', c.streaming ? 'LIVE' : c.live ? 'READY' : 'LOST'));
       cams.append(t.tile);
     }
     card.append(head, cams);

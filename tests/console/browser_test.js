@@ -1,0 +1,116 @@
+// Drives the operator console in headless Chromium (playwright-core, Debian chromium).
+// Env: URL, TOKEN, SHOTS (screenshot folder), NODE2_PID (killed at the end to raise the
+// "node missing" alert), CHROMIUM, PLAYWRIGHT_CORE. Prints "ok: ..." lines; exits non-zero
+// on the first failed expectation.
+'use strict';
+const fs = require('fs');
+const os = require('os');
+const path = require('path');
+const { chromium } = require(process.env.PLAYWRIGHT_CORE);
+
+const URL = process.env.URL;
+const shots = process.env.SHOTS;
+const ok = (what) => console.log('ok: ' + what);
+
+(async () => {
+  const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'swimcap-chromium-'));
+  const context = await chromium.launchPersistentContext(profile, {
+    executablePath: process.env.CHROMIUM,
+    headless: true,
+    viewport: { width: 1180, height: 820 },  // a 10-11" tablet in landscape
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+           '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+  const page = context.pages()[0] || await context.newPage();
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  const step = async (what, fn) => {
+    try { await fn(); ok(what); } catch (e) {
+      await page.screenshot({ path: path.join(shots, 'failure.png'), fullPage: true }).catch(() => {});
+      throw new Error(what + ': ' + e.message);
+    }
+  };
+  try {
+    await step('login page shown', async () => {
+      await page.goto(URL);
+      await page.waitForSelector('#login:not([hidden]) #token', { timeout: 10000 });
+    });
+    await step('wrong token refused', async () => {
+      await page.fill('#token', 'not-the-token-at-all');
+      await page.click('#login-button');
+      await page.waitForFunction(() => document.getElementById('login-error').textContent.includes('wrong token'), null, { timeout: 5000 });
+      await page.screenshot({ path: path.join(shots, 'console_login.png') });
+    });
+    await step('logged in, WebSocket live', async () => {
+      await page.fill('#token', process.env.TOKEN);
+      await page.click('#login-button');
+      await page.waitForSelector('#console:not([hidden])', { timeout: 5000 });
+      await page.waitForFunction(() => document.getElementById('link').textContent === 'live', null, { timeout: 10000 });
+    });
+    await step('four camera tiles, every camera answering (READY)', async () => {
+      await page.waitForFunction(() => document.querySelectorAll('.cam').length === 4 &&
+        document.querySelectorAll('.cam.live').length === 4, null, { timeout: 30000 });
+    });
+    await step('Start enabled once every expected camera is live', async () => {
+      await page.waitForFunction(() => !document.getElementById('start').disabled && document.getElementById('stop').disabled, null, { timeout: 15000 });
+      await page.waitForFunction(() => document.getElementById('alerts').children.length === 0, null, { timeout: 15000 });
+      await page.screenshot({ path: path.join(shots, 'console_live.png'), fullPage: true });
+    });
+    await step('take started from the page: recording, running timer, live refreshing thumbnails', async () => {
+      await page.fill('#take-name', 'crawl1');
+      await page.click('#start');
+      await page.waitForFunction(() => document.getElementById('take-state').textContent === 'recording', null, { timeout: 10000 });
+      await page.waitForFunction(() => document.getElementById('take-current').textContent === '001 crawl1', null, { timeout: 5000 });
+      await page.waitForFunction(() => document.getElementById('timer').textContent >= '00:02.0', null, { timeout: 10000 });
+      const t0 = await page.textContent('#t0');
+      if (!/^session \d+\.\d{3} s$/.test(t0)) throw new Error('T0 shown as ' + t0);
+      if (!(await page.isDisabled('#start'))) throw new Error('Start enabled while recording');
+      // The nodes stream while a take is armed: now every tile shows a live thumbnail.
+      await page.waitForFunction(() => {
+        const imgs = [...document.querySelectorAll('.cam img')];
+        return imgs.length === 4 && imgs.every((i) => i.complete && i.naturalWidth > 0) &&
+               document.querySelectorAll('.cam.streaming').length === 4;
+      }, null, { timeout: 15000 });
+      const sizes = await page.$$eval('.cam img', (imgs) => imgs.map((i) => i.naturalWidth + 'x' + i.naturalHeight));
+      console.log('   thumbnails ' + sizes.join(' '));
+      const before = await page.$eval('.cam img', (i) => i.src);
+      await page.waitForFunction((b) => document.querySelector('.cam img').src !== b, before, { timeout: 5000 });
+      await page.screenshot({ path: path.join(shots, 'console_recording.png'), fullPage: true });
+    });
+    await step('take stopped, in the take log with duration and a note', async () => {
+      await page.waitForTimeout(1500);
+      await page.click('#stop');
+      await page.waitForFunction(() => document.getElementById('take-state').textContent === 'idle', null, { timeout: 20000 });
+      await page.waitForFunction(() => {
+        const row = document.querySelector('#take-log tr[data-take="001"]');
+        return row && row.children[2].textContent === 'stopped' && /^00:0[3-9]\.\d$/.test(row.children[3].textContent);
+      }, null, { timeout: 10000 });
+      await page.fill('#take-log tr[data-take="001"] input', 'clean stroke, swimmer centred');
+      await page.click('#take-log tr[data-take="001"] button');
+      await page.waitForFunction(() => document.querySelector('#take-log tr[data-take="001"] li') &&
+        document.querySelector('#take-log tr[data-take="001"] li').textContent === 'clean stroke, swimmer centred', null, { timeout: 5000 });
+      const next = await page.inputValue('#take-name');
+      if (next !== 'crawl2') throw new Error('next take name is ' + next);
+      await page.screenshot({ path: path.join(shots, 'console_takelog.png'), fullPage: true });
+    });
+    await step('a lost node raises the alert and blocks Start', async () => {
+      process.kill(Number(process.env.NODE2_PID), 'SIGKILL');
+      await page.waitForFunction(() => [...document.querySelectorAll('#alerts .alert')].some((a) => a.textContent.includes('n2')), null, { timeout: 15000 });
+      await page.waitForFunction(() => document.getElementById('start').disabled, null, { timeout: 5000 });
+      await page.waitForSelector('#blocked:not([hidden])');
+      await page.screenshot({ path: path.join(shots, 'console_alert.png'), fullPage: true });
+    });
+    await step('tablet portrait layout keeps big targets', async () => {
+      await page.setViewportSize({ width: 768, height: 1024 });
+      const box = await page.locator('#stop').boundingBox();
+      if (!box || box.height < 56) throw new Error('Stop button is ' + JSON.stringify(box));
+      await page.screenshot({ path: path.join(shots, 'console_portrait.png') });
+    });
+    if (errors.length) throw new Error('page errors: ' + errors.join(' | '));
+    ok('no JavaScript errors');
+  } finally {
+    await context.close();
+    fs.rmSync(profile, { recursive: true, force: true });
+  }
+})().catch((e) => { console.log('FAIL: ' + e.message); process.exit(1); });

@@ -1,0 +1,113 @@
+#!/usr/bin/env bash
+# Operator console end to end in a real headless Chromium (playwright-core): one
+# swimcap-server with the console on, two sim capture nodes on loopback; the browser logs
+# in, sees the camera tiles, starts a take, sees it recording with live thumbnails, stops it,
+# finds it in the take log, adds a note, and sees the alert when a node dies; then the
+# recorded files are checked on disk (frames.csv rows, media file readable by ffprobe).
+#   tests/console/browser_test.sh [build_dir]   (CTest: console/browser)
+#   SWIMCAP_CONSOLE_SCREENSHOTS=docs/img  also writes the screenshots there.
+# Exit 77 (CTest SKIP) when chromium or node_modules/playwright-core is missing.
+set -euo pipefail
+HERE=$(cd "$(dirname "$0")" && pwd)
+SRC=${SWIMCAP_SOURCE_DIR:-$(cd "$HERE/../.." && pwd)}
+BUILD=${1:-${SWIMCAP_BINARY_DIR:-$SRC/build/release}}
+CHROMIUM=${CHROMIUM:-/usr/bin/chromium}
+if [ ! -x "$CHROMIUM" ]; then echo "SKIP: $CHROMIUM not installed (apt-get install chromium)"; exit 77; fi
+if [ ! -d "$SRC/node_modules/playwright-core" ]; then
+  echo "SKIP: $SRC/node_modules/playwright-core missing (run: npm ci --prefix $SRC)"; exit 77
+fi
+command -v node >/dev/null || { echo "SKIP: node not installed"; exit 77; }
+SERVER=$BUILD/server/swimcap-server
+NODE=${SWIMCAP_CLIENT_SESSION:-$BUILD/client/session/swimcap-client-session}
+for exe in "$SERVER" "$NODE"; do [ -x "$exe" ] || { echo "FAIL: $exe not built" >&2; exit 1; }; done
+
+WORK=$(mktemp -d /tmp/swimcap-console.XXXXXX)
+PIDS=()
+cleanup() {
+  local rc=$?
+  for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  sleep 0.3
+  for pid in "${PIDS[@]}"; do kill -KILL "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; done
+  if [ "$rc" -ne 0 ] && [ "$rc" -ne 77 ]; then echo "---- logs ($WORK)"; tail -n 20 "$WORK"/*.log 2>/dev/null || true; fi
+  if [ "${KEEP:-0}" = 1 ]; then echo "kept $WORK"; else rm -rf "$WORK"; fi
+  exit "$rc"
+}
+trap cleanup EXIT
+
+# Free loopback ports: let the kernel pick, per run.
+ports=$(python3 -c 'import socket
+ss=[socket.socket() for _ in range(6)]
+[s.bind(("127.0.0.1",0)) for s in ss]
+print(" ".join(str(s.getsockname()[1]) for s in ss))')
+read -r NODE_PORT CLOCK_PORT CTL_PORT CONSOLE_PORT TRIG1 TRIG2 <<<"$ports"
+KEY=hex:$(od -An -tx1 -N32 /dev/urandom | tr -d ' \n')
+od -An -tx1 -N16 /dev/urandom | tr -d ' \n' > "$WORK/control-token"
+CONSOLE_TOKEN=$(od -An -tx1 -N12 /dev/urandom | tr -d ' \n')
+mkdir -p "$WORK/nodes" "$WORK/server"
+cat > "$WORK/server.toml" <<TOML
+[session]
+name = "pool"
+
+[console]
+listen = "127.0.0.1:$CONSOLE_PORT"
+token = "$CONSOLE_TOKEN"
+expected_nodes = ["n1", "n2"]
+notes_file = "$WORK/server/console_notes.jsonl"
+TOML
+
+"$SERVER" --config "$WORK/server.toml" --node-output-root "$WORK/nodes" --log-dir "$WORK/server" --bind 127.0.0.1 \
+  --node-port "$NODE_PORT" --clock-port "$CLOCK_PORT" --control-port "$CTL_PORT" \
+  --trigger-target "127.0.0.1:$TRIG1" --trigger-target "127.0.0.1:$TRIG2" --key "$KEY" \
+  --token-file "$WORK/control-token" --stop-ack-timeout-ms 4000 >"$WORK/server.log" 2>&1 &
+PIDS+=("$!")
+for _ in $(seq 100); do
+  python3 -c "import socket,sys; socket.create_connection(('127.0.0.1',$CONSOLE_PORT),0.2)" 2>/dev/null && break
+  sleep 0.1
+done
+
+start_node() {  # id trigger_port phase0 phase1
+  "$NODE" --node-id "$1" --server 127.0.0.1 --server-port "$NODE_PORT" --clock-port "$CLOCK_PORT" \
+    --trigger-port "$2" --key "$KEY" --output-root "$WORK/nodes" --camera "cam0:$3" --camera "cam1:$4" \
+    --width 320 --height 240 >"$WORK/$1.log" 2>&1 &
+  PIDS+=("$!")
+}
+start_node n1 "$TRIG1" 0 13.7
+start_node n2 "$TRIG2" 7.1 31.3
+NODE2_PID=${PIDS[-1]}
+
+SHOTS=$WORK/shots
+mkdir -p "$SHOTS"
+set +e
+URL="http://127.0.0.1:$CONSOLE_PORT/" TOKEN="$CONSOLE_TOKEN" SHOTS="$SHOTS" NODE2_PID="$NODE2_PID" \
+  CHROMIUM="$CHROMIUM" PLAYWRIGHT_CORE="$SRC/node_modules/playwright-core" node "$HERE/browser_test.js" > "$WORK/browser.out" 2>"$WORK/browser.log"
+rc=$?
+set -e
+cat "$WORK/browser.out"
+if [ "$rc" -ne 0 ]; then echo "FAIL: browser run (exit $rc)"; tail -n 30 "$WORK/browser.log"; exit 1; fi
+
+if [ -n "${SWIMCAP_CONSOLE_SCREENSHOTS:-}" ]; then
+  mkdir -p "$SWIMCAP_CONSOLE_SCREENSHOTS"
+  cp "$SHOTS"/console_*.png "$SWIMCAP_CONSOLE_SCREENSHOTS"/
+  echo "screenshots -> $SWIMCAP_CONSOLE_SCREENSHOTS"
+fi
+
+# The take the browser recorded, on disk: both nodes, both cameras.
+TAKE_DIR=$(ls -d "$WORK"/nodes/pool/001_* 2>/dev/null | head -n1)
+[ -n "$TAKE_DIR" ] || { echo "FAIL: no take folder under $WORK/nodes/pool"; ls -R "$WORK/nodes" | head -20; exit 1; }
+FAILS=0
+for node in n1 n2; do
+  for cam in cam0 cam1; do
+    csv="$TAKE_DIR/$node/$cam.frames.csv"
+    media=$(ls "$TAKE_DIR/$node/$cam".{mkv,dv} 2>/dev/null | head -n1 || true)
+    rows=$( [ -f "$csv" ] && tail -n +2 "$csv" | grep -c . || echo 0)
+    if [ "$rows" -lt 25 ] || [ -z "$media" ]; then
+      echo "FAIL: $node/$cam: $rows frame rows, media '${media}'"; FAILS=$((FAILS + 1)); continue
+    fi
+    probed=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$media" 2>/dev/null || echo 0)
+    if [ "${probed:-0}" -lt 25 ]; then echo "FAIL: ffprobe reads ${probed:-0} frames of $media"; FAILS=$((FAILS + 1)); continue; fi
+    echo "ok: $node/$cam: $rows frames.csv rows, ffprobe reads $probed frames of $(basename "$media")"
+  done
+done
+grep -q '"kind":"note"' "$WORK/server/console_notes.jsonl" || { echo "FAIL: note not in console_notes.jsonl"; FAILS=$((FAILS + 1)); }
+[ "$FAILS" -eq 0 ] || exit 1
+echo "PASS: console/browser"
