@@ -72,6 +72,7 @@ void Run(const char* label, const body::Motion& motion, const track::Chain& chai
 }  // namespace
 
 int main() {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures appear as they are measured
   body::FrontCrawlMotion swim;
   body::GaitMotion gait;
   for (int threads : {1, 2}) {
