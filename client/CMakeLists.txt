@@ -18,6 +18,7 @@ swimcap_add_library(client_record
   PRIVATE_LIBS fmt::fmt)
 swimcap_add_executable(swimcap-client SOURCES main.cpp
   LIBS swimcap::client_record swimcap::capture_backends CLI11::CLI11 ${SWIMCAP_CLIENT_SESSION_LIB})
+target_link_libraries(swimcap-client PRIVATE swimcap::preflight_command)  # h11-deploy: --check
 swimcap_add_test(client/node_config SOURCES node_config_test.cpp LIBS swimcap::client_record LABELS parser)
 # GCC 12 reports a false -Wnull-dereference inside CLI11's inlined std::string code.
 set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")

@@ -8,11 +8,16 @@
 
 #include "client/record_command.h"
 #include "client/session/session_command.h"  // h5-net: `swimcap-client session`
+#include "common/preflight/check_command.h"  // h11-deploy: `swimcap-client --check`
 
 int main(int argc, char** argv) {
   // h5-net: the networked node has its own flag set; hand it the rest of the command line.
   if (argc > 1 && std::string_view(argv[1]) == "session") {
     return swimcap::session::RunSessionCommand(argc - 1, argv + 1);
+  }
+  // h11-deploy: machine preflight (cameras, rmem_max, disk, clock, server); flags: --check --help.
+  if (argc > 1 && std::string_view(argv[1]) == "--check") {
+    return swimcap::preflight::RunCheckCommand(argc - 1, argv + 1, std::cout, std::cerr);
   }
   CLI::App app{"swimcap-client: capture node (cameras -> timestamped recordings)"};
   app.require_subcommand(1);
