@@ -24,7 +24,8 @@ const ok = (what) => console.log('ok: ' + what);
   const page = context.pages()[0] || await context.newPage();
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  // Expected HTTP statuses (401 before login, 404 favicon) are logged as 'Failed to load resource'.
+  page.on('console', (m) => { if (m.type() === 'error' && !m.text().startsWith('Failed to load resource')) errors.push(m.text()); });
   const step = async (what, fn) => {
     try { await fn(); ok(what); } catch (e) {
       await page.screenshot({ path: path.join(shots, 'failure.png'), fullPage: true }).catch(() => {});
