@@ -17,6 +17,9 @@ all: build
 
 deps:
 	./deploy/install-deps.sh
+	@# The browser test's driver (playwright-core, pinned in package-lock.json); Chromium
+	@# itself is Debian's, installed above.
+	[ -d node_modules/playwright-core ] || npm ci --no-audit --no-fund
 
 configure: deps
 	cmake --preset release
