@@ -17,12 +17,18 @@ swimcap_add_library(console
   PUBLIC_LIBS swimcap::console_http
   PRIVATE_LIBS swimcap::server_daemon Threads::Threads)
 # Boost.Asio/Beast trip GCC 12's -Wnull-dereference inside Boost's own headers (as in server/).
-set_source_files_properties(console_server.cpp console_api.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")
+# Under TSan GCC 12 also warns (-Wtsan) that Asio's atomic_thread_fence is not
+# instrumented (as in proto/ and server/).
+set(console_asio_opts -Wno-null-dereference)
+if(SWIMCAP_SANITIZE MATCHES "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND console_asio_opts -Wno-tsan)
+endif()
+set_source_files_properties(console_server.cpp console_api.cpp PROPERTIES COMPILE_OPTIONS "${console_asio_opts}")
 
 swimcap_add_test(console/api SOURCES console_api_test.cpp LIBS swimcap::console_http LABELS parser TIMEOUT 60)
 swimcap_add_test(console/state SOURCES console_state_test.cpp LIBS swimcap::console_http TIMEOUT 60)
 swimcap_add_test(console/server SOURCES console_server_test.cpp LIBS swimcap::console LABELS parser threads TIMEOUT 120)
-set_source_files_properties(console_server_test.cpp PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")
+set_source_files_properties(console_server_test.cpp PROPERTIES COMPILE_OPTIONS "${console_asio_opts}")
 
 # End to end in headless Chromium (tests/console/); 77 = SKIP without chromium/node_modules.
 swimcap_add_script_test(console/browser
