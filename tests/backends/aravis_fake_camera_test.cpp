@@ -305,10 +305,25 @@ TEST_F(AravisFakeCamera, KillIsADisconnectAndReopenWorks) {
   camera->Close();
   camera.reset();
 
+  // The restarted camera answers discovery before it answers every register write in
+  // time on a loaded machine; a node retries an unavailable camera, and so does this test
+  // (a few attempts, each reported). Any other error fails at once.
   StartFakeCamera();
   CollectingSink sink2;
-  auto again = OpenCamera(kLoopbackOptions, 50);
-  ASSERT_NE(again, nullptr);
+  std::unique_ptr<Camera> again;
+  for (int attempt = 1; attempt <= 4 && again == nullptr; ++attempt) {
+    auto created = backend_->Create(device_id_, kLoopbackOptions);
+    ASSERT_TRUE(created.ok()) << created.error().ToString();
+    auto st = (*created)->Open(Mono512(50));
+    if (st.ok()) {
+      again = std::move(*created);
+      break;
+    }
+    ASSERT_EQ(st.error().code, ErrorCode::kUnavailable) << st.error().ToString();
+    std::printf("reopen attempt %d: %s\n", attempt, st.error().ToString().c_str());
+    std::this_thread::sleep_for(1s);
+  }
+  ASSERT_NE(again, nullptr) << "the restarted camera did not open in 4 attempts";
   ASSERT_TRUE(again->Start(&sink2).ok());
   EXPECT_TRUE(sink2.WaitFrames(20, 20s)) << "no frames after restart";
   EXPECT_TRUE(again->Stop().ok());

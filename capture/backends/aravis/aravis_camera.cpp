@@ -38,9 +38,17 @@ std::mutex& AravisListMutex() {
   return mutex;
 }
 
-/// Takes ownership of a GError and turns it into our Error.
+/// Takes ownership of a GError and turns it into our Error. `code` is what the failure
+/// means for the request (e.g. a refused packet size is an invalid argument), except that a
+/// camera which did not answer or is not ours to control is unavailable whatever was asked:
+/// the caller may retry those once the camera is back.
 Error TakeGError(GError* error, ErrorCode code, const std::string& what) {
   std::string message = error != nullptr && error->message != nullptr ? error->message : "unknown error";
+  if (error != nullptr && error->domain == ARV_DEVICE_ERROR &&
+      (error->code == ARV_DEVICE_ERROR_TIMEOUT || error->code == ARV_DEVICE_ERROR_TRANSFER_ERROR ||
+       error->code == ARV_DEVICE_ERROR_NOT_CONNECTED || error->code == ARV_DEVICE_ERROR_NOT_CONTROLLER)) {
+    code = ErrorCode::kUnavailable;
+  }
   if (error != nullptr) g_error_free(error);
   return Error{code, fmt::format("aravis: {}: {}", what, message)};
 }
