@@ -1,8 +1,8 @@
 # processing/kinematics: trajectories, velocities, Grood & Suntay angles, phase markers,
 # .trc export and RMSD comparison.
 swimcap_add_library(process_kinematics
-  SOURCES kinematics.cpp
-  PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io Eigen3::Eigen
+  SOURCES kinematics.cpp kinematics_stage.cpp
+  PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io swimcap::process_track Eigen3::Eigen
   PRIVATE_LIBS fmt::fmt)
 
 swimcap_add_test(processing/kinematics SOURCES kinematics_test.cpp

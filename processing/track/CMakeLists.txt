@@ -1,9 +1,9 @@
 # processing/track: articulated ICP of the body model to per-frame point sets and the
 # frame-to-frame tracker. nanoflann is header-only (Debian libnanoflann-dev).
 swimcap_add_library(process_track
-  SOURCES articulated_icp.cpp tracker.cpp
+  SOURCES articulated_icp.cpp tracker.cpp track_stage.cpp
   PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io Eigen3::Eigen
-  PRIVATE_LIBS Threads::Threads)
+  PRIVATE_LIBS Threads::Threads fmt::fmt)
 
 # Labelled `slow`: its threaded normal-equation accumulation takes minutes unoptimized,
 # so the sanitizer presets leave it out (see CMakePresets.json).

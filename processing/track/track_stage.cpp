@@ -1,0 +1,347 @@
+#include "processing/track/track_stage.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
+#include "common/body/humanoid.h"
+#include "common/body/joints_file.h"
+#include "common/body/motion.h"
+#include "common/body/ply.h"
+#include "processing/io/csv.h"
+#include "processing/io/input_error.h"
+#include "processing/io/progress.h"
+#include "processing/track/tracker.h"
+
+namespace swimcap::processing::track {
+
+namespace fs = std::filesystem;
+using ::swimcap::track::ArticulatedIcp;
+using ::swimcap::track::Chain;
+using ::swimcap::track::FitResult;
+using ::swimcap::track::PointSet;
+
+void TrackStageOptions::Check() const {
+  if (hulls_dir.empty()) throw OptionsError("hulls", "required");
+  if (out_dir.empty()) throw OptionsError("out", "required");
+  if (chain != "swim-right" && chain != "swim-left" && chain != "gait" && chain != "full")
+    throw OptionsError("chain", "expected swim-right, swim-left, gait or full, got '" + chain + "'");
+  if (first_frame >= 0 && last_frame >= 0 && last_frame < first_frame)
+    throw OptionsError("frames", "last frame before the first");
+  if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
+  icp.Check();
+  if (!(model_sampling.points_per_square_metre > 0)) throw OptionsError("model-density", "must be > 0");
+}
+
+Chain ChainByName(const std::string& name, const body::BodyModel& model) {
+  if (name == "swim-right") return Chain::SwimArm(model, true);
+  if (name == "swim-left") return Chain::SwimArm(model, false);
+  if (name == "gait") return Chain::GaitLegs(model);
+  if (name == "full") return Chain::FullBody(model, model.root());
+  throw OptionsError("chain", "expected swim-right, swim-left, gait or full, got '" + name + "'");
+}
+
+namespace {
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "cannot open the file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+std::vector<std::string> HeaderOf(const std::string& text) {
+  std::string first = text.substr(0, text.find('\n'));
+  if (!first.empty() && first.back() == '\r') first.pop_back();
+  std::vector<std::string> columns;
+  std::stringstream ss(first);
+  for (std::string item; std::getline(ss, item, ',');) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    columns.push_back(item);
+  }
+  return columns;
+}
+
+// Rows of a pose CSV grouped by the leading key (0 when there is no key column).
+std::map<std::int64_t, body::BodyPose> ReadPoses(const std::string& path, const body::BodyModel& model,
+                                                 bool first_only) {
+  const std::string text = ReadText(path);
+  const std::vector<std::string> columns = HeaderOf(text);
+  const bool keyed = columns.size() == 8;
+  if ((columns.size() != 7 && columns.size() != 8) || columns[keyed ? 1 : 0] != "segment")
+    throw InputError(path, "line 1",
+                     "expected a header [frame|time,]segment,rx,ry,rz,tx,ty,tz, got '" +
+                         text.substr(0, text.find('\n')) + "'");
+  const CsvTable table = ParseCsv(text, path, columns);
+  const std::size_t n = model.segments.size();
+  std::map<std::int64_t, body::BodyPose> poses;
+  std::map<std::int64_t, std::vector<bool>> seen;
+  std::int64_t first_key = 0;
+  for (std::size_t r = 0; r < table.records.size(); ++r) {
+    const CsvRecord& rec = table.records[r];
+    const std::size_t o = keyed ? 1 : 0;
+    const std::int64_t key = keyed ? static_cast<std::int64_t>(std::llround(table.Number(rec, 0))) : 0;
+    if (r == 0) first_key = key;
+    if (first_only && key != first_key) continue;
+    const std::string& name = table.Text(rec, o);
+    const int s = model.FindSegment(name);
+    if (s < 0) throw InputError(path, fmt::format("line {}", rec.line), "unknown segment '" + name + "'");
+    auto& pose = poses[key];
+    auto& have = seen[key];
+    if (pose.world_from_segment.empty()) {
+      pose.world_from_segment.resize(n);
+      have.assign(n, false);
+    }
+    const Eigen::Vector3d r_vec(table.Number(rec, o + 1), table.Number(rec, o + 2), table.Number(rec, o + 3));
+    const Eigen::Vector3d t_vec(table.Number(rec, o + 4), table.Number(rec, o + 5), table.Number(rec, o + 6));
+    pose.world_from_segment[s] = Rigid3::FromRotationVector(r_vec, t_vec);
+    have[s] = true;
+  }
+  if (poses.empty()) throw InputError(path, "", "no pose rows");
+  for (const auto& [key, have] : seen) {
+    for (std::size_t s = 0; s < n; ++s) {
+      if (!have[s])
+        throw InputError(path, keyed ? columns[0] + " " + std::to_string(key) : "",
+                         "segment '" + model.segments[s].name + "' missing");
+    }
+  }
+  return poses;
+}
+
+std::map<int, std::string> ListHullFrames(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw InputError(dir, "", "hull folder not found");
+  static const std::regex points("frame_([0-9]{6,9})\\.points\\.ply"), mesh("frame_([0-9]{6,9})\\.ply");
+  std::map<int, std::string> with_points, with_mesh;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    std::smatch m;
+    const std::string name = entry.path().filename().string();
+    if (std::regex_match(name, m, points)) with_points[std::stoi(m[1].str())] = entry.path().string();
+    else if (std::regex_match(name, m, mesh)) with_mesh[std::stoi(m[1].str())] = entry.path().string();
+  }
+  return with_points.empty() ? with_mesh : with_points;
+}
+
+PointSet ReadPointSet(const std::string& path) {
+  Result<body::Mesh> mesh = body::ReadPlyFile(path);
+  if (!mesh) throw InputError(path, "", mesh.error().message);
+  PointSet data;
+  data.points_in_world = std::move(mesh->vertices);
+  if (mesh->normals.size() == data.points_in_world.size()) data.normals_in_world = std::move(mesh->normals);
+  return data;
+}
+
+// Mean and principal axes (columns, decreasing variance, right-handed) of points.
+void PrincipalFrame(const std::vector<Eigen::Vector3d>& points, Eigen::Vector3d& mean, Eigen::Matrix3d& axes) {
+  mean.setZero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(cov);
+  axes.col(0) = solver.eigenvectors().col(2);
+  axes.col(1) = solver.eigenvectors().col(1);
+  axes.col(2) = axes.col(0).cross(axes.col(1));
+}
+
+// Template postures for the automatic start: the crawl's at 8 phases for swim chains
+// (the humanoid's topology is required), else the rest posture.
+std::vector<body::Posture> TemplatePostures(const body::BodyModel& model, const std::string& chain) {
+  std::vector<body::Posture> out;
+  if (chain.rfind("swim", 0) == 0 && model.segments.size() == body::kHumanoidSegmentCount) {
+    const body::FrontCrawlMotion swim;
+    bool same = true;
+    for (std::size_t s = 0; s < model.segments.size(); ++s) same = same && model.segments[s].name == swim.model().segments[s].name;
+    if (same) {
+      for (int k = 0; k < 8; ++k) {
+        out.push_back(swim.PostureAt(swim.period() * k / 8));
+        out.back().world_from_root = {};
+      }
+      return out;
+    }
+  }
+  out.push_back(body::Posture::Rest(model));
+  return out;
+}
+
+}  // namespace
+
+body::BodyPose ReadPoseCsv(const std::string& path, const body::BodyModel& model) {
+  return ReadPoses(path, model, true).begin()->second;
+}
+
+std::map<std::int64_t, body::BodyPose> ReadPoseSequenceCsv(const std::string& path, const body::BodyModel& model) {
+  return ReadPoses(path, model, false);
+}
+
+namespace {
+
+// Automatic first-frame start: every template posture, its surface principal axes put
+// on the hull's in the 4 right-handed sign choices, a short fit each; the lowest
+// residual with the fewest lost segments wins.
+body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, const ArticulatedIcp& icp,
+                              const std::string& chain_name, const PointSet& data, std::FILE* log) {
+  const body::BodyModel& model = *track_model.body;
+  Eigen::Vector3d data_mean;
+  Eigen::Matrix3d data_axes;
+  PrincipalFrame(data.points_in_world, data_mean, data_axes);
+  ::swimcap::track::IcpOptions quick = icp.options();
+  quick.max_iterations = 8;
+  const ArticulatedIcp coarse(track_model, icp.chain(), quick);
+  const std::array<Eigen::Vector3d, 4> flips = {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1),
+                                                Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(-1, -1, 1)};
+  body::BodyPose best;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (const body::Posture& posture : TemplatePostures(model, chain_name)) {
+    const body::BodyPose pose = body::ForwardKinematics(model, posture);
+    std::vector<Eigen::Vector3d> surface;
+    for (std::size_t i = 0; i < track_model.point_in_segment.size(); ++i) {
+      surface.push_back(pose.world_from_segment[track_model.segment[i]] * track_model.point_in_segment[i]);
+    }
+    Eigen::Vector3d model_mean;
+    Eigen::Matrix3d model_axes;
+    PrincipalFrame(surface, model_mean, model_axes);
+    for (const auto& flip : flips) {
+      Rigid3 move;
+      move.rotation = data_axes * flip.asDiagonal() * model_axes.transpose();
+      move.translation = data_mean - move.rotation * model_mean;
+      body::BodyPose start = pose;
+      for (auto& w : start.world_from_segment) w = move * w;
+      const FitResult fit = coarse.Fit(data, start);
+      int lost = 0;
+      for (const auto& s : fit.segments) lost += s.lost ? 1 : 0;
+      const double score = fit.rms + 0.01 * lost;
+      if (score < best_score) {
+        best_score = score;
+        best = fit.pose;
+      }
+    }
+  }
+  if (log) std::fprintf(log, "track: automatic start: best candidate residual score %.1f mm\n", 1e3 * best_score);
+  return best;
+}
+
+void WriteOrThrow(std::ofstream& out, const std::string& path) {
+  out.flush();
+  if (!out) throw InputError(path, "", "cannot write the file");
+}
+
+}  // namespace
+
+TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log) {
+  options.Check();
+  body::BodyModel model;
+  if (options.model_path.empty()) {
+    model = body::DefaultHumanoid();
+  } else {
+    Result<body::BodyModel> read = body::ReadJointsFile(options.model_path);
+    if (!read) throw InputError(options.model_path, "", read.error().message);
+    model = std::move(*read);
+  }
+  std::map<int, std::string> frames = ListHullFrames(options.hulls_dir);
+  for (auto it = frames.begin(); it != frames.end();) {
+    const bool keep = (options.first_frame < 0 || it->first >= options.first_frame) &&
+                      (options.last_frame < 0 || it->first <= options.last_frame);
+    it = keep ? std::next(it) : frames.erase(it);
+  }
+  if (frames.empty())
+    throw InputError(options.hulls_dir, "", "no frame_NNNNNN.points.ply (or .ply) files in the frame range");
+
+  const Chain chain = ChainByName(options.chain, model);
+  ::swimcap::track::IcpOptions icp_options = options.icp;
+  icp_options.threads = options.workers > 0 ? options.workers
+                                            : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 8);
+  const ::swimcap::track::TrackModel track_model = ::swimcap::track::BuildTrackModel(model, options.model_sampling);
+  const ArticulatedIcp icp(track_model, chain, icp_options);
+
+  fs::create_directories(options.out_dir);
+  const fs::path out(options.out_dir);
+  if (Status s = body::WriteJointsFile(model, (out / "model.json").string()); !s)
+    throw InputError((out / "model.json").string(), "", s.error().message);
+  {
+    const std::string chain_path = (out / "chain.csv").string();
+    std::ofstream chain_csv(chain_path);
+    chain_csv << "segment,joint,active,matched\n";
+    for (std::size_t s = 0; s < model.segments.size(); ++s) {
+      chain_csv << fmt::format("{},{},{},{}\n", model.segments[s].name, model.segments[s].joint,
+                               chain.active[s] || static_cast<int>(s) == chain.root ? 1 : 0, chain.matched[s] ? 1 : 0);
+    }
+    WriteOrThrow(chain_csv, chain_path);
+  }
+  const std::string poses_path = (out / "poses.csv").string(), joints_path = (out / "joints.csv").string(),
+                    fit_path = (out / "fit.csv").string(), track_path = (out / "track.csv").string();
+  std::ofstream poses(poses_path), joints(joints_path), fits(fit_path), track(track_path);
+  poses << "frame,segment,rx,ry,rz,tx,ty,tz\n";
+  joints << "frame,joint,x,y,z\n";
+  fits << "frame,segment,matched,rms_mm,correspondences,lost\n";
+  track << "frame,points,iterations,converged,rms_mm,lost_segments,ms\n";
+
+  TrackStageSummary summary;
+  ProgressBar progress("track", static_cast<long>(frames.size()), log);
+  std::vector<body::BodyPose> history;
+  double total_ms = 0, total_rms = 0;
+  for (const auto& [frame, path] : frames) {
+    const PointSet data = ReadPointSet(path);
+    if (data.points_in_world.empty()) throw InputError(path, "", "empty hull point set (nothing to track)");
+    const auto t0 = std::chrono::steady_clock::now();
+    body::BodyPose start;
+    if (history.empty()) {
+      start = options.init_pose_path.empty() ? AutomaticStart(track_model, icp, options.chain, data, log)
+                                             : ReadPoseCsv(options.init_pose_path, model);
+    } else if (history.size() == 1) {
+      start = history.back();
+    } else {
+      start = ::swimcap::track::PredictConstantVelocity(icp, history[history.size() - 2], history.back());
+    }
+    const FitResult fit = icp.Fit(data, start);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    history.push_back(fit.pose);
+    if (history.size() > 2) history.erase(history.begin());
+
+    std::string lost;
+    for (std::size_t s = 0; s < model.segments.size(); ++s) {
+      const Rigid3& w = fit.pose.world_from_segment[s];
+      const Eigen::Vector3d r = w.RotationVector();
+      poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", frame, model.segments[s].name, r.x(),
+                           r.y(), r.z(), w.translation.x(), w.translation.y(), w.translation.z());
+      const auto& sf = fit.segments[s];
+      fits << fmt::format("{},{},{},{:.3f},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0, 1e3 * sf.rms,
+                          sf.correspondences, sf.lost ? 1 : 0);
+      if (sf.lost) lost += (lost.empty() ? "" : ";") + model.segments[s].name;
+    }
+    for (const auto& j : body::JointCentresInWorld(model, fit.pose)) {
+      joints << fmt::format("{},{},{:.9f},{:.9f},{:.9f}\n", frame, j.joint, j.point_in_world.x(), j.point_in_world.y(),
+                            j.point_in_world.z());
+    }
+    track << fmt::format("{},{},{},{},{:.3f},{},{:.2f}\n", frame, data.points_in_world.size(), fit.iterations,
+                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, ms);
+    if (!lost.empty()) {
+      ++summary.diverged;
+      if (log) std::fprintf(log, "track: frame %d: lost fit of %s\n", frame, lost.c_str());
+    }
+    ++summary.frames;
+    total_ms += ms;
+    total_rms += fit.rms;
+    progress.Advance();
+  }
+  progress.Finish();
+  WriteOrThrow(poses, poses_path);
+  WriteOrThrow(joints, joints_path);
+  WriteOrThrow(fits, fit_path);
+  WriteOrThrow(track, track_path);
+  summary.mean_ms_per_frame = total_ms / summary.frames;
+  summary.mean_rms_mm = 1e3 * total_rms / summary.frames;
+  return summary;
+}
+
+}  // namespace swimcap::processing::track

@@ -1,0 +1,74 @@
+// The track stage over a take: hull point sets per frame in, segment poses, joint centres
+// and fit reports out (docs/processing.md "track").
+//
+// Input (what the hull stage writes): <hulls_dir>/frame_NNNNNN.points.ply (surface
+// vertices with normals; frame_NNNNNN.ply meshes are used when no .points.ply exist).
+// Frames are tracked in increasing frame number; each frame starts from the previous fit
+// advanced by a constant-velocity prediction.
+//
+// Output in <out_dir>/:
+//   model.json   the body model used (joints file, common/body/joints_file.h)
+//   poses.csv    frame,segment,rx,ry,rz,tx,ty,tz   world_from_segment per frame and
+//                segment: rotation vector (rad) and translation (m); the layout of the
+//                simulator's segments.csv with the frame number in place of the time
+//   joints.csv   frame,joint,x,y,z                 joint centres in the world, m
+//   fit.csv      frame,segment,matched,rms_mm,correspondences,lost
+//                residual per segment (data-to-model RMS) and the lost-fit flag
+//   track.csv    frame,points,iterations,converged,rms_mm,lost_segments,ms
+//                one row per frame; lost_segments is ';'-separated names
+//   chain.csv    segment,joint,active,matched   the chain tracked (1/0 flags); the
+//                kinematics stage compares the joints of active segments by default
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include "processing/track/articulated_icp.h"
+
+namespace swimcap::processing::track {
+
+struct TrackStageOptions {
+  std::string hulls_dir;   ///< hull stage output (frame_NNNNNN.points.ply), required
+  std::string out_dir;     ///< created if missing, required
+  std::string model_path;  ///< joints file (JSON); "" = the default humanoid (1.80 m)
+  /// Chain: "swim-right" / "swim-left" (hand root, arm + torso), "gait" (pelvis root,
+  /// legs) or "full" (every segment, pelvis root).
+  std::string chain = "swim-right";
+  /// First-frame pose: a CSV of segment,rx,ry,rz,tx,ty,tz rows (world_from_segment; a
+  /// leading time or frame column, as in the simulator's segments.csv or our poses.csv,
+  /// is accepted and the rows of its first value are used). "" = automatic: the model's
+  /// reference posture (prone for swim chains, upright otherwise) placed on the first
+  /// hull's principal axes, each of the candidate headings fitted, the best kept.
+  std::string init_pose_path;
+  int first_frame = -1;  ///< frames [first, last] only; -1 = no bound
+  int last_frame = -1;
+  int workers = 0;  ///< ICP threads; 0 = hardware threads (at most 8)
+  ::swimcap::track::IcpOptions icp;                ///< solver (threads overridden by workers)
+  ::swimcap::track::TrackModelOptions model_sampling;  ///< model surface density
+  void Check() const;  ///< throws OptionsError naming the option
+};
+
+struct TrackStageSummary {
+  int frames = 0;
+  int diverged = 0;               ///< frames where a matched segment lost its fit
+  double mean_rms_mm = 0;         ///< mean data-to-model RMS over frames, mm
+  double mean_ms_per_frame = 0;   ///< fitting time only (no file I/O)
+};
+
+/// Runs the stage; progress and per-frame warnings on `log` (nullptr: silent). Throws
+/// InputError (file and field named) on bad input, OptionsError on bad options.
+TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log);
+
+/// Reads a pose CSV (see init_pose_path) for `model`. Throws InputError naming the file,
+/// line and segment when a segment is unknown or missing.
+body::BodyPose ReadPoseCsv(const std::string& path, const body::BodyModel& model);
+/// Every pose of a pose CSV keyed by its leading column (frame or time; 0 without one),
+/// e.g. the stage's poses.csv. Same errors as ReadPoseCsv.
+std::map<std::int64_t, body::BodyPose> ReadPoseSequenceCsv(const std::string& path, const body::BodyModel& model);
+
+/// The chain called `name` (see TrackStageOptions::chain); throws OptionsError.
+::swimcap::track::Chain ChainByName(const std::string& name, const body::BodyModel& model);
+
+}  // namespace swimcap::processing::track
