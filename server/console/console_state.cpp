@@ -1,7 +1,9 @@
 #include "server/console/console_state.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 
 namespace swimcap::console {
@@ -31,6 +33,35 @@ bool Bool(const json& j, const char* key) {
   const auto it = j.find(key);
   return it != j.end() && it->is_boolean() && it->get<bool>();
 }
+double Num(const json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number()) return 0;
+  const double v = it->get<double>();
+  return std::isfinite(v) && v > 0 ? v : 0;
+}
+// Growth of a cumulative counter; one that went down was reset and counts from zero.
+std::uint64_t Growth(std::uint64_t before, std::uint64_t now) { return now >= before ? now - before : now; }
+// The drop reasons of proto CameraStatus.drops (DropCounts), as the daemon names them.
+constexpr std::array<const char*, 4> kDropReasons = {"device_gap", "queue_overflow", "damaged", "write_error"};
+constexpr std::array<const char*, 4> kDropReasonText = {"device gap", "queue overflow", "damaged", "write error"};
+// A status camera's id: "camera" (server/session_server.cpp CameraJson), else "camera_id".
+std::string CameraName(const json& c) {
+  if (!c.is_object()) return {};
+  std::string id = Str(c, "camera");
+  return id.empty() ? Str(c, "camera_id") : id;
+}
+// "10 device gap, 2 queue overflow" for the reasons that are not zero.
+template <typename Counts>
+std::string ReasonsText(const Counts& drops) {
+  std::string out;
+  for (std::size_t r = 0; r < kDropReasons.size(); ++r) {
+    if (drops[r] == 0) continue;
+    if (!out.empty()) out += ", ";
+    out += std::to_string(drops[r]) + " " + kDropReasonText[r];
+  }
+  return out;
+}
+
 // The daemon's reply is trusted only as far as its shape: anything not an array is none.
 const json& Array(const json& j, const char* key) {
   static const json empty = json::array();
@@ -100,22 +131,74 @@ void ConsoleState::UpdateStatus(const json& status, MonotonicTime now) {
       }
     }
   }
-  // Per-take counters: first and latest node totals seen while the take was current.
-  if (status_.contains("take") && status_["take"].is_object()) {
-    const std::string take = Str(status_["take"], "id");
+  // Per-take counters: the growth of every node's and camera's counters is credited to the
+  // latest take. Drops count only while it is current; frames written also after it ended
+  // (the last frames are flushed and reported after the daemon closed the take, and nodes
+  // write nothing between takes). A counter that went down was reset (node restarted).
+  const bool take_current = status_.contains("take") && status_["take"].is_object() &&
+                            !Str(status_["take"], "id").empty();
+  if (take_current) {
+    latest_take_ = Str(status_["take"], "id");
     const std::string name = Str(status_["take"], "name");
     if (!name.empty()) last_take_name_ = name;
-    if (!take.empty()) {
-      TakeCounters& c = take_counters_[take];
-      for (const auto& n : Array(status_, "nodes")) {
-        if (!n.is_object() || !Bool(n, "connected")) continue;
-        const std::string id = Str(n, "node");
-        const auto v = std::make_pair(U64(n, "frames_written"), U64(n, "frames_dropped"));
-        c.start.try_emplace(id, v);
-        c.last[id] = v;
+  }
+  TakeCounters* take = latest_take_.empty() ? nullptr : &take_counters_[latest_take_];
+  for (const auto& n : Array(status_, "nodes")) {
+    if (!n.is_object()) continue;
+    const std::string id = Str(n, "node");
+    if (id.empty()) continue;
+    const std::uint64_t written = U64(n, "frames_written"), dropped = U64(n, "frames_dropped");
+    auto [it, fresh] = node_last_.try_emplace(id, written, dropped);
+    if (take) {
+      const std::uint64_t dw = fresh ? 0 : Growth(it->second.first, written);
+      const std::uint64_t dd = fresh ? 0 : Growth(it->second.second, dropped);
+      if (take_current || dw > 0) {
+        CameraCounters& c = take->nodes[id];
+        c.written += dw;
+        if (take_current) c.drops[0] += dd;
       }
     }
+    it->second = {written, dropped};
+    CountCamerasLocked(n, id, take, take_current, now);
   }
+}
+
+void ConsoleState::CountCamerasLocked(const json& node, const std::string& node_id, TakeCounters* take,
+                                      bool take_current, MonotonicTime now) {
+  for (const auto& c : Array(node, "cameras")) {
+    const std::string cam = CameraName(c);
+    if (cam.empty()) continue;
+    const std::string key = node_id + "/" + cam;
+    const json& drops = c.contains("drops") && c["drops"].is_object() ? c["drops"] : json::object();
+    CameraCounters cur;
+    cur.captured = U64(c, "frames_captured");
+    cur.written = U64(c, "frames_written");
+    for (std::size_t r = 0; r < kDropReasons.size(); ++r) cur.drops[r] = U64(drops, kDropReasons[r]);
+    CameraStats& st = camera_stats_[key];
+    if (st.seen) {
+      if (cur.drops_total() > st.last.drops_total()) st.drops_changed = now;
+      if (take) {
+        const std::uint64_t dw = Growth(st.last.written, cur.written);
+        if (take_current || dw > 0) {
+          CameraCounters& t = take->cameras[key];
+          t.written += dw;
+          if (take_current) {
+            for (std::size_t r = 0; r < kDropReasons.size(); ++r) t.drops[r] += Growth(st.last.drops[r], cur.drops[r]);
+          }
+        }
+      }
+    } else if (take && take_current) {
+      take->cameras.try_emplace(key);
+    }
+    st.last = cur;
+    st.seen = true;
+  }
+}
+
+bool ConsoleState::CameraDropsRisingLocked(const std::string& camera, MonotonicTime now) const {
+  const auto it = camera_stats_.find(camera);
+  return it != camera_stats_.end() && it->second.drops_changed.valid() &&
+         now - it->second.drops_changed <= options_.drops_window;
 }
 
 void ConsoleState::UpdateStatusError(const Error& error, MonotonicTime now) {
@@ -268,8 +351,26 @@ json ConsoleState::AlertsLocked(MonotonicTime now) const {
       }
     }
     const auto t = nodes_.find(id);
-    if (t != nodes_.end() && t->second.drops_changed.valid() && now - t->second.drops_changed <= options_.drops_window) {
+    const bool per_camera = n.contains("cameras") && n["cameras"].is_array();
+    if (!per_camera && t != nodes_.end() && t->second.drops_changed.valid() &&
+        now - t->second.drops_changed <= options_.drops_window) {
       add("error", "drops", "node " + id + " is dropping frames (" + std::to_string(t->second.last_dropped) + " so far)");
+    }
+    for (const auto& c : Array(n, "cameras")) {
+      const std::string cam = CameraName(c);
+      if (cam.empty()) continue;
+      const std::string key = id + "/" + cam;
+      const auto cs = camera_stats_.find(key);
+      if (cs != camera_stats_.end() && CameraDropsRisingLocked(key, now)) {
+        add("error", "drops", "camera " + key + " is dropping frames: " + std::to_string(cs->second.last.drops_total()) +
+                                  " so far (" + ReasonsText(cs->second.last.drops) + ")");
+      }
+      if (const std::string err = Str(c, "last_error"); !err.empty()) add("error", "camera_error", "camera " + key + ": " + err);
+      const std::uint64_t depth = U64(c, "queue_depth"), capacity = U64(c, "queue_capacity");
+      if (capacity > 0 && depth * 4 >= capacity * 3) {
+        add("warning", "queue", "camera " + key + " writer queue " + std::to_string(depth) + "/" +
+                                    std::to_string(capacity) + " full: the disk is not keeping up");
+      }
     }
     if (n.contains("clock_synced")) {
       if (!Bool(n, "clock_synced")) {
@@ -321,11 +422,22 @@ json ConsoleState::ToJson(MonotonicTime now) const {
     node["disk_write_bytes_per_s"] = static_cast<std::int64_t>(rate);
     node["disk_seconds_left"] = rate > 1.0 ? json(static_cast<std::int64_t>(static_cast<double>(U64(n, "disk_free_bytes")) / rate)) : json(nullptr);
     node["drops_rising"] = t != nodes_.end() && t->second.drops_changed.valid() && now - t->second.drops_changed <= options_.drops_window;
-    json cams = json::array();
+    // Cameras named in Hello (devices) and, after them, any the status reports besides.
+    std::vector<std::string> names;
     for (const auto& d : Array(n, "devices")) {
-      if (!d.is_string()) continue;
-      const std::string cam = id + "/" + d.get<std::string>();
-      json c = {{"id", cam}, {"camera", d}, {"node", id}};
+      if (d.is_string()) names.push_back(d.get<std::string>());
+    }
+    std::map<std::string, const json*> reported;
+    for (const auto& c : Array(n, "cameras")) {
+      const std::string cam = CameraName(c);
+      if (cam.empty() || reported.count(cam)) continue;
+      reported[cam] = &c;
+      if (std::find(names.begin(), names.end(), cam) == names.end()) names.push_back(cam);
+    }
+    json cams = json::array();
+    for (const std::string& name : names) {
+      const std::string cam = id + "/" + name;
+      json c = {{"id", cam}, {"camera", name}, {"node", id}};
       const auto ct = cameras_.find(cam);
       const bool have = ct != cameras_.end() && ct->second.last_ok.valid();
       c["live"] = Bool(n, "connected") && ct != cameras_.end() && ct->second.last_answer.valid() &&
@@ -336,6 +448,25 @@ json ConsoleState::ToJson(MonotonicTime now) const {
       c["thumb_height"] = have ? ct->second.preview.height : 0;
       c["thumb_age_ms"] = have ? json((now - ct->second.last_ok).count() / 1000000) : json(nullptr);
       c["error"] = ct != cameras_.end() ? ct->second.last_error : "";
+      const auto rep = reported.find(name);
+      const auto cs = camera_stats_.find(cam);
+      if (rep != reported.end() && cs != camera_stats_.end()) {
+        const json& r = *rep->second;
+        const CameraCounters& k = cs->second.last;
+        json by_reason = json::object();
+        for (std::size_t i = 0; i < kDropReasons.size(); ++i) by_reason[kDropReasons[i]] = k.drops[i];
+        c["stats"] = {{"fps", Num(r, "fps")}, {"frames_captured", k.captured}, {"frames_written", k.written},
+                      {"drops", by_reason}, {"drops_total", k.drops_total()}, {"drops_text", ReasonsText(k.drops)},
+                      {"queue_depth", U64(r, "queue_depth")}, {"queue_capacity", U64(r, "queue_capacity")},
+                      {"last_error", Str(r, "last_error")}};
+        const bool rising = CameraDropsRisingLocked(cam, now);
+        c["drops_rising"] = rising;
+        c["drop_level"] = rising ? "rising" : k.drops_total() > 0 ? "dropped" : "none";
+      } else {
+        c["stats"] = nullptr;
+        c["drops_rising"] = false;
+        c["drop_level"] = "none";
+      }
       cams.push_back(c);
     }
     node["cameras"] = cams;
@@ -354,15 +485,32 @@ json ConsoleState::ToJson(MonotonicTime now) const {
     const std::string id = Str(t, "id");
     const std::int64_t t0 = I64(t, "t0_ns"), t1 = I64(t, "t1_ns");
     e["duration_ns"] = t0 != 0 && t1 > t0 ? json(t1 - t0) : json(nullptr);
+    // Per node: the frames each node acknowledged on disk at STOP when the daemon has them
+    // (take.frames_written), else the growth seen in status reports; per camera: growth.
+    const json& acked = t.contains("frames_written") && t["frames_written"].is_object() ? t["frames_written"]
+                                                                                         : json::object();
     json per_node = json::object();
+    json per_camera = json::object();
     if (const auto c = take_counters_.find(id); c != take_counters_.end()) {
-      for (const auto& [node, last] : c->second.last) {
-        const auto& first = c->second.start.at(node);
-        per_node[node] = {{"frames", last.first - std::min(first.first, last.first)},
-                          {"drops", last.second - std::min(first.second, last.second)}};
+      for (const auto& [node, k] : c->second.nodes) {
+        per_node[node] = {{"frames", k.written}, {"drops", k.drops[0]}, {"frames_acked", false}};
+      }
+      for (const auto& [cam, k] : c->second.cameras) {
+        json by_reason = json::object();
+        for (std::size_t i = 0; i < kDropReasons.size(); ++i) by_reason[kDropReasons[i]] = k.drops[i];
+        per_camera[cam] = {{"frames", k.written}, {"drops", k.drops_total()}, {"drops_by_reason", by_reason},
+                           {"drops_text", ReasonsText(k.drops)}};
       }
     }
+    for (const auto& [node, frames] : acked.items()) {
+      if (!frames.is_number_integer() || frames.get<std::int64_t>() < 0) continue;
+      json& pn = per_node[node];
+      if (!pn.contains("drops")) pn["drops"] = 0;
+      pn["frames"] = U64(acked, node.c_str());
+      pn["frames_acked"] = true;
+    }
     e["nodes"] = per_node;
+    e["cameras"] = per_camera;
     const auto nt = notes_.find(id);
     e["notes"] = nt != notes_.end() ? json(nt->second) : json::array();
     return e;

@@ -3,6 +3,10 @@
 // rate, sync uncertainty), alerts, whether Start is allowed, and the take log with the
 // operator's notes. Filled by the poller (console_server.cpp) from a ConsoleBackend; read by
 // HTTP handlers and WebSocket pushes. Thread-safe (one mutex; every call is short).
+// Per-camera figures (fps, frames captured/written, drops by reason, writer queue) come from
+// the daemon's status nodes[].cameras[] (StatusReport.cameras, cumulative since the camera
+// opened); a take's per-camera frames and drops are the growth of those counters while it
+// was the latest take (docs/console-api.md "The state message").
 // Times: MonotonicTime of this host for ages and rates, RealtimeTime for note stamps.
 #pragma once
 
@@ -91,12 +95,28 @@ class ConsoleState {
     std::uint64_t seq = 0;  ///< thumbnail number (the page reloads the image when it changes)
     std::string last_error;
   };
+  /// A camera's cumulative counters as last reported, or their growth within one take.
+  struct CameraCounters {
+    std::uint64_t captured = 0;
+    std::uint64_t written = 0;
+    std::uint64_t drops[4] = {0, 0, 0, 0};  ///< device_gap, queue_overflow, damaged, write_error
+    std::uint64_t drops_total() const { return drops[0] + drops[1] + drops[2] + drops[3]; }
+  };
+  struct CameraStats {
+    CameraCounters last;            ///< as last reported (cumulative)
+    bool seen = false;
+    MonotonicTime drops_changed;    ///< when the drop count last grew
+    std::uint64_t drops_before_window = 0;  ///< total when the drops started rising
+  };
   struct TakeCounters {
-    std::map<std::string, std::pair<std::uint64_t, std::uint64_t>> start;  ///< node -> written, dropped
-    std::map<std::string, std::pair<std::uint64_t, std::uint64_t>> last;
+    std::map<std::string, CameraCounters> nodes;    ///< node -> growth (written, drops[0] = dropped)
+    std::map<std::string, CameraCounters> cameras;  ///< "node/camera" -> growth
   };
 
   nlohmann::json AlertsLocked(MonotonicTime now) const;
+  void CountCamerasLocked(const nlohmann::json& node, const std::string& node_id, TakeCounters* take,
+                          bool take_current, MonotonicTime now);
+  bool CameraDropsRisingLocked(const std::string& camera, MonotonicTime now) const;
   std::vector<std::string> StartBlockersLocked(MonotonicTime now) const;
   void AppendNotesFile(const nlohmann::json& entry) const;
 
@@ -108,7 +128,10 @@ class ConsoleState {
   nlohmann::json takes_ = nlohmann::json::array();
   std::map<std::string, NodeTrack> nodes_;
   std::map<std::string, CameraTrack> cameras_;
+  std::map<std::string, CameraStats> camera_stats_;    ///< by "node/camera"
+  std::map<std::string, std::pair<std::uint64_t, std::uint64_t>> node_last_;  ///< node -> written, dropped
   std::map<std::string, TakeCounters> take_counters_;  ///< by take id
+  std::string latest_take_;        ///< current take, else the last one that was current
   std::map<std::string, std::vector<nlohmann::json>> notes_;  ///< by take id
   std::string last_take_name_;
 };

@@ -181,13 +181,150 @@ TEST(ConsoleState, TakeLogCountsFramesPerNodeDuringTheTake) {
   EXPECT_TRUE(view["take"].is_null());
 }
 
+// A status camera as server/session_server.cpp CameraJson writes it.
+json Cam(const std::string& id, std::uint64_t written, std::uint64_t gap = 0, std::uint64_t overflow = 0,
+         std::uint32_t depth = 0, std::uint32_t capacity = 64, const std::string& error = "") {
+  return {{"camera", id}, {"fps", 25.0}, {"frames_captured", written + gap + overflow}, {"frames_written", written},
+          {"drops", {{"device_gap", gap}, {"queue_overflow", overflow}, {"damaged", 0}, {"write_error", 0},
+                     {"total", gap + overflow}}},
+          {"queue_depth", depth}, {"queue_capacity", capacity}, {"last_error", error}};
+}
+json NodeWithCams(const std::string& id, json cams) {
+  json n = Node(id, true);
+  n["devices"] = {"cam0", "cam1"};
+  n["cameras"] = std::move(cams);
+  return n;
+}
+const json& Tile(const json& st, std::size_t node, std::size_t cam) { return st["nodes"][node]["cameras"][cam]; }
+int CountAlerts(const json& st, const std::string& kind) {
+  int k = 0;
+  for (const auto& a : st["alerts"]) k += a["kind"] == kind;
+  return k;
+}
+
+TEST(ConsoleState, TilesCarryPerCameraStatsAndDropLevels) {
+  StateOptions o;
+  o.drops_window = Seconds(2);
+  ConsoleState s(o);
+  const MonotonicTime t = NowMonotonic();
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 100), Cam("cam1", 90, 3)})}), t);
+  json st = s.ToJson(t);
+  ASSERT_EQ(st["nodes"][0]["cameras"].size(), 2u);
+  const json& c0 = Tile(st, 0, 0);
+  ASSERT_TRUE(c0["stats"].is_object());
+  EXPECT_DOUBLE_EQ(c0["stats"]["fps"].get<double>(), 25.0);
+  EXPECT_EQ(c0["stats"]["frames_written"], 100);
+  EXPECT_EQ(c0["stats"]["frames_captured"], 100);
+  EXPECT_EQ(c0["stats"]["queue_capacity"], 64);
+  EXPECT_EQ(c0["drop_level"], "none");
+  // Drops from before the console started: amber ("dropped"), not rising, no alert.
+  EXPECT_EQ(Tile(st, 0, 1)["drop_level"], "dropped");
+  EXPECT_EQ(Tile(st, 0, 1)["stats"]["drops_total"], 3);
+  EXPECT_EQ(Tile(st, 0, 1)["stats"]["drops_text"], "3 device gap");
+  EXPECT_EQ(CountAlerts(st, "drops"), 0);
+  // cam1 drops again, by two reasons: red, an alert naming the camera, the count and why.
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 125), Cam("cam1", 110, 5, 2)})}), t + Seconds(1));
+  st = s.ToJson(t + Seconds(1));
+  EXPECT_EQ(Tile(st, 0, 0)["drop_level"], "none");
+  EXPECT_EQ(Tile(st, 0, 1)["drop_level"], "rising");
+  EXPECT_TRUE(Tile(st, 0, 1)["drops_rising"].get<bool>());
+  EXPECT_EQ(Tile(st, 0, 1)["stats"]["drops"]["device_gap"], 5);
+  EXPECT_EQ(Tile(st, 0, 1)["stats"]["drops"]["queue_overflow"], 2);
+  ASSERT_EQ(CountAlerts(st, "drops"), 1);
+  for (const auto& a : st["alerts"]) {
+    if (a["kind"] != "drops") continue;
+    EXPECT_EQ(a["text"], "camera n1/cam1 is dropping frames: 7 so far (5 device gap, 2 queue overflow)");
+  }
+  // Quiet for longer than the window: back to amber, the alert goes.
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 175), Cam("cam1", 160, 5, 2)})}), t + Seconds(4));
+  st = s.ToJson(t + Seconds(4));
+  EXPECT_EQ(Tile(st, 0, 1)["drop_level"], "dropped");
+  EXPECT_EQ(CountAlerts(st, "drops"), 0);
+}
+
+TEST(ConsoleState, QueueFillingAndCameraErrorsAlert) {
+  ConsoleState s(StateOptions{});
+  const MonotonicTime t = NowMonotonic();
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 10, 0, 0, 50, 64), Cam("cam1", 10, 0, 0, 47, 64, "")})}), t);
+  json st = s.ToJson(t);
+  ASSERT_EQ(CountAlerts(st, "queue"), 1);  // 50/64 is over 3/4, 47/64 is not
+  EXPECT_EQ(Tile(st, 0, 0)["stats"]["queue_depth"], 50);
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 10), Cam("cam1", 10, 0, 0, 0, 0, "write failed: No space left on device")})}),
+                 t + Seconds(1));
+  st = s.ToJson(t + Seconds(1));
+  EXPECT_EQ(CountAlerts(st, "queue"), 0);  // capacity 0 = unknown: no judgement
+  ASSERT_EQ(CountAlerts(st, "camera_error"), 1);
+  EXPECT_EQ(Tile(st, 0, 1)["stats"]["last_error"], "write failed: No space left on device");
+}
+
+TEST(ConsoleState, CamerasOnlyInTheStatusGetTilesAndNodesWithoutStatsDoNot) {
+  ConsoleState s(StateOptions{});
+  const MonotonicTime t = NowMonotonic();
+  json n1 = NodeWithCams("n1", {Cam("cam0", 1), Cam("usb0", 2)});
+  n1["cameras"].push_back({{"fps", 3}});  // no id: ignored
+  s.UpdateStatus(Status({n1, Node("n2", true)}), t);
+  const json st = s.ToJson(t);
+  ASSERT_EQ(st["nodes"][0]["cameras"].size(), 3u);  // cam0, cam1 (Hello), usb0 (status only)
+  EXPECT_EQ(Tile(st, 0, 2)["id"], "n1/usb0");
+  EXPECT_TRUE(Tile(st, 0, 1)["stats"].is_null());  // cam1 not reported
+  EXPECT_TRUE(Tile(st, 1, 0)["stats"].is_null());  // n2 reports no cameras[]
+  EXPECT_EQ(Tile(st, 1, 0)["drop_level"], "none");
+}
+
+TEST(ConsoleState, TakeLogCountsFramesAndDropsPerCamera) {
+  ConsoleState s(StateOptions{});
+  const MonotonicTime t = NowMonotonic();
+  // Idle, counters from earlier takes (cumulative since the cameras opened).
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 1000, 4), Cam("cam1", 900)})}), t);
+  json st = Status({NodeWithCams("n1", {Cam("cam0", 1000, 4), Cam("cam1", 900)})}, "recording");
+  st["take"] = {{"id", "002"}, {"name", "crawl2"}, {"t0_ns", 1000}, {"t1_ns", nullptr}};
+  s.UpdateStatus(st, t + Seconds(1));
+  st["nodes"][0]["cameras"] = {Cam("cam0", 1050, 6, 1), Cam("cam1", 951)};
+  s.UpdateStatus(st, t + Seconds(2));
+  json view = s.ToJson(t + Seconds(2));
+  EXPECT_EQ(view["take"]["cameras"]["n1/cam0"]["frames"], 50);
+  EXPECT_EQ(view["take"]["cameras"]["n1/cam0"]["drops"], 3);
+  EXPECT_EQ(view["take"]["cameras"]["n1/cam0"]["drops_text"], "2 device gap, 1 queue overflow");
+  EXPECT_EQ(view["take"]["cameras"]["n1/cam1"]["frames"], 51);
+  // The take ends; the nodes flush their last frames after the daemon closed it: those still
+  // count for take 002. Drops while idle do not.
+  json finished = st["take"];
+  finished["t1_ns"] = 1000 + 2000000000LL;
+  finished["frames_written"] = {{"n1", 110}};  // what n1 acknowledged at STOP
+  s.UpdateTakes({{"ok", true}, {"takes", {finished}}});
+  s.UpdateStatus(Status({NodeWithCams("n1", {Cam("cam0", 1055, 9, 1), Cam("cam1", 955)})}), t + Seconds(3));
+  view = s.ToJson(t + Seconds(3));
+  ASSERT_EQ(view["take_log"].size(), 1u);
+  const json& e = view["take_log"][0];
+  EXPECT_EQ(e["cameras"]["n1/cam0"]["frames"], 55);
+  EXPECT_EQ(e["cameras"]["n1/cam0"]["drops"], 3);
+  EXPECT_EQ(e["cameras"]["n1/cam1"]["frames"], 55);
+  EXPECT_EQ(e["nodes"]["n1"]["frames"], 110);  // acked figure wins over status growth
+  EXPECT_TRUE(e["nodes"]["n1"]["frames_acked"].get<bool>());
+  // A node restart resets its counters: the next take counts from zero, not negative.
+  st = Status({NodeWithCams("n1", {Cam("cam0", 0), Cam("cam1", 0)})}, "recording");
+  st["take"] = {{"id", "003"}, {"name", "crawl3"}, {"t0_ns", 5000}, {"t1_ns", nullptr}};
+  s.UpdateStatus(st, t + Seconds(4));
+  st["nodes"][0]["cameras"] = {Cam("cam0", 20), Cam("cam1", 20)};
+  s.UpdateStatus(st, t + Seconds(5));
+  view = s.ToJson(t + Seconds(5));
+  EXPECT_EQ(view["take"]["cameras"]["n1/cam0"]["frames"], 20);
+  EXPECT_EQ(view["take"]["cameras"]["n1/cam0"]["drops"], 0);
+  EXPECT_EQ(view["take_log"][0]["cameras"]["n1/cam0"]["frames"], 55);  // take 002 unchanged
+  EXPECT_EQ(view["next_take_name"], "crawl4");
+}
+
 TEST(ConsoleState, OddRepliesDoNotCrash) {
   ConsoleState s(StateOptions{});
   const MonotonicTime t = NowMonotonic();
   for (const json& j : {json(nullptr), json(5), json::array(), json{{"nodes", 3}}, json{{"nodes", {1, "x", nullptr}}},
                         json{{"nodes", {{{"node", 5}, {"devices", "cam0"}}}}}, json{{"take", "x"}, {"state", 3}},
                         json{{"nodes", {{{"node", "n"}, {"connected", true}, {"devices", {1, nullptr}},
-                                         {"frames_dropped", -4}, {"disk_free_bytes", "lots"}}}}}}) {
+                                         {"frames_dropped", -4}, {"disk_free_bytes", "lots"}}}}},
+                        json{{"nodes", {{{"node", "n"}, {"connected", true}, {"cameras", {1, nullptr, json::object(),
+                                         {{"camera", "c"}, {"fps", "fast"}, {"drops", 7}, {"queue_depth", -1}},
+                                         {{"camera", 5}, {"frames_written", 1e30}}}}}}}},
+                        json{{"nodes", {{{"node", "n"}, {"cameras", "cam0"}}}}}}) {
     s.UpdateStatus(j, t);
     s.UpdateTakes(j);
     const json v = s.ToJson(t);
