@@ -1,10 +1,10 @@
 # processing/segment: silhouettes from a frozen background model (MOG2 + foam + bottom
-# brightness rule, plain difference for IR), PNG masks and per-frame areas, and the
-# `swimcap-process segment` CLI.
+# brightness rule, plain difference for IR), the take-level stage (segment_stage.h: PNG
+# masks and per-picture areas) and the `swimcap-process segment` CLI.
 swimcap_add_library(process_segment
-  SOURCES segmenter.cpp segment_commands.cpp
+  SOURCES segmenter.cpp segment_stage.cpp segment_commands.cpp
   PUBLIC_LIBS swimcap::common swimcap::process_io opencv_core opencv_video CLI11::CLI11
-  PRIVATE_LIBS opencv_imgproc opencv_imgcodecs opencv_videoio fmt::fmt)
+  PRIVATE_LIBS swimcap::process_deinterlace opencv_imgproc opencv_imgcodecs fmt::fmt)
 
 swimcap_add_test(processing/segment_unit SOURCES segmenter_test.cpp LIBS swimcap::process_segment)
 if(TARGET swimcap_sim)

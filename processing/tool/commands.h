@@ -9,12 +9,14 @@ namespace swimcap::processing {
 
 // Each Register*Commands is defined in its stage library.
 void RegisterCalibCommands(CLI::App& app);
+void RegisterDeinterlaceCommands(CLI::App& app);
 void RegisterHullCommands(CLI::App& app);
 void RegisterSegmentCommands(CLI::App& app);
 void RegisterTimingCommands(CLI::App& app);
 
 inline constexpr std::array kSubcommands = {
     SubcommandEntry{"calib", &RegisterCalibCommands},
+    SubcommandEntry{"deinterlace", &RegisterDeinterlaceCommands},
     SubcommandEntry{"hull", &RegisterHullCommands},
     SubcommandEntry{"segment", &RegisterSegmentCommands},
     SubcommandEntry{"timing", &RegisterTimingCommands},

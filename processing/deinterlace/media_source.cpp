@@ -1,0 +1,120 @@
+#include "processing/deinterlace/media_source.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "capture/recording/take_reader.h"
+#include "processing/deinterlace/deinterlace.h"
+#include "processing/io/input_error.h"
+
+namespace swimcap::processing::deinterlace {
+
+namespace fs = std::filesystem;
+namespace rec = capture::recording;
+
+struct MediaSource::Take {
+  std::unique_ptr<rec::CameraReader> reader;
+  rec::DecodedFrame decoded;
+};
+
+bool MediaSource::IsNodeFolder(const std::string& path) {
+  std::error_code ec;
+  return fs::is_directory(path, ec) && fs::exists(fs::path(path) / "manifest.json", ec);
+}
+
+MediaSource::MediaSource(const std::string& path, const std::string& camera, capture::FieldOrder order)
+    : where_(path) {
+  std::error_code ec;
+  if (IsNodeFolder(path)) {
+    where_ = fmt::format("{}: camera {}", path, camera);
+    auto take = rec::TakeReader::Open(path);
+    if (!take) throw InputError(path, "", take.error().message);
+    const rec::ManifestCamera* mc = take->manifest().Find(camera);
+    if (mc == nullptr) {
+      std::string known;
+      for (const rec::ManifestCamera& c : take->manifest().cameras) known += (known.empty() ? "" : ", ") + c.name;
+      throw InputError((fs::path(path) / "manifest.json").string(), "cameras",
+                       fmt::format("no camera '{}' (it has: {})", camera, known));
+    }
+    auto parsed = capture::ParseFieldOrder(mc->format.field_order);
+    if (!parsed)
+      throw InputError((fs::path(path) / "manifest.json").string(),
+                       fmt::format("cameras[{}].format.field_order", camera), parsed.error().message);
+    order_ = *parsed;
+    if (mc->format.rate_num > 0 && mc->format.rate_den > 0)
+      frame_period_ns_ = FramePeriod(mc->format.rate_num, mc->format.rate_den).count();
+    auto reader = take->OpenCamera(camera, rec::DecodeTo::kYuv420p);
+    if (!reader) throw InputError(where_, "", reader.error().message);
+    take_ = std::make_unique<Take>();
+    take_->reader = std::move(*reader);
+    count_ = 0;
+    for (const rec::FrameRecord& r : take_->reader->frames().records)
+      if (rec::InMedia(r.status)) ++count_;
+  } else if (fs::is_directory(path, ec)) {
+    for (const auto& entry : fs::directory_iterator(path)) {
+      std::string ext = entry.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff")
+        images_.push_back(entry.path().string());
+    }
+    std::sort(images_.begin(), images_.end());
+    if (images_.empty()) throw InputError(path, "", "no image (png, jpg, bmp, tif) in the folder and no manifest.json");
+    count_ = static_cast<std::int64_t>(images_.size());
+    order_ = capture::FieldOrder::kProgressive;
+  } else {
+    if (!fs::exists(path, ec)) throw InputError(path, "", "no such file or folder");
+    try {
+      order_ = ProbeFieldOrder(path);
+    } catch (const std::runtime_error& e) {
+      throw InputError(path, "", e.what());
+    }
+    video_ = std::make_unique<cv::VideoCapture>(path, cv::CAP_FFMPEG);
+    if (!video_->isOpened()) throw InputError(path, "", "cannot open as a video");
+    const double n = video_->get(cv::CAP_PROP_FRAME_COUNT);
+    count_ = n > 0 ? static_cast<std::int64_t>(n) : -1;
+    const double fps = video_->get(cv::CAP_PROP_FPS);
+    if (fps > 0) frame_period_ns_ = static_cast<std::int64_t>(1e9 / fps + 0.5);
+  }
+  if (order != capture::FieldOrder::kUnknown) order_ = order;
+}
+
+MediaSource::~MediaSource() = default;
+
+bool MediaSource::Next(MediaFrame& frame) {
+  if (take_) {
+    auto more = take_->reader->Next(take_->decoded);
+    if (!more) throw InputError(where_, "", more.error().message);
+    if (!*more) return false;
+    const rec::DecodedFrame& d = take_->decoded;
+    if (d.format != capture::PixelFormat::kYuv420p || d.width % 2 != 0 || d.height % 2 != 0)
+      throw InputError(where_, fmt::format("frame {}", d.record.index),
+                       fmt::format("expected an even-sized yuv420p picture, got {}x{}", d.width, d.height));
+    const cv::Mat i420(d.height * 3 / 2, d.width, CV_8UC1, const_cast<std::uint8_t*>(d.data.data()));
+    cv::cvtColor(i420, frame.bgr, cv::COLOR_YUV2BGR_I420);
+    frame.index = d.record.index;
+    frame.record = d.record;
+    return true;
+  }
+  frame.record = rec::FrameRecord{};
+  if (video_) {
+    if (!video_->read(frame.bgr)) return false;
+    if (frame.bgr.channels() == 1) cv::cvtColor(frame.bgr, frame.bgr, cv::COLOR_GRAY2BGR);
+  } else {
+    if (next_image_ >= images_.size()) return false;
+    frame.bgr = cv::imread(images_[next_image_], cv::IMREAD_COLOR);
+    if (frame.bgr.empty()) throw InputError(images_[next_image_], "", "cannot read as an image");
+    ++next_image_;
+  }
+  frame.index = position_++;
+  frame.record.index = frame.index;
+  frame.record.session_ns = frame.record.host_ns = frame.record.device_ns = kInvalidTimeNs;
+  return true;
+}
+
+}  // namespace swimcap::processing::deinterlace

@@ -1,0 +1,86 @@
+#include "processing/timing/timing_stage.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "processing/io/input_error.h"
+
+namespace swimcap::processing::timing {
+
+namespace fs = std::filesystem;
+
+void TimingStageOptions::Check() const {
+  if (take_dir.empty()) throw OptionsError("take", "required");
+  timing.Check();
+}
+
+namespace {
+
+void WriteText(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  if (!out) throw InputError(path.string(), "", "cannot write");
+  out << text;
+  if (!out.flush()) throw InputError(path.string(), "", "write failed");
+}
+
+std::string CsvText(std::string s) {
+  std::replace(s.begin(), s.end(), ',', ';');
+  return s;
+}
+
+}  // namespace
+
+TimingStageSummary RunTimingStage(const TimingStageOptions& options, std::FILE* log) {
+  options.Check();
+  TimingStageSummary summary;
+  std::vector<CameraTimeline> all = ReadTakeTimelines(options.take_dir);
+  if (options.cameras.empty()) {
+    summary.cameras = std::move(all);
+  } else {
+    for (const std::string& name : options.cameras) {
+      auto it = std::find_if(all.begin(), all.end(), [&](const CameraTimeline& t) { return t.name == name; });
+      if (it == all.end()) throw InputError(options.take_dir, "cameras", fmt::format("no camera '{}' in the take", name));
+      summary.cameras.push_back(*it);
+    }
+  }
+  for (const auto& [name, delay] : options.delays) {
+    auto it = std::find_if(summary.cameras.begin(), summary.cameras.end(),
+                           [&](const CameraTimeline& t) { return t.name == name; });
+    if (it == summary.cameras.end()) throw OptionsError("delay", fmt::format("no camera '{}' in the take", name));
+    it->delay = delay;
+  }
+  summary.result = BuildFrameSets(summary.cameras, options.timing);
+  summary.report = FormatReport(summary.result);
+  if (log) {
+    for (const CameraTimingReport& r : summary.result.cameras)
+      std::fprintf(log, "timing: %s: %lld fields, %lld dropped, clock %s\n", r.name.c_str(),
+                   static_cast<long long>(r.fields), static_cast<long long>(r.dropped_frames), r.clock.c_str());
+  }
+  if (!options.out_dir.empty()) {
+    const fs::path dir(options.out_dir);
+    fs::create_directories(dir);
+    WriteText(dir / "frame_sets.csv", FrameSetsCsv(summary.cameras, summary.result));
+    WriteText(dir / "report.txt", summary.report);
+    std::string cams =
+        "camera,fields,dropped_frames,phase_ns,mean_abs_residual_ns,max_abs_residual_ns,missing_sets,displaced_sets,"
+        "delay_ns,clock\n";
+    for (std::size_t i = 0; i < summary.result.cameras.size(); ++i) {
+      const CameraTimingReport& r = summary.result.cameras[i];
+      cams += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", r.name, r.fields, r.dropped_frames, r.phase.count(),
+                          r.mean_abs_residual.count(), r.max_abs_residual.count(), r.missing_sets, r.displaced_sets,
+                          summary.cameras[i].delay.count(), CsvText(r.clock));
+    }
+    WriteText(dir / "cameras.csv", cams);
+    std::string fields = "camera,frame,field,session_ns\n";
+    for (const CameraTimeline& t : summary.cameras)
+      for (const FieldTime& f : FieldTimes(t, options.timing))
+        fields += fmt::format("{},{},{},{}\n", t.name, f.frame, f.field, f.time.ns());
+    WriteText(dir / "field_times.csv", fields);
+  }
+  return summary;
+}
+
+}  // namespace swimcap::processing::timing
