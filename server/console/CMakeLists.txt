@@ -30,10 +30,25 @@ swimcap_add_test(console/state SOURCES console_state_test.cpp LIBS swimcap::cons
 swimcap_add_test(console/server SOURCES console_server_test.cpp LIBS swimcap::console LABELS parser threads TIMEOUT 120)
 set_source_files_properties(console_server_test.cpp PROPERTIES COMPILE_OPTIONS "${console_asio_opts}")
 
+# Test tool: the console over a scripted session with known camera counts and drops, for the
+# tiles browser test (tests/console/tiles_test.sh).
+if(SWIMCAP_BUILD_TESTS)
+  swimcap_add_executable(console_fake_session SOURCES console_fake_session.cpp LIBS swimcap::console CLI11::CLI11)
+  set_source_files_properties(console_fake_session.cpp PROPERTIES COMPILE_OPTIONS "${console_asio_opts}")
+endif()
+
 # End to end in headless Chromium (tests/console/); 77 = SKIP without chromium/node_modules.
 swimcap_add_script_test(console/browser
   COMMAND ${PROJECT_SOURCE_DIR}/tests/console/browser_test.sh ${PROJECT_BINARY_DIR}
   LABELS browser TIMEOUT 180)
 if(SWIMCAP_BUILD_TESTS)
   set_tests_properties(console/browser PROPERTIES SKIP_RETURN_CODE 77)
+endif()
+# The tiles (per-camera counts, drops amber/red, per-camera take log) against the scripted
+# session above: known numbers, no nodes, about 10 s.
+swimcap_add_script_test(console/tiles
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/console/tiles_test.sh ${PROJECT_BINARY_DIR}
+  LABELS browser TIMEOUT 120)
+if(SWIMCAP_BUILD_TESTS)
+  set_tests_properties(console/tiles PROPERTIES SKIP_RETURN_CODE 77)
 endif()

@@ -177,11 +177,11 @@ function renderNodes(st) {
         t.img.src = '/api/preview?camera=' + encodeURIComponent(c.id) + '&v=' + c.thumb_seq;
         if (t.noimg.parentNode === t.tile) t.tile.replaceChild(t.img, t.noimg);
       }
-      t.tile.className = 'cam' + (c.live ? ' live' : ' lost') + (c.streaming ? ' streaming' : '');
+      const level = c.drop_level || 'none';
+      t.tile.className = 'cam' + (c.live ? ' live' : ' lost') + (c.streaming ? ' streaming' : '') +
+        (level === 'rising' ? ' drops-rising' : level === 'dropped' ? ' drops-past' : '');
       if (!c.streaming && t.noimg.parentNode === t.tile) t.noimg.textContent = c.live ? 'ready (pictures while armed)' : 'no answer';
-      t.meta.replaceChildren(el('strong', '', c.camera),
-        el('span', '', c.thumb_width ? c.thumb_width + '×' + c.thumb_height : ''),
-        el('span', c.live ? 'state-ok' : 'state-bad', c.streaming ? 'LIVE' : c.live ? 'READY' : 'LOST'));
+      t.meta.replaceChildren(...camMeta(c, level));
       cams.append(t.tile);
     }
     card.append(head, cams);
@@ -189,6 +189,30 @@ function renderNodes(st) {
   });
   for (const id of [...thumbs.keys()]) if (!seen.has(id)) thumbs.delete(id);
   box.replaceChildren(...cards);
+}
+
+// A tile's text: name and state, then the node's own counts for the camera (StatusReport).
+function camMeta(c, level) {
+  const head = el('div', 'meta-row');
+  head.append(el('strong', '', c.camera),
+    el('span', c.live ? 'state-ok' : 'state-bad', c.streaming ? 'LIVE' : c.live ? 'READY' : 'LOST'));
+  const rows = [head];
+  const s = c.stats;
+  if (!s) {
+    rows.push(el('div', 'meta-row muted', c.thumb_width ? 'picture ' + c.thumb_width + '×' + c.thumb_height : 'no counts from the node'));
+    return rows;
+  }
+  const r1 = el('div', 'meta-row');
+  r1.append(el('span', 'fps', s.fps.toFixed(1) + ' fps'),
+    el('span', 'queue' + (s.queue_capacity > 0 && s.queue_depth * 4 >= s.queue_capacity * 3 ? ' rising' : ''),
+      'queue ' + s.queue_depth + (s.queue_capacity > 0 ? '/' + s.queue_capacity : '')));
+  const r2 = el('div', 'meta-row');
+  r2.append(el('span', 'captured', 'captured ' + s.frames_captured), el('span', 'written', 'written ' + s.frames_written));
+  const drops = el('div', 'drops drops-' + level,
+    s.drops_total === 0 ? 'no drops' : (level === 'rising' ? 'DROPPING: ' : 'drops ') + s.drops_total + ' (' + s.drops_text + ')');
+  rows.push(r1, r2, drops);
+  if (s.last_error) rows.push(el('div', 'drops drops-rising', s.last_error));
+  return rows;
 }
 
 const noteDrafts = new Map();  // take id -> text being typed (survives re-renders)
@@ -203,7 +227,16 @@ function renderLog(st) {
       el('td', '', t.current ? 'recording' : t.outcome),
       el('td', '', t.current ? fmtDuration(liveElapsed(t)) : fmtDuration(t.duration_ns)));
     const per = el('td');
-    for (const [node, c] of Object.entries(t.nodes || {})) per.append(el('div', c.drops > 0 ? 'rising' : '', node + ': ' + c.frames + ' / ' + c.drops));
+    for (const [node, c] of Object.entries(t.nodes || {})) {
+      per.append(el('div', 'log-node' + (c.drops > 0 ? ' rising' : ''), node + ': ' + c.frames + ' frames, ' + c.drops + ' drops'));
+      for (const [cam, k] of Object.entries(t.cameras || {})) {
+        if (!cam.startsWith(node + '/')) continue;
+        const d = el('div', 'log-cam' + (k.drops > 0 ? ' rising' : ''),
+          cam.slice(node.length + 1) + ' ' + k.frames + (k.drops > 0 ? ' / ' + k.drops + ' drops (' + k.drops_text + ')' : ''));
+        d.dataset.camera = cam;
+        per.append(d);
+      }
+    }
     tr.append(per);
     const notes = el('td');
     const ul = el('ul');
