@@ -195,8 +195,12 @@ TEST_F(ConsoleServerTest, BadWebSocketFramesCloseTheSocket) {
       ws.read(buf, ec);
       buf.consume(buf.size());
     }
-    EXPECT_EQ(ec, websocket::error::closed) << ec.message();
-    EXPECT_EQ(ws.reason().code, c.code) << c.payload.substr(0, 20);
+    // The server's close frame carries the reason. After a protocol violation Beast tears
+    // the connection down without waiting for our close echo, so our automatic echo may
+    // meet a closed socket: the read then ends in EPIPE, ENOTCONN or a reset rather than
+    // `closed`. What must hold is that the connection ended and said why.
+    EXPECT_TRUE(ec) << "the server kept the connection open";
+    EXPECT_EQ(ws.reason().code, c.code) << c.payload.substr(0, 20) << " (read ended: " << ec.message() << ")";
   }
   EXPECT_TRUE(backend_.started().empty());
 }
