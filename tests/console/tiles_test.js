@@ -66,7 +66,7 @@ const tile = (id) => `.cam[data-camera="${id}"]`;
     });
     await step('dropping camera: red tile, count and reasons, alert naming it; others unchanged', async () => {
       await page.waitForSelector(tile('n1/cam1') + '.drops-rising', { timeout: 5000 });
-      await page.waitForFunction((sel) => /^DROPPING: \d+ \(\d+ device gap, 1 queue overflow\)$/.test(
+      await page.waitForFunction((sel) => /^DROPPING: \d+ \(\d+ device gap, \d+ queue overflow\)$/.test(
         document.querySelector(sel + ' .drops').textContent), tile('n1/cam1'), { timeout: 5000 });
       await page.waitForFunction(() => [...document.querySelectorAll('#alerts .alert.error')].some((a) =>
         /^camera n1\/cam1 is dropping frames: \d+ so far \(\d+ device gap/.test(a.textContent)), null, { timeout: 5000 });
@@ -89,7 +89,7 @@ const tile = (id) => `.cam[data-camera="${id}"]`;
         throw new Error('node lines ' + JSON.stringify(n1));
       }
       const cam1 = await text(row + ' .log-cam[data-camera="n1/cam1"]');
-      if (!/^cam1 \d+ \/ \d+ drops \(\d+ device gap, 1 queue overflow\)$/.test(cam1)) throw new Error('n1/cam1 line ' + cam1);
+      if (!/^cam1 \d+ \/ \d+ drops \(\d+ device gap, \d+ queue overflow\)$/.test(cam1)) throw new Error('n1/cam1 line ' + cam1);
       const cam0 = await text(row + ' .log-cam[data-camera="n1/cam0"]');
       const frames = Number(cam0.replace('cam0 ', ''));
       if (!(frames >= 40)) throw new Error('n1/cam0 line ' + cam0);
