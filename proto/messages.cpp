@@ -234,18 +234,12 @@ Status ValidateHelloReply(const HelloReply& reply) {
   return ValidateError(reply.error(), "HelloReply.error");
 }
 
-Status ValidateStatusReport(const StatusReport& report) {
-  SWIMCAP_RETURN_IF_ERROR(CheckId(report.node_id(), "StatusReport.node_id"));
-  if (report.state() == NODE_STATE_UNSPECIFIED || !NodeState_IsValid(report.state()))
-    return Invalid("StatusReport.state", fmt::format("unknown node state {}", report.state()));
-  if (report.clock_uncertainty_ns() < 0)
-    return Invalid("StatusReport.clock_uncertainty_ns", "must be >= 0");
-  if (!report.take_id().empty())
-    SWIMCAP_RETURN_IF_ERROR(CheckId(report.take_id(), "StatusReport.take_id"));
+static Status ValidateCameraStatuses(const google::protobuf::RepeatedPtrField<CameraStatus>& cameras,
+                              std::string_view message) {
   std::set<std::string> ids;
-  for (int i = 0; i < report.cameras_size(); ++i) {
-    const CameraStatus& camera = report.cameras(i);
-    const std::string field = Indexed("StatusReport", "cameras", i);
+  for (int i = 0; i < cameras.size(); ++i) {
+    const CameraStatus& camera = cameras.Get(i);
+    const std::string field = Indexed(message, "cameras", i);
     SWIMCAP_RETURN_IF_ERROR(CheckText(camera.camera_id(), Sub(field, "camera_id"), true));
     if (!ids.insert(camera.camera_id()).second)
       return Invalid(Sub(field, "camera_id"),
@@ -259,6 +253,17 @@ Status ValidateStatusReport(const StatusReport& report) {
     SWIMCAP_RETURN_IF_ERROR(CheckText(camera.last_error(), Sub(field, "last_error"), false));
   }
   return OkStatus();
+}
+
+Status ValidateStatusReport(const StatusReport& report) {
+  SWIMCAP_RETURN_IF_ERROR(CheckId(report.node_id(), "StatusReport.node_id"));
+  if (report.state() == NODE_STATE_UNSPECIFIED || !NodeState_IsValid(report.state()))
+    return Invalid("StatusReport.state", fmt::format("unknown node state {}", report.state()));
+  if (report.clock_uncertainty_ns() < 0)
+    return Invalid("StatusReport.clock_uncertainty_ns", "must be >= 0");
+  if (!report.take_id().empty())
+    SWIMCAP_RETURN_IF_ERROR(CheckId(report.take_id(), "StatusReport.take_id"));
+  return ValidateCameraStatuses(report.cameras(), "StatusReport");
 }
 
 Status ValidateTakeCommand(const TakeCommand& command) {
@@ -299,7 +304,7 @@ Status ValidateTakeAck(const TakeAck& ack) {
   if (ack.has_first_kept_frame_ns() && ack.has_last_kept_frame_ns() &&
       ack.last_kept_frame_ns() < ack.first_kept_frame_ns())
     return Invalid("TakeAck.last_kept_frame_ns", "earlier than first_kept_frame_ns");
-  return OkStatus();
+  return ValidateCameraStatuses(ack.cameras(), "TakeAck");
 }
 
 Status ValidatePreviewRequest(const PreviewRequest& request) {

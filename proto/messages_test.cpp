@@ -227,6 +227,20 @@ TEST(Validate, TakeAck) {
   ack = testing::SampleTakeAck();
   ack.set_last_kept_frame_ns(ack.first_kept_frame_ns() - 1);
   EXPECT_THAT(ErrorOf(ValidateTakeAck(ack)), HasSubstr("earlier than first_kept_frame_ns"));
+  // Per-camera counts of the take (STOP ack): the same rules as StatusReport.cameras.
+  ack = testing::SampleTakeAck();
+  auto* cam = ack.add_cameras();
+  cam->set_camera_id("cam0");
+  cam->set_frames_written(100);
+  EXPECT_TRUE(ValidateTakeAck(ack).ok());
+  ack.add_cameras()->set_camera_id("cam0");
+  EXPECT_THAT(ErrorOf(ValidateTakeAck(ack)), HasSubstr("TakeAck.cameras[1].camera_id: duplicate camera id 'cam0'"));
+  ack.mutable_cameras(1)->set_camera_id("cam1");
+  ack.mutable_cameras(1)->set_fps(-1);
+  EXPECT_THAT(ErrorOf(ValidateTakeAck(ack)), HasSubstr("TakeAck.cameras[1].fps"));
+  ack.mutable_cameras(1)->set_fps(25);
+  ack.mutable_cameras(1)->clear_camera_id();
+  EXPECT_THAT(ErrorOf(ValidateTakeAck(ack)), HasSubstr("TakeAck.cameras[1].camera_id"));
 }
 
 TEST(Validate, Previews) {
