@@ -16,7 +16,8 @@ swimcap_add_library(server_daemon
   SOURCES control_channel.cpp session_server.cpp
   PUBLIC_LIBS swimcap::server_session swimcap::server_clock swimcap::proto nlohmann_json::nlohmann_json
   PRIVATE_LIBS OpenSSL::Crypto Boost::boost toml11::toml11 fmt::fmt)
-swimcap_add_executable(swimcap-server SOURCES server_main.cpp LIBS swimcap::server_daemon CLI11::CLI11)
+swimcap_add_executable(swimcap-server SOURCES server_main.cpp server_check.cpp
+  LIBS swimcap::server_daemon swimcap::preflight_command CLI11::CLI11 fmt::fmt)
 swimcap_add_executable(swimcapctl SOURCES ctl_main.cpp LIBS swimcap::server_daemon CLI11::CLI11)
 # Boost.Asio (and CLI11 inlined into std::string) trip GCC 12's -Wnull-dereference inside Boost's own headers.
 set(h5_asio_flags -Wno-null-dereference)
@@ -24,7 +25,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND SWIMCAP_SANITIZE MATCHES "thread")
   # Asio's atomic_thread_fence is not instrumented by TSan; GCC 12 says so with -Wtsan.
   list(APPEND h5_asio_flags -Wno-tsan)
 endif()
-set_source_files_properties(session_server.cpp server_main.cpp ctl_main.cpp PROPERTIES
+set_source_files_properties(session_server.cpp server_main.cpp server_check.cpp ctl_main.cpp PROPERTIES
   COMPILE_OPTIONS "${h5_asio_flags}")
 swimcap_add_test(server/session_server SOURCES session_server_test.cpp
   LIBS swimcap::server_daemon LABELS parser threads)

@@ -16,6 +16,26 @@
 
 namespace swimcap::server {
 
+/// One camera's counts as a node reports them (StatusReport.cameras: cumulative since the
+/// camera was opened; TakeAck.cameras: the take's own counts).
+struct CameraCounts {
+  std::string camera_id;
+  double fps = 0;                      ///< measured frame rate
+  std::uint64_t frames_captured = 0;
+  std::uint64_t frames_written = 0;    ///< safely on disk (damaged included)
+  std::uint64_t drops_device_gap = 0;  ///< lost before the node saw them
+  std::uint64_t drops_queue_overflow = 0;  ///< writer queue full
+  std::uint64_t drops_damaged = 0;     ///< written, but incomplete/corrupt
+  std::uint64_t drops_write_error = 0; ///< the writer failed to store them
+  std::uint32_t queue_depth = 0;       ///< frames of the take not yet on disk
+  std::uint32_t queue_capacity = 0;    ///< 0 = unknown
+  std::string last_error;              ///< "" when healthy
+
+  std::uint64_t drops_total() const {
+    return drops_device_gap + drops_queue_overflow + drops_damaged + drops_write_error;
+  }
+};
+
 struct NodeStatusUpdate {
   std::string state;               ///< "idle", "armed", "recording", "stopping", "error"
   std::string take_id;             ///< empty when idle
@@ -25,6 +45,7 @@ struct NodeStatusUpdate {
   Duration clock_uncertainty{0};   ///< +- bound on clock_offset
   std::uint64_t frames_written = 0;  ///< summed over the node's cameras
   std::uint64_t frames_dropped = 0;  ///< summed over cameras and drop reasons
+  std::vector<CameraCounts> cameras; ///< per camera, in the node's order
 };
 
 struct NodeRecord {
@@ -75,6 +96,7 @@ struct AckRecord {
   bool late = false;                 ///< received after the command's deadline
   std::optional<std::int64_t> first_kept_frame_ns;
   std::optional<std::int64_t> last_kept_frame_ns;
+  std::vector<CameraCounts> cameras;  ///< STOP/ABORT: what each camera kept in the take
 };
 
 /// Which nodes have acknowledged which command (by TakeCommand.command_id).

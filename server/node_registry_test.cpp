@@ -60,10 +60,10 @@ TEST(AckTracker, CollectsAcksAndReportsMissingLateAndFailed) {
   EXPECT_FALSE(acks.Complete(7));
   EXPECT_EQ(acks.Missing(7), (std::vector<std::string>{"n1", "n2", "n3"}));
 
-  ASSERT_TRUE(acks.Ack(7, "n1", AckRecord{true, "", T(900), false, {}, {}}).ok());
-  ASSERT_TRUE(acks.Ack(7, "n2", AckRecord{false, "camera gone", T(950), false, {}, {}}).ok());
+  ASSERT_TRUE(acks.Ack(7, "n1", AckRecord{true, "", T(900), false, {}, {}, {}}).ok());
+  ASSERT_TRUE(acks.Ack(7, "n2", AckRecord{false, "camera gone", T(950), false, {}, {}, {}}).ok());
   EXPECT_EQ(acks.Missing(7), (std::vector<std::string>{"n3"}));
-  ASSERT_TRUE(acks.Ack(7, "n3", AckRecord{true, "", T(1001), false, {}, {}}).ok());
+  ASSERT_TRUE(acks.Ack(7, "n3", AckRecord{true, "", T(1001), false, {}, {}, {}}).ok());
   EXPECT_TRUE(acks.Complete(7));
   EXPECT_EQ(acks.Late(7), (std::vector<std::string>{"n3"}));
   EXPECT_EQ(acks.Failed(7), (std::vector<std::string>{"n2"}));
@@ -83,7 +83,7 @@ TEST(AckTracker, LateJoinerCanBeAdded) {
   acks.AddNode(1, "b");
   acks.AddNode(1, "b");
   EXPECT_EQ(acks.Missing(1), (std::vector<std::string>{"a", "b"}));
-  ASSERT_TRUE(acks.Ack(1, "b", AckRecord{true, "", T(5), false, {}, {}}).ok());
+  ASSERT_TRUE(acks.Ack(1, "b", AckRecord{true, "", T(5), false, {}, {}, {}}).ok());
   EXPECT_EQ(acks.Missing(1), (std::vector<std::string>{"a"}));
 }
 

@@ -1,12 +1,24 @@
 // swimcap-server: the session daemon (see server/session_server.h).
 //   swimcap-server --config /etc/swimcap/server.toml [--flag overrides]
+//   swimcap-server --check [--config ...]          preflight (server/server_check.h)
+// systemd (Type=notify, deploy/systemd/swimcap-server.service): READY=1 once every socket
+// listens, STATUS= with the take state, WATCHDOG=1 every half WatchdogSec while the io thread
+// runs, RELOADING=1 on SIGHUP, STOPPING=1 on SIGINT/SIGTERM.
+// SIGHUP re-reads the config file (then the command-line flags again on top): what can change
+// live does, what needs a restart is logged by key; a bad file keeps the running config and
+// the error names the file and line.
 #include <csignal>
 #include <cstdio>
+#include <ctime>
+#include <iostream>
 #include <memory>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 
+#include "common/preflight/notify.h"
 #include "proto/datagram.h"
+#include "server/server_check.h"
 #include "server/session_server.h"
 // Operator console (server/console/): HTTP + WebSocket on console.listen.
 #include "server/console/console_config.h"
@@ -15,11 +27,15 @@
 
 int main(int argc, char** argv) {
   using namespace swimcap;
-  // Block the stop signals before any thread starts, so SessionServer::Wait() gets them.
+  if (argc > 1 && std::string_view(argv[1]) == "--check") {
+    return server::RunServerCheck(argc - 1, argv + 1, std::cout, std::cerr);
+  }
+  // Block the signals before any thread starts, so only the main loop below receives them.
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
 
   CLI::App app{"swimcap-server: node registry, take control, clock sync, triggers"};
@@ -58,40 +74,40 @@ int main(int argc, char** argv) {
     return true;
   };
 
+  // The config file, then the flags on top; the same again on every SIGHUP.
+  auto build_options = [&](server::ServerOptions& options) -> Status {
+    options = server::ServerOptions{};
+    if (!config.empty()) SWIMCAP_RETURN_IF_ERROR(server::LoadServerConfig(config, options));
+    if (!session.empty()) options.session_name = session;
+    if (!output_root.empty()) options.node_output_root = output_root;
+    if (!log_dir.empty()) options.log_dir = log_dir;
+    if (!bind.empty()) options.bind_host = bind;
+    if (node_port >= 0) options.node_port = static_cast<std::uint16_t>(node_port);
+    if (clock_port >= 0) options.clock_port = static_cast<std::uint16_t>(clock_port);
+    if (control_port >= 0) options.control_port = static_cast<std::uint16_t>(control_port);
+    if (!targets.empty()) options.trigger_targets = targets;
+    if (lead_ms >= 0) options.start_lead = options.stop_lead = Milliseconds(lead_ms);
+    if (stop_timeout_ms >= 0) options.stop_ack_timeout = Milliseconds(stop_timeout_ms);
+    std::string key_text = key, token_text = token;
+    if (!key_file.empty() && !read_file(key_file, key_text)) {
+      return MakeError(ErrorCode::kIo, "cannot read --key-file {}", key_file);
+    }
+    if (!key_text.empty()) {
+      auto parsed = proto::ParseKey(key_text);
+      if (!parsed) return parsed.error().Context("--key");
+      options.key = *parsed;
+    }
+    if (!token_file.empty() && !read_file(token_file, token_text)) {
+      return MakeError(ErrorCode::kIo, "cannot read --token-file {}", token_file);
+    }
+    if (!token_text.empty()) options.control_token = token_text;
+    return OkStatus();
+  };
   server::ServerOptions options;
-  if (!config.empty()) {
-    if (auto st = server::LoadServerConfig(config, options); !st) {
-      std::fprintf(stderr, "swimcap-server: %s\n", st.error().ToString().c_str());
-      return 2;
-    }
-  }
-  if (!session.empty()) options.session_name = session;
-  if (!output_root.empty()) options.node_output_root = output_root;
-  if (!log_dir.empty()) options.log_dir = log_dir;
-  if (!bind.empty()) options.bind_host = bind;
-  if (node_port >= 0) options.node_port = static_cast<std::uint16_t>(node_port);
-  if (clock_port >= 0) options.clock_port = static_cast<std::uint16_t>(clock_port);
-  if (control_port >= 0) options.control_port = static_cast<std::uint16_t>(control_port);
-  if (!targets.empty()) options.trigger_targets = targets;
-  if (lead_ms >= 0) options.start_lead = options.stop_lead = Milliseconds(lead_ms);
-  if (stop_timeout_ms >= 0) options.stop_ack_timeout = Milliseconds(stop_timeout_ms);
-  if (!key_file.empty() && !read_file(key_file, key)) {
-    std::fprintf(stderr, "swimcap-server: cannot read --key-file %s\n", key_file.c_str());
+  if (auto st = build_options(options); !st) {
+    std::fprintf(stderr, "swimcap-server: %s\n", st.error().ToString().c_str());
     return 2;
   }
-  if (!key.empty()) {
-    auto parsed = proto::ParseKey(key);
-    if (!parsed) {
-      std::fprintf(stderr, "swimcap-server: --key: %s\n", parsed.error().ToString().c_str());
-      return 2;
-    }
-    options.key = *parsed;
-  }
-  if (!token_file.empty() && !read_file(token_file, token)) {
-    std::fprintf(stderr, "swimcap-server: cannot read --token-file %s\n", token_file.c_str());
-    return 2;
-  }
-  if (!token.empty()) options.control_token = token;
 
   server::SessionServer srv(options);
   if (auto st = srv.Start(); !st) {
@@ -141,7 +157,54 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "swimcap-server: console http://%s/ (port %u)\n", console_options.listen.c_str(),
                  console_server->port());
   }
-  srv.Wait();
+  // ---- systemd: ready, watchdog, status; SIGHUP reload; SIGINT/SIGTERM stop -----------------
+  auto notify = [](const Status& st) {
+    if (!st) std::fprintf(stderr, "swimcap-server: %s\n", st.error().ToString().c_str());
+  };
+  notify(preflight::NotifyReady(srv.StatusLine()));
+  preflight::WatchdogPinger watchdog([&srv] { return srv.Healthy(); });
+  std::string last_status = srv.StatusLine();
+  for (;;) {
+    const timespec wait = {1, 0};
+    const int sig = sigtimedwait(&set, nullptr, &wait);
+    if (sig == SIGINT || sig == SIGTERM) {
+      std::fprintf(stderr, "swimcap-server: %s, stopping\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
+      break;
+    }
+    if (sig == SIGHUP) {
+      notify(preflight::NotifyReloading());
+      server::ServerOptions fresh;
+      Status st = build_options(fresh);
+      if (st) st = fresh.Check();
+      if (!st) {
+        std::fprintf(stderr, "swimcap-server: reload: %s; keeping the running configuration\n",
+                     st.error().ToString().c_str());
+        notify(preflight::NotifyReady("reload failed (see the journal); " + srv.StatusLine()));
+        continue;
+      }
+      auto report = srv.Reload(fresh);
+      if (!report) {
+        std::fprintf(stderr, "swimcap-server: reload: %s\n", report.error().ToString().c_str());
+      } else {
+        std::fprintf(stderr, "swimcap-server: reloaded %s: %zu setting(s) applied, %zu need a restart\n",
+                     config.empty() ? "(flags only)" : config.c_str(), report->applied.size(),
+                     report->needs_restart.size());
+        for (const auto& a : report->applied) std::fprintf(stderr, "swimcap-server:   applied %s\n", a.c_str());
+        for (const auto& r : report->needs_restart) {
+          std::fprintf(stderr, "swimcap-server:   needs a restart (ignored until then): %s\n", r.c_str());
+        }
+        if (console_on) std::fprintf(stderr, "swimcap-server:   [console] settings are read at start only\n");
+      }
+      notify(preflight::NotifyReady(srv.StatusLine()));
+      continue;
+    }
+    if (const std::string line = srv.StatusLine(); line != last_status) {
+      notify(preflight::NotifyStatus(line));
+      last_status = line;
+    }
+  }
+  notify(preflight::NotifyStopping());
+  watchdog.Stop();
   if (console_server) console_server->Stop();
   srv.Stop();
   return 0;

@@ -1,7 +1,9 @@
 #include "server/session_server.h"
 
+#include <atomic>
 #include <condition_variable>
 #include <csignal>
+#include <future>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 #include <thread>
 
 #include <boost/asio.hpp>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <toml.hpp>
 
@@ -62,11 +65,41 @@ const char* ProtoNodeStateName(proto::NodeState s) {
   }
 }
 
+CameraCounts CameraCountsFromProto(const proto::CameraStatus& cam) {
+  CameraCounts c;
+  c.camera_id = cam.camera_id();
+  c.fps = cam.fps();
+  c.frames_captured = cam.frames_captured();
+  c.frames_written = cam.frames_written();
+  c.drops_device_gap = cam.drops().device_gap();
+  c.drops_queue_overflow = cam.drops().queue_overflow();
+  c.drops_damaged = cam.drops().damaged();
+  c.drops_write_error = cam.drops().write_error();
+  c.queue_depth = cam.queue_depth();
+  c.queue_capacity = cam.queue_capacity();
+  c.last_error = cam.last_error();
+  return c;
+}
+
+// The console and swimcapctl read this shape (docs/console-api.md, docs/protocol.md).
+json CameraJson(const CameraCounts& c) {
+  return {{"camera", c.camera_id}, {"fps", c.fps}, {"frames_captured", c.frames_captured},
+          {"frames_written", c.frames_written},
+          {"drops", {{"device_gap", c.drops_device_gap}, {"queue_overflow", c.drops_queue_overflow},
+                     {"damaged", c.drops_damaged}, {"write_error", c.drops_write_error}, {"total", c.drops_total()}}},
+          {"queue_depth", c.queue_depth}, {"queue_capacity", c.queue_capacity}, {"last_error", c.last_error}};
+}
+
 json AckJson(const AckRecord& ack) {
   json j = {{"ok", ack.ok}, {"received_ns", ack.received.ns()}, {"late", ack.late}};
   if (!ack.ok) j["error"] = ack.error;
   if (ack.first_kept_frame_ns) j["first_kept_frame_ns"] = *ack.first_kept_frame_ns;
   if (ack.last_kept_frame_ns) j["last_kept_frame_ns"] = *ack.last_kept_frame_ns;
+  if (!ack.cameras.empty()) {
+    json cams = json::array();
+    for (const auto& c : ack.cameras) cams.push_back(CameraJson(c));
+    j["cameras"] = cams;
+  }
   return j;
 }
 
@@ -76,6 +109,15 @@ json TakeJson(const TakeInfo& take) {
             {"outcome", TakeOutcomeName(take.outcome)}};
   j["t0_ns"] = take.t0.valid() ? json(take.t0.ns()) : json(nullptr);
   j["t1_ns"] = take.t1.valid() ? json(take.t1.ns()) : json(nullptr);
+  // What every node reported on disk in its STOP/ABORT ack.
+  std::uint64_t total = 0;
+  json by_node = json::object();
+  for (const auto& [node, frames] : take.frames_written) {
+    by_node[node] = frames;
+    total += frames;
+  }
+  j["frames_written"] = by_node;
+  j["frames_written_total"] = total;
   return j;
 }
 
@@ -411,6 +453,7 @@ struct SessionServer::Impl {
     status.clock_offset = Nanoseconds(report.clock_offset_ns());
     status.clock_uncertainty = Nanoseconds(report.clock_uncertainty_ns());
     for (const auto& cam : report.cameras()) {
+      status.cameras.push_back(CameraCountsFromProto(cam));
       status.frames_written += cam.frames_written();
       status.frames_dropped += cam.drops().device_gap() + cam.drops().queue_overflow() +
                                cam.drops().write_error();
@@ -430,12 +473,23 @@ struct SessionServer::Impl {
     record.received = now;
     if (ack.has_first_kept_frame_ns()) record.first_kept_frame_ns = ack.first_kept_frame_ns();
     if (ack.has_last_kept_frame_ns()) record.last_kept_frame_ns = ack.last_kept_frame_ns();
+    std::uint64_t frames_written = 0;
+    for (const auto& cam : ack.cameras()) {
+      record.cameras.push_back(CameraCountsFromProto(cam));
+      frames_written += cam.frames_written();
+    }
+    if (ack.cameras_size() > 0) {
+      if (auto it = command_take.find(ack.command_id()); it != command_take.end()) {
+        (void)takes.NoteFramesWritten(it->second, conn->node_id, frames_written);
+      }
+    }
     (void)registry.Touch(conn->node_id, now);
     auto st = acks.Ack(ack.command_id(), conn->node_id, record);
     json fields = {{"node", conn->node_id}, {"command_id", ack.command_id()}, {"ok", ack.ok()}};
     if (!ack.ok()) fields["error"] = ack.error().message();
     if (ack.has_first_kept_frame_ns()) fields["first_kept_frame_ns"] = ack.first_kept_frame_ns();
     if (ack.has_last_kept_frame_ns()) fields["last_kept_frame_ns"] = ack.last_kept_frame_ns();
+    if (ack.cameras_size() > 0) fields["frames_written"] = frames_written;
     if (!st) fields["note"] = st.error().message;
     Log("ack", fields);
     if (takes.state() == TakeState::kStopping && ack.command_id() == stop_cmd && acks.Complete(stop_cmd)) {
@@ -573,6 +627,9 @@ struct SessionServer::Impl {
         j["disk_free_bytes"] = n.status.disk_free_bytes;
         j["frames_written"] = n.status.frames_written;
         j["frames_dropped"] = n.status.frames_dropped;
+        json cams = json::array();
+        for (const auto& c : n.status.cameras) cams.push_back(CameraJson(c));
+        j["cameras"] = cams;
       }
       nodes.push_back(j);
     }
@@ -596,6 +653,7 @@ struct SessionServer::Impl {
     const TakeInfo take = *armed;
     auto nodes = registry.ConnectedIds();
     arm_cmd = next_command++;
+    command_take[arm_cmd] = take.id;
     acks.Expect(arm_cmd, "arm " + take.id, nodes, SessionNow() + lead);
     Broadcast(TakeCommandEnvelope(proto::TakeCommand::ACTION_ARM, arm_cmd, take, SessionTime::Invalid()));
     Log("take_armed", {{"take", take.id}, {"name", take.name}, {"output_dir", take.output_dir}, {"nodes", nodes}});
@@ -603,9 +661,11 @@ struct SessionServer::Impl {
     const SessionTime t0 = immediate ? SessionNow() : SessionNow() + lead;
     (void)takes.Start(t0, immediate);
     start_cmd = next_command++;
+    command_take[start_cmd] = take.id;
     acks.Expect(start_cmd, "start " + take.id, nodes, t0);
     SendTrigger(proto::Trigger::ACTION_START, take.id, t0, start_cmd);
     Broadcast(TakeCommandEnvelope(proto::TakeCommand::ACTION_START, start_cmd, take, t0));
+    SaveState();
     Log("take_start_scheduled", {{"take", take.id}, {"t0_ns", t0.ns()}, {"mode", immediate ? "immediate" : "scheduled"},
                                  {"lead_ns", immediate ? 0 : lead.count()}});
     // Report the acks as they stand just after T0.
@@ -634,6 +694,7 @@ struct SessionServer::Impl {
     if (auto st = takes.Stop(t1); !st) return conn->Send(ErrorReply(st.error()));
     const TakeInfo take = *takes.current();
     stop_cmd = next_command++;
+    command_take[stop_cmd] = take.id;
     acks.Expect(stop_cmd, "stop " + take.id, registry.ConnectedIds(), t1 + options.stop_ack_timeout);
     // Nodes asked to start but not connected now are still expected to stop (a node that
     // comes back in time gets the STOP with the take state and acks it).
@@ -643,10 +704,15 @@ struct SessionServer::Impl {
     for (const auto& node : acks.Missing(start_cmd)) acks.AddNode(stop_cmd, node);
     SendTrigger(proto::Trigger::ACTION_STOP, take.id, t1, stop_cmd);
     Broadcast(TakeCommandEnvelope(proto::TakeCommand::ACTION_STOP, stop_cmd, take, t1));
+    SaveState();
     Log("take_stop_scheduled", {{"take", take.id}, {"t1_ns", t1.ns()}});
+    StartFinishTimer(t1);
     stop_waiter = conn;
+  }
+
+  void StartFinishTimer(SessionTime t1) {
     finish_timer = std::make_unique<asio::steady_timer>(io);
-    finish_timer->expires_after(std::chrono::nanoseconds((t1 - SessionNow()).count()) +
+    finish_timer->expires_after(std::chrono::nanoseconds(std::max<std::int64_t>((t1 - SessionNow()).count(), 0)) +
                                 std::chrono::nanoseconds(options.stop_ack_timeout.count()));
     finish_timer->async_wait([this](boost::system::error_code ec) {
       if (!ec && takes.state() == TakeState::kStopping) FinishTake("stop ack timeout");
@@ -657,9 +723,11 @@ struct SessionServer::Impl {
     if (!takes.current()) return conn->Send(ErrorReply(takes.Abort().error()));
     const TakeInfo take = *takes.current();
     const std::uint64_t cmd = next_command++;
+    command_take[cmd] = take.id;
     acks.Expect(cmd, "abort " + take.id, registry.ConnectedIds(), SessionNow() + Seconds(2));
     Broadcast(TakeCommandEnvelope(proto::TakeCommand::ACTION_ABORT, cmd, take, SessionTime::Invalid()));
     auto ended = takes.Abort();
+    SaveState();
     Log("take_aborted", {{"take", take.id}});
     WriteManifest(*ended, "operator abort");
     conn->Send({{"ok", true}, {"take", TakeJson(*ended)}});
@@ -669,6 +737,7 @@ struct SessionServer::Impl {
     if (finish_timer) finish_timer->cancel();
     auto ended = takes.Finish();
     if (!ended) return;
+    SaveState();
     json summary = AckSummary(stop_cmd);  // before WriteManifest forgets the acks
     const std::string path = WriteManifest(*ended, why);
     Log("take_finished", {{"take", ended->id}, {"why", why}, {"manifest", path}, {"stop_acks", summary}});
@@ -802,6 +871,159 @@ struct SessionServer::Impl {
     previews.erase(p);
   }
 
+  // ---- session state across restarts ----------------------------------------------------------
+  // <log_dir>/<session>/session_state.json: the next take number and the active take with its
+  // command ids, rewritten (temporary file + rename) at every take transition. A restarted
+  // server reads it and carries on: numbering continues, and nodes that reconnect during an
+  // active take are told its state (ARM/START/STOP with the original command ids).
+  std::filesystem::path StatePath() const {
+    return std::filesystem::path(options.log_dir) / options.session_name / "session_state.json";
+  }
+
+  void SaveState() {
+    json j = {{"version", 1}, {"session", options.session_name}, {"next_take_number", takes.next_number()},
+              {"next_command", next_command}, {"active_take", nullptr}};
+    if (const auto& t = takes.current()) {
+      j["active_take"] = {{"number", t->number}, {"id", t->id}, {"name", t->name}, {"output_dir", t->output_dir},
+                          {"immediate", t->immediate}, {"state", TakeStateName(takes.state())},
+                          {"t0_ns", t->t0.valid() ? json(t->t0.ns()) : json(nullptr)},
+                          {"t1_ns", t->t1.valid() ? json(t->t1.ns()) : json(nullptr)},
+                          {"arm_cmd", arm_cmd}, {"start_cmd", start_cmd}, {"stop_cmd", stop_cmd}};
+    }
+    const auto path = StatePath();
+    const auto tmp = path.string() + ".tmp";
+    {
+      std::ofstream out(tmp);
+      out << j.dump(2) << '\n';
+      if (!out) {
+        Log("state_write_error", {{"path", tmp}});
+        return;
+      }
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) Log("state_write_error", {{"path", path.string()}, {"error", ec.message()}});
+  }
+
+  /// Before the io thread runs. A missing file is a fresh session; an unreadable one is
+  /// logged, kept as .bad, and the session starts idle.
+  void LoadState() {
+    const auto path = StatePath();
+    std::ifstream in(path);
+    if (!in) return;
+    try {
+      const json j = json::parse(in);
+      std::optional<TakeInfo> take;
+      TakeState state = TakeState::kIdle;
+      const json& a = j.at("active_take");
+      if (!a.is_null()) {
+        TakeInfo t;
+        t.number = a.at("number").get<std::uint32_t>();
+        t.id = a.at("id").get<std::string>();
+        t.name = a.at("name").get<std::string>();
+        t.output_dir = a.at("output_dir").get<std::string>();
+        t.immediate = a.at("immediate").get<bool>();
+        if (!a.at("t0_ns").is_null()) t.t0 = SessionTime::FromNs(a.at("t0_ns").get<std::int64_t>());
+        if (!a.at("t1_ns").is_null()) t.t1 = SessionTime::FromNs(a.at("t1_ns").get<std::int64_t>());
+        const std::string name = a.at("state").get<std::string>();
+        state = name == "armed" ? TakeState::kArmed : name == "recording" ? TakeState::kRecording
+              : name == "stopping" ? TakeState::kStopping : TakeState::kIdle;
+        take = t;
+      }
+      if (auto st = takes.Restore(j.at("next_take_number").get<std::uint32_t>(), take, state); !st) {
+        throw std::runtime_error(st.error().message);
+      }
+      next_command = std::max(next_command, j.at("next_command").get<std::uint64_t>());
+      if (take) {
+        arm_cmd = a.at("arm_cmd").get<std::uint64_t>();
+        start_cmd = a.at("start_cmd").get<std::uint64_t>();
+        stop_cmd = a.at("stop_cmd").get<std::uint64_t>();
+        const SessionTime now = SessionNow();
+        // Nodes are added as they reconnect and are told the take (TellTakeState).
+        for (std::uint64_t cmd : {arm_cmd, start_cmd, stop_cmd}) {
+          if (cmd == 0) continue;
+          acks.Expect(cmd, "resumed " + take->id, {}, now);
+          command_take[cmd] = take->id;
+        }
+        if (state == TakeState::kStopping) StartFinishTimer(take->t1);
+        Log("take_resumed_after_restart", {{"take", take->id}, {"state", TakeStateName(state)},
+                                           {"t0_ns", take->t0.valid() ? json(take->t0.ns()) : json(nullptr)}});
+      }
+    } catch (const std::exception& e) {
+      std::error_code ec;
+      std::filesystem::rename(path, path.string() + ".bad", ec);
+      Log("state_unreadable", {{"path", path.string()}, {"error", e.what()}, {"kept_as", path.string() + ".bad"}});
+    }
+  }
+
+  // ---- heartbeat (watchdog) and reload ---------------------------------------------------------
+  void Heartbeat() {
+    last_heartbeat_ns.store(NowMonotonic().ns());
+    std::size_t connected = 0;
+    const auto nodes = registry.Snapshot();
+    for (const auto& n : nodes) connected += n.connected ? 1 : 0;
+    std::string line = fmt::format("session '{}': {}", options.session_name, TakeStateName(takes.state()));
+    if (const auto& t = takes.current()) line += fmt::format(" take {}_{}", t->id, t->name);
+    line += fmt::format(", {}/{} nodes connected, {} takes done", connected, nodes.size(), takes.finished().size());
+    {
+      std::lock_guard lock(status_mutex);
+      status_line = std::move(line);
+    }
+    heartbeat_timer.expires_after(std::chrono::seconds(1));
+    heartbeat_timer.async_wait([this](boost::system::error_code ec) {
+      if (!ec) Heartbeat();
+    });
+  }
+
+  Result<ReloadReport> ApplyReload(const ServerOptions& n) {
+    ReloadReport report;
+    std::vector<sockaddr_in> targets;
+    for (const auto& t : n.trigger_targets) {
+      SWIMCAP_ASSIGN_OR_RETURN(auto target, ParseTarget(t));
+      targets.push_back(target);
+    }
+    auto ms = [](Duration d) { return std::to_string(d.count() / 1000000); };
+    auto join = [](const std::vector<std::string>& v) { return fmt::format("[{}]", fmt::join(v, ", ")); };
+    auto live = [&](bool changed, const std::string& key, const std::string& from, const std::string& to) {
+      if (changed) report.applied.push_back(fmt::format("{} {} -> {}", key, from, to));
+    };
+    auto restart = [&](bool changed, const std::string& key, const std::string& from, const std::string& to) {
+      if (changed) report.needs_restart.push_back(fmt::format("{} {} -> {}", key, from, to));
+    };
+    ServerOptions& o = options;
+    live(o.trigger_targets != n.trigger_targets, "network.trigger_targets", join(o.trigger_targets), join(n.trigger_targets));
+    live(o.trigger_repeats != n.trigger_repeats, "network.trigger_repeats", std::to_string(o.trigger_repeats),
+         std::to_string(n.trigger_repeats));
+    live(o.start_lead != n.start_lead, "trigger.start_lead_ms", ms(o.start_lead), ms(n.start_lead));
+    live(o.stop_lead != n.stop_lead, "trigger.stop_lead_ms", ms(o.stop_lead), ms(n.stop_lead));
+    live(o.stop_ack_timeout != n.stop_ack_timeout, "trigger.stop_ack_timeout_ms", ms(o.stop_ack_timeout),
+         ms(n.stop_ack_timeout));
+    // Never echo secrets into logs. The console's control client holds the token it started
+    // with, so a new token waits for the restart too.
+    restart(o.control_token != n.control_token, "control.token", "(old)", "(new)");
+    restart(o.session_name != n.session_name, "session.name", o.session_name, n.session_name);
+    restart(o.node_output_root != n.node_output_root, "session.node_output_root", o.node_output_root, n.node_output_root);
+    restart(o.log_dir != n.log_dir, "session.log_dir", o.log_dir, n.log_dir);
+    restart(o.first_take_number != n.first_take_number, "session.first_take_number",
+            std::to_string(o.first_take_number), std::to_string(n.first_take_number));
+    restart(o.bind_host != n.bind_host, "network.bind", o.bind_host, n.bind_host);
+    restart(o.node_port != n.node_port, "network.node_port", std::to_string(o.node_port), std::to_string(n.node_port));
+    restart(o.clock_port != n.clock_port, "network.clock_port", std::to_string(o.clock_port), std::to_string(n.clock_port));
+    restart(o.control_host != n.control_host, "control.host", o.control_host, n.control_host);
+    restart(o.control_port != n.control_port, "control.port", std::to_string(o.control_port), std::to_string(n.control_port));
+    restart(o.key_id != n.key_id, "security.key_id", std::to_string(o.key_id), std::to_string(n.key_id));
+    restart(o.key != n.key, "security.key", "(old)", "(new)");
+    o.trigger_targets = n.trigger_targets;
+    trigger_targets = std::move(targets);
+    o.trigger_repeats = n.trigger_repeats;
+    o.trigger_repeat_spacing = n.trigger_repeat_spacing;
+    o.start_lead = n.start_lead;
+    o.stop_lead = n.stop_lead;
+    o.stop_ack_timeout = n.stop_ack_timeout;
+    Log("config_reloaded", {{"applied", report.applied}, {"needs_restart", report.needs_restart}});
+    return report;
+  }
+
   // ---- state -----------------------------------------------------------------------------------
   ServerOptions options;
   asio::io_context io;
@@ -819,6 +1041,7 @@ struct SessionServer::Impl {
   std::set<std::shared_ptr<NodeConn>> pending_conns;
   std::uint64_t next_command = 1;
   std::uint64_t arm_cmd = 0, start_cmd = 0, stop_cmd = 0;
+  std::map<std::uint64_t, std::string> command_take;  ///< command id -> take id (acks with counts)
   std::weak_ptr<CtlConn> stop_waiter;
   std::unique_ptr<asio::steady_timer> finish_timer;
   std::vector<json> take_events;
@@ -834,6 +1057,10 @@ struct SessionServer::Impl {
   std::mutex wait_mutex;
   std::condition_variable wait_cv;
   bool stopped = false;
+  asio::steady_timer heartbeat_timer{io};
+  std::atomic<std::int64_t> last_heartbeat_ns{0};
+  mutable std::mutex status_mutex;
+  std::string status_line;  // guarded by status_mutex
 };
 
 SessionServer::SessionServer(ServerOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
@@ -867,8 +1094,10 @@ Status SessionServer::Start() {
   SWIMCAP_RETURN_IF_ERROR(listen(s.node_acceptor, s.options.bind_host, s.options.node_port, "node"));
   SWIMCAP_RETURN_IF_ERROR(listen(s.ctl_acceptor, s.options.control_host, s.options.control_port, "control"));
   SWIMCAP_RETURN_IF_ERROR(s.responder.Start(s.options.bind_host, s.options.clock_port));
+  s.LoadState();
   s.AcceptNodes();
   s.AcceptControl();
+  s.Heartbeat();
   s.Log("server_started", {{"node_port", node_port()}, {"control_port", control_port()},
                            {"clock_port", clock_port()}, {"trigger_targets", s.options.trigger_targets}});
   s.io_thread = std::thread([&s] {
@@ -889,6 +1118,7 @@ void SessionServer::Stop() {
       for (auto& [id, c] : conns) c->Close("server stopping");
       auto pending = s.pending_conns;
       for (auto& c : pending) c->Close("server stopping");
+      s.heartbeat_timer.cancel();
       s.Log("server_stopped");
       s.io.stop();
     });
@@ -909,6 +1139,30 @@ void SessionServer::Wait() {
   sigaddset(&set, SIGTERM);
   int sig = 0;
   sigwait(&set, &sig);
+}
+
+Result<ReloadReport> SessionServer::Reload(const ServerOptions& options) {
+  Impl& s = *impl_;
+  SWIMCAP_RETURN_IF_ERROR(options.Check());
+  if (!s.io_thread.joinable()) return MakeError(ErrorCode::kState, "server is not running");
+  auto done = std::make_shared<std::promise<Result<ReloadReport>>>();
+  auto future = done->get_future();
+  asio::post(s.io, [&s, options, done] { done->set_value(s.ApplyReload(options)); });
+  if (future.wait_for(std::chrono::seconds(10)) != std::future_status::ready) {
+    return MakeError(ErrorCode::kTimeout, "the server's io thread did not take the reload within 10 s");
+  }
+  return future.get();
+}
+
+bool SessionServer::Healthy() const {
+  const std::int64_t last = impl_->last_heartbeat_ns.load();
+  // The heartbeat runs every second on the io thread; 5 s without one is a stuck loop.
+  return last != 0 && NowMonotonic().ns() - last < Seconds(5).count() && impl_->io_thread.joinable();
+}
+
+std::string SessionServer::StatusLine() const {
+  std::lock_guard lock(impl_->status_mutex);
+  return impl_->status_line;
 }
 
 std::uint16_t SessionServer::node_port() const { return impl_->node_acceptor.local_endpoint().port(); }

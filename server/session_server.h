@@ -46,6 +46,13 @@ struct ServerOptions {
 /// keys present override. Errors name the file and the key.
 Status LoadServerConfig(const std::string& path, ServerOptions& options);
 
+/// What a config reload (SIGHUP) did: settings taken over live, and settings that differ
+/// from the running ones but only take effect after a restart (sockets, key, names).
+struct ReloadReport {
+  std::vector<std::string> applied;         ///< e.g. "trigger.start_lead_ms 250 -> 400"
+  std::vector<std::string> needs_restart;   ///< e.g. "network.node_port 7700 -> 7710"
+};
+
 class SessionServer {
  public:
   explicit SessionServer(ServerOptions options);
@@ -59,6 +66,16 @@ class SessionServer {
   void Stop();
   /// Blocks until Stop() or a SIGINT/SIGTERM.
   void Wait();
+
+  /// Applies `options` (already Check()ed) to the running server on its io thread: trigger
+  /// targets/repeats, start/stop leads and the stop-ack timeout change live; the rest
+  /// is reported as needing a restart. Logged in the session log ("config_reloaded").
+  Result<ReloadReport> Reload(const ServerOptions& options);
+  /// True while the io thread keeps running its 1 s heartbeat (the systemd watchdog pings
+  /// only while this holds).
+  bool Healthy() const;
+  /// One line for systemd's STATUS=: take state and connected/known nodes.
+  std::string StatusLine() const;
 
   std::uint16_t node_port() const;
   std::uint16_t control_port() const;

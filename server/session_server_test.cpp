@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -42,6 +43,7 @@ class ServerTest : public ::testing::Test {
     o.trigger_targets = {"127.0.0.1:9"};
     o.key = std::vector<std::uint8_t>(32, 7);
     o.stop_ack_timeout = Milliseconds(200);
+    options_ = o;
     server_ = std::make_unique<SessionServer>(o);
     auto st = server_->Start();
     ASSERT_TRUE(st.ok()) << st.error().ToString();
@@ -65,9 +67,190 @@ class ServerTest : public ::testing::Test {
     EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
     return fd;
   }
+  // Hello as node `id` with the given camera names; returns the connected fd.
+  int JoinNode(const std::string& id, const std::vector<std::string>& cameras, proto::FrameDecoder& decoder) {
+    const int fd = ConnectNode();
+    proto::Envelope hello;
+    hello.mutable_hello()->set_protocol_version(proto::kProtocolVersion);
+    hello.mutable_hello()->set_node_id(id);
+    for (const auto& c : cameras) {
+      auto* d = hello.mutable_hello()->add_devices();
+      d->set_backend("sim");
+      d->set_id(c);
+    }
+    EXPECT_TRUE(proto::WriteFrame(fd, hello).ok());
+    auto reply = proto::ReadFrame(fd, decoder);
+    EXPECT_TRUE(reply.ok() && reply->has_hello_reply() && reply->hello_reply().accepted());
+    return fd;
+  }
+  proto::TakeCommand NextCommand(int fd, proto::FrameDecoder& decoder) {
+    auto env = proto::ReadFrame(fd, decoder);
+    EXPECT_TRUE(env.ok() && env->has_take_command()) << (env.ok() ? proto::EnvelopeMessageName(*env) : env.error().message);
+    return env.ok() ? env->take_command() : proto::TakeCommand();
+  }
+  void Ack(int fd, const std::string& node, const proto::TakeCommand& cmd, std::uint64_t frames_per_camera = 0) {
+    proto::Envelope env;
+    auto* ack = env.mutable_take_ack();
+    ack->set_command_id(cmd.command_id());
+    ack->set_node_id(node);
+    ack->set_ok(true);
+    if (frames_per_camera > 0) {
+      for (const char* cam : {"lat-1", "lat-2"}) {
+        auto* c = ack->add_cameras();
+        c->set_camera_id(cam);
+        c->set_frames_written(frames_per_camera);
+        c->set_fps(25);
+      }
+    }
+    EXPECT_TRUE(proto::WriteFrame(fd, env).ok());
+  }
   std::filesystem::path dir_;
+  ServerOptions options_;
   std::unique_ptr<SessionServer> server_;
 };
+
+TEST_F(ServerTest, CameraStatsAreKeptPerNodeAndTheTakeRecordsFramesWritten) {
+  proto::FrameDecoder decoder;
+  const int fd = JoinNode("n1", {"lat-1", "lat-2"}, decoder);
+  proto::Envelope status;
+  auto* r = status.mutable_status_report();
+  r->set_node_id("n1");
+  r->set_state(proto::NODE_STATE_IDLE);
+  auto* c = r->add_cameras();
+  c->set_camera_id("lat-1");
+  c->set_fps(24.9);
+  c->set_frames_captured(500);
+  c->set_frames_written(480);
+  c->mutable_drops()->set_device_gap(3);
+  c->mutable_drops()->set_queue_overflow(2);
+  c->mutable_drops()->set_damaged(1);
+  c->set_queue_depth(7);
+  c->set_last_error("");
+  r->add_cameras()->set_camera_id("lat-2");
+  ASSERT_TRUE(proto::WriteFrame(fd, status).ok());
+  json node;
+  for (int i = 0; i < 50 && node.is_null(); ++i) {
+    auto st = Ctl({{"command", "status"}, {"token", kToken}});
+    for (const auto& n : st["nodes"]) {
+      if (n["node"] == "n1" && n.contains("cameras")) node = n;
+    }
+    if (node.is_null()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(node.is_null());
+  ASSERT_EQ(node["cameras"].size(), 2u);
+  const json& cam = node["cameras"][0];
+  EXPECT_EQ(cam["camera"], "lat-1");
+  EXPECT_DOUBLE_EQ(cam["fps"].get<double>(), 24.9);
+  EXPECT_EQ(cam["frames_captured"], 500);
+  EXPECT_EQ(cam["frames_written"], 480);
+  EXPECT_EQ(cam["drops"]["device_gap"], 3);
+  EXPECT_EQ(cam["drops"]["queue_overflow"], 2);
+  EXPECT_EQ(cam["drops"]["damaged"], 1);
+  EXPECT_EQ(cam["drops"]["total"], 6);
+  EXPECT_EQ(cam["queue_depth"], 7);
+  EXPECT_EQ(node["frames_written"], 480);
+
+  auto start = Ctl({{"command", "start"}, {"name", "stats"}, {"lead_ms", 50}, {"token", kToken}});
+  ASSERT_TRUE(start.value("ok", false)) << start.dump();
+  Ack(fd, "n1", NextCommand(fd, decoder));  // ARM
+  Ack(fd, "n1", NextCommand(fd, decoder));  // START
+  std::thread stopper([&] { Ack(fd, "n1", NextCommand(fd, decoder), 100); });
+  auto stop = Ctl({{"command", "stop"}, {"lead_ms", 20}, {"token", kToken}});
+  stopper.join();
+  ASSERT_TRUE(stop.value("ok", false)) << stop.dump();
+  EXPECT_EQ(stop["take"]["frames_written"]["n1"], 200);
+  EXPECT_EQ(stop["take"]["frames_written_total"], 200);
+  const json manifest = json::parse(std::ifstream(stop["manifest"].get<std::string>()));
+  EXPECT_EQ(manifest["finished_because"], "all nodes acked stop");
+  EXPECT_EQ(manifest["take"]["frames_written_total"], 200);
+  ASSERT_EQ(manifest["nodes"]["n1"]["stop"]["cameras"].size(), 2u);
+  EXPECT_EQ(manifest["nodes"]["n1"]["stop"]["cameras"][1]["frames_written"], 100);
+  auto takes = Ctl({{"command", "takes"}, {"token", kToken}});
+  EXPECT_EQ(takes["takes"][0]["frames_written_total"], 200);
+  ::close(fd);
+}
+
+TEST_F(ServerTest, ARestartedServerResumesTheActiveTakeAndTellsReconnectingNodes) {
+  proto::FrameDecoder decoder;
+  int fd = JoinNode("n1", {"lat-1"}, decoder);
+  auto start = Ctl({{"command", "start"}, {"name", "long"}, {"lead_ms", 20}, {"token", kToken}});
+  ASSERT_TRUE(start.value("ok", false)) << start.dump();
+  const proto::TakeCommand arm = NextCommand(fd, decoder);
+  const proto::TakeCommand go = NextCommand(fd, decoder);
+  Ack(fd, "n1", arm);
+  Ack(fd, "n1", go);
+  ::close(fd);
+  server_->Stop();  // as if killed: the session state on disk is all that is left
+  server_ = std::make_unique<SessionServer>(options_);
+  ASSERT_TRUE(server_->Start().ok());
+  auto status = Ctl({{"command", "status"}, {"token", kToken}});
+  EXPECT_EQ(status["state"], "recording") << status.dump();
+  EXPECT_EQ(status["take"]["id"], "001");
+  EXPECT_EQ(status["take"]["t0_ns"], start["t0_ns"]);
+  // The node comes back and is told the take with the original command ids and T0.
+  proto::FrameDecoder decoder2;
+  fd = JoinNode("n1", {"lat-1"}, decoder2);
+  const proto::TakeCommand arm2 = NextCommand(fd, decoder2);
+  const proto::TakeCommand go2 = NextCommand(fd, decoder2);
+  EXPECT_EQ(arm2.action(), proto::TakeCommand::ACTION_ARM);
+  EXPECT_EQ(arm2.command_id(), arm.command_id());
+  EXPECT_EQ(arm2.output_dir(), "unit/001_long");
+  EXPECT_EQ(go2.command_id(), go.command_id());
+  EXPECT_EQ(go2.session_time_ns(), go.session_time_ns());
+  Ack(fd, "n1", arm2);
+  Ack(fd, "n1", go2);
+  std::thread stopper([&] { Ack(fd, "n1", NextCommand(fd, decoder2), 10); });
+  auto stop = Ctl({{"command", "stop"}, {"lead_ms", 20}, {"token", kToken}});
+  stopper.join();
+  ASSERT_TRUE(stop.value("ok", false)) << stop.dump();
+  EXPECT_EQ(stop["take"]["id"], "001");
+  const json manifest = json::parse(std::ifstream(stop["manifest"].get<std::string>()));
+  EXPECT_EQ(manifest["finished_because"], "all nodes acked stop");
+  bool resumed = false;
+  for (const auto& e : manifest["events"]) resumed = resumed || e["event"] == "take_resumed_after_restart";
+  EXPECT_TRUE(resumed);
+  // Numbering continues after yet another restart.
+  server_->Stop();
+  server_ = std::make_unique<SessionServer>(options_);
+  ASSERT_TRUE(server_->Start().ok());
+  auto next = Ctl({{"command", "start"}, {"name", "after"}, {"lead_ms", 10}, {"token", kToken}});
+  EXPECT_EQ(next["take"], "002") << next.dump();
+  ::close(fd);
+}
+
+TEST_F(ServerTest, ReloadAppliesLiveSettingsAndNamesTheRest) {
+  ServerOptions changed = options_;
+  changed.start_lead = Milliseconds(400);
+  changed.trigger_targets = {"127.0.0.1:10", "127.0.0.1:11"};
+  changed.node_port = 7790;
+  changed.control_token = "another-token-0123456789";
+  auto report = server_->Reload(changed);
+  ASSERT_TRUE(report.ok()) << report.error().ToString();
+  EXPECT_EQ(report->applied, (std::vector<std::string>{
+                                 "network.trigger_targets [127.0.0.1:9] -> [127.0.0.1:10, 127.0.0.1:11]",
+                                 "trigger.start_lead_ms 250 -> 400"}));
+  EXPECT_EQ(report->needs_restart, (std::vector<std::string>{"control.token (old) -> (new)",
+                                                             "network.node_port 0 -> 7790"}));
+  // The old token still works (it needs a restart); the new lead is used at once.
+  auto start = Ctl({{"command", "start"}, {"name", "lead"}, {"token", kToken}});
+  ASSERT_TRUE(start.value("ok", false)) << start.dump();
+  std::ifstream log(dir_ / "server" / "unit" / "session.jsonl");
+  std::int64_t lead_ns = -1;
+  bool reload_logged = false;
+  for (std::string line; std::getline(log, line);) {
+    const json e = json::parse(line);
+    if (e["event"] == "take_start_scheduled") lead_ns = e["lead_ns"].get<std::int64_t>();
+    if (e["event"] == "config_reloaded") reload_logged = e["needs_restart"].size() == 2;
+  }
+  EXPECT_EQ(lead_ns, Milliseconds(400).count());
+  EXPECT_TRUE(reload_logged);
+  ServerOptions bad = options_;
+  bad.trigger_repeats = 0;
+  EXPECT_FALSE(server_->Reload(bad).ok());
+  EXPECT_TRUE(server_->Healthy());
+  EXPECT_NE(server_->StatusLine().find("session 'unit'"), std::string::npos) << server_->StatusLine();
+}
+
 
 TEST_F(ServerTest, ControlChannelRequiresTheToken) {
   auto no_token = Ctl({{"command", "start"}, {"name", "sneaky"}});

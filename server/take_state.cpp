@@ -1,5 +1,7 @@
 #include "server/take_state.h"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 namespace swimcap::server {
@@ -91,6 +93,21 @@ Status TakeStateMachine::Stop(SessionTime t1) {
   return OkStatus();
 }
 
+Status TakeStateMachine::NoteFramesWritten(std::string_view take_id, const std::string& node,
+                                           std::uint64_t frames) {
+  if (current_ && current_->id == take_id) {
+    current_->frames_written[node] = frames;
+    return OkStatus();
+  }
+  for (auto it = finished_.rbegin(); it != finished_.rend(); ++it) {
+    if (it->id == take_id) {
+      it->frames_written[node] = frames;
+      return OkStatus();
+    }
+  }
+  return MakeError(ErrorCode::kNotFound, "no take '{}' in session {}", take_id, session_name_);
+}
+
 Result<TakeInfo> TakeStateMachine::Finish() {
   if (state_ != TakeState::kStopping) return StateError("finish", "no take is stopping");
   return End(TakeOutcome::kStopped);
@@ -99,6 +116,32 @@ Result<TakeInfo> TakeStateMachine::Finish() {
 Result<TakeInfo> TakeStateMachine::Abort() {
   if (state_ == TakeState::kIdle) return StateError("abort", "no take is active");
   return End(TakeOutcome::kAborted);
+}
+
+Status TakeStateMachine::Restore(std::uint32_t next_number, const std::optional<TakeInfo>& take,
+                                 TakeState state) {
+  if (state_ != TakeState::kIdle) return StateError("restore", "the state machine is idle");
+  if (take.has_value() != (state != TakeState::kIdle)) {
+    return MakeError(ErrorCode::kInvalidArgument, "restore: a take goes with armed/recording/stopping, none with idle");
+  }
+  if (take) {
+    SWIMCAP_RETURN_IF_ERROR(ValidateTakeName(take->name));
+    if (take->number == 0 || take->id != fmt::format("{:03}", take->number) ||
+        take->output_dir != fmt::format("{}/{}_{}", session_name_, take->id, take->name)) {
+      return MakeError(ErrorCode::kInvalidArgument, "restore: take {} '{}' ({}) is not a take of session {}",
+                       take->number, take->name, take->output_dir, session_name_);
+    }
+    const bool t0 = take->t0.valid(), t1 = take->t1.valid();
+    const bool fits = (state == TakeState::kArmed && !t0 && !t1) || (state == TakeState::kRecording && t0 && !t1) ||
+                      (state == TakeState::kStopping && t0 && t1 && take->t1 > take->t0);
+    if (!fits) return MakeError(ErrorCode::kInvalidArgument, "restore: take {} has T0/T1 that do not fit state {}",
+                                take->id, TakeStateName(state));
+    if (next_number <= take->number) next_number = take->number + 1;
+  }
+  next_number_ = std::max(next_number_, next_number);
+  current_ = take;
+  state_ = state;
+  return OkStatus();
 }
 
 Result<TakeInfo> TakeStateMachine::End(TakeOutcome outcome) {

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -38,6 +39,8 @@ struct TakeInfo {
   SessionTime t0;            ///< scheduled start (invalid until started)
   SessionTime t1;            ///< scheduled stop (invalid until stopped)
   TakeOutcome outcome = TakeOutcome::kNone;
+  /// Frames each node reported on disk for this take (its STOP/ABORT ack), by node id.
+  std::map<std::string, std::uint64_t> frames_written;
 };
 
 /// Take and session names: 1..64 characters of [A-Za-z0-9._-], not "." or "..".
@@ -62,10 +65,19 @@ class TakeStateMachine {
   Status Start(SessionTime t0, bool immediate);
   /// Recording -> Stopping. T1 must be after T0.
   Status Stop(SessionTime t1);
+  /// Records what `node` reported on disk for take `take_id` (its STOP/ABORT ack), the
+  /// current take or a finished one (an ack after the stop timeout). kNotFound otherwise.
+  Status NoteFramesWritten(std::string_view take_id, const std::string& node, std::uint64_t frames);
   /// Stopping -> Idle: the stop went through (all acks in, or the ack deadline passed).
   Result<TakeInfo> Finish();
   /// Armed/Recording/Stopping -> Idle, outcome aborted.
   Result<TakeInfo> Abort();
+
+  /// A restarted server continues where the last one was (its saved session state): the
+  /// next take number (never lower than now) and, if a take was active, that take in its
+  /// state (armed: no T0; recording: T0; stopping: T0 < T1). Only when idle; the take must
+  /// fit the state and the session (kInvalidArgument names what does not).
+  Status Restore(std::uint32_t next_number, const std::optional<TakeInfo>& take, TakeState state);
 
  private:
   Error StateError(std::string_view command, std::string_view need) const;

@@ -102,5 +102,56 @@ TEST(TakeStateMachine, StartNeedsValidTime) {
   EXPECT_EQ(takes.state(), TakeState::kArmed);
 }
 
+TEST(TakeStateMachine, FramesWrittenPerNodeOnTheCurrentAndFinishedTakes) {
+  TakeStateMachine takes("s");
+  EXPECT_EQ(takes.NoteFramesWritten("001", "n1", 5).error().code, ErrorCode::kNotFound);
+  ASSERT_TRUE(takes.Arm("a").ok());
+  ASSERT_TRUE(takes.Start(T(1000), false).ok());
+  ASSERT_TRUE(takes.Stop(T(2000)).ok());
+  ASSERT_TRUE(takes.NoteFramesWritten("001", "n1", 50).ok());
+  auto done = takes.Finish();
+  ASSERT_TRUE(done.ok());
+  EXPECT_EQ(done->frames_written.at("n1"), 50u);
+  // A node whose STOP ack came after the take was finished (stop-ack timeout).
+  ASSERT_TRUE(takes.NoteFramesWritten("001", "n2", 48).ok());
+  ASSERT_EQ(takes.finished().size(), 1u);
+  EXPECT_EQ(takes.finished()[0].frames_written.size(), 2u);
+  EXPECT_EQ(takes.finished()[0].frames_written.at("n2"), 48u);
+  EXPECT_FALSE(takes.NoteFramesWritten("002", "n1", 1).ok());
+}
+
+TEST(TakeStateMachine, RestoreContinuesATakeAndTheNumbering) {
+  TakeStateMachine first("pool");
+  ASSERT_TRUE(first.Arm("a").ok());
+  ASSERT_TRUE(first.Start(T(1000), false).ok());
+  const TakeInfo recording = *first.current();
+
+  TakeStateMachine restarted("pool");
+  ASSERT_TRUE(restarted.Restore(2, recording, TakeState::kRecording).ok());
+  EXPECT_EQ(restarted.state(), TakeState::kRecording);
+  EXPECT_EQ(restarted.current()->id, "001");
+  ASSERT_TRUE(restarted.Stop(T(3000)).ok());
+  ASSERT_TRUE(restarted.Finish().ok());
+  auto next = restarted.Arm("b");
+  ASSERT_TRUE(next.ok());
+  EXPECT_EQ(next->id, "002") << "numbering continues after the restored take";
+
+  TakeStateMachine idle("pool", 3);
+  ASSERT_TRUE(idle.Restore(7, std::nullopt, TakeState::kIdle).ok());
+  EXPECT_EQ(idle.next_number(), 7u);
+  ASSERT_TRUE(idle.Restore(2, std::nullopt, TakeState::kIdle).ok());
+  EXPECT_EQ(idle.next_number(), 7u) << "never goes back";
+
+  TakeStateMachine bad("pool");
+  EXPECT_EQ(bad.Restore(2, recording, TakeState::kArmed).error().code, ErrorCode::kInvalidArgument)
+      << "an armed take has no T0";
+  EXPECT_EQ(bad.Restore(2, std::nullopt, TakeState::kRecording).error().code, ErrorCode::kInvalidArgument);
+  TakeInfo other = recording;
+  other.output_dir = "elsewhere/001_a";
+  EXPECT_EQ(bad.Restore(2, other, TakeState::kRecording).error().code, ErrorCode::kInvalidArgument);
+  ASSERT_TRUE(bad.Restore(1, recording, TakeState::kRecording).ok());
+  EXPECT_EQ(bad.Restore(1, recording, TakeState::kRecording).error().code, ErrorCode::kState);
+}
+
 }  // namespace
 }  // namespace swimcap::server
