@@ -70,6 +70,24 @@ Result<NodeConfig> Read(config::ConfigReader reader) {
       if (node.cameras[i].name == cam.name) c.Fail("name", "another camera has the same name");
     }
   }
+  if (config::ConfigTable t = reader.Table("session"); t.present()) {
+    SessionConfig& sc = node.session;
+    sc.server = t.Get<std::string>("server", sc.server);
+    sc.server_port = t.Get<std::uint16_t>("server_port", sc.server_port, {1, {}});
+    sc.clock_port = t.Get<std::uint16_t>("clock_port", sc.clock_port, {1, {}});
+    sc.trigger_bind = t.Get<std::string>("trigger_bind", sc.trigger_bind);
+    sc.trigger_port = t.Get<std::uint16_t>("trigger_port", sc.trigger_port, {1, {}});
+    sc.key = t.Get<std::string>("key", sc.key);
+    sc.key_file = t.Get<std::string>("key_file", sc.key_file);
+    if (t.Has("key") && t.Has("key_file")) t.Fail("key_file", "give either key or key_file, not both");
+    sc.key_id = t.Get<std::uint32_t>("key_id", sc.key_id);
+    sc.orphan_timeout = t.Get<Duration>("orphan_timeout", sc.orphan_timeout, {Milliseconds(100), {}});
+    sc.clock_offset = t.Get<Duration>("clock_offset", sc.clock_offset, {-Seconds(86400), Seconds(86400)});
+    sc.clock_drift_ppm = t.Get<double>("clock_drift_ppm", sc.clock_drift_ppm, {-1000.0, 1000.0});
+    sc.truth_dir = t.Get<std::string>("truth_dir", sc.truth_dir);
+    sc.trigger_key = t.Get<std::string>("trigger_key", sc.trigger_key);
+    sc.no_trigger = t.Get<bool>("no_trigger", sc.no_trigger);
+  }
   SWIMCAP_RETURN_IF_ERROR(reader.Finish());
   if (node.cameras.empty()) {
     return MakeError(ErrorCode::kInvalidArgument, "{}: no [[cameras]] configured", reader.source_name());

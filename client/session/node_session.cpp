@@ -26,12 +26,20 @@
 
 #include "capture/recording/clock_mapping.h"
 #include "capture/recording/take_recorder.h"
+#include "client/session/observed_camera.h"
+#include "client/session/take_stats.h"
 #include "proto/datagram.h"
 #include "proto/framing.h"
 #include "proto/messages.h"
 
 namespace swimcap::session {
 namespace {
+
+// Hello/Device formats: proto enums are capture's plus one (0 is UNSPECIFIED on the wire).
+static_assert(static_cast<int>(capture::PixelFormat::kDv) + 1 == proto::PIXEL_FORMAT_DV);
+static_assert(static_cast<int>(capture::PixelFormat::kMono8) + 1 == proto::PIXEL_FORMAT_MONO8);
+static_assert(static_cast<int>(capture::FieldOrder::kUnknown) + 1 == proto::FIELD_ORDER_UNKNOWN);
+static_assert(static_cast<int>(capture::FieldOrder::kProgressive) + 1 == proto::FIELD_ORDER_PROGRESSIVE);
 
 using capture::recording::TakeRecorder;
 
@@ -57,7 +65,7 @@ Status NodeOptions::Check() const {
   if (cameras.empty()) return MakeError(ErrorCode::kInvalidArgument, "node '{}' has no cameras", node_id);
   std::set<std::string> ids;
   for (const auto& c : cameras) {
-    if (!ids.insert(c.id).second) return MakeError(ErrorCode::kInvalidArgument, "camera id '{}' twice", c.id);
+    if (!ids.insert(c.name).second) return MakeError(ErrorCode::kInvalidArgument, "camera name '{}' twice", c.name);
   }
   if (orphan_timeout < Milliseconds(100)) {
     return MakeError(ErrorCode::kInvalidArgument, "orphan_timeout must be >= 100 ms");
@@ -85,7 +93,12 @@ struct NodeSession::Impl {
     std::string id, name, output_dir, folder;
     std::uint64_t arm_cmd = 0, start_cmd = 0, stop_cmd = 0;
     std::unique_ptr<TakeRecorder> recorder;
+    std::vector<FramesCsvTail> tails;  ///< per camera: committed frames.csv lines
     SessionTime t0, t1;
+    /// Lost the server this take belongs to at this instant (invalid: it is with us). Cleared
+    /// only when a server tells us this take again (a reconnect, or a restarted server that
+    /// resumed it); a server that does not know the take leaves it running out.
+    MonotonicTime orphan_since;
     bool started = false, stop_set = false, aborted = false;
     /// A START that came before this node's clock was synced (a node that just joined):
     /// applied as soon as the first clock-sync estimate exists, never with an unsynced map.
@@ -99,6 +112,7 @@ struct NodeSession::Impl {
     bool ok = true;
     std::string error;
     std::optional<std::int64_t> first, last;
+    std::vector<proto::CameraStatus> cameras;  ///< what each camera kept (STOP ack)
   };
   struct EarlyTrigger {
     proto::Trigger::Action action;
@@ -115,7 +129,8 @@ struct NodeSession::Impl {
   }
   void SendAck(std::uint64_t cmd, bool ok, const std::string& error,
                std::optional<std::int64_t> first = std::nullopt,
-               std::optional<std::int64_t> last = std::nullopt) {
+               std::optional<std::int64_t> last = std::nullopt,
+               const std::vector<proto::CameraStatus>* take_cameras = nullptr) {
     proto::Envelope env;
     auto* ack = env.mutable_take_ack();
     ack->set_command_id(cmd);
@@ -124,6 +139,7 @@ struct NodeSession::Impl {
     if (!ok) *ack->mutable_error() = proto::ToProtoError(MakeError(ErrorCode::kState, "{}", error));
     if (first) ack->set_first_kept_frame_ns(*first);
     if (last) ack->set_last_kept_frame_ns(*last);
+    if (take_cameras) for (const auto& c : *take_cameras) *ack->add_cameras() = c;
     Send(env);
   }
 
@@ -144,7 +160,15 @@ struct NodeSession::Impl {
   }
 
   void Arm(const proto::TakeCommand& cmd) {
-    if (take && take->id == cmd.take_id()) return SendAck(cmd.command_id(), true, "");  // re-told
+    if (take && take->id == cmd.take_id()) {  // re-told: after a reconnect or a server restart
+      if (take->orphan_since.valid()) {
+        Note(options.node_id, fmt::format("take {}: the server told this take again after {}; carrying on", take->id,
+                                          FormatDuration(NowMonotonic() - take->orphan_since)));
+        take->orphan_since = MonotonicTime::Invalid();
+        rejoined_in_take++;
+      }
+      return SendAck(cmd.command_id(), true, "");
+    }
     if (last_finished.id == cmd.take_id()) return SendAck(cmd.command_id(), true, "");
     if (take) {
       return SendAck(cmd.command_id(), false, fmt::format("take {} is still active on node {}", take->id, options.node_id));
@@ -161,17 +185,17 @@ struct NodeSession::Impl {
     take_options.output_root = (std::filesystem::path(output_root) / parent).string();
     take_options.take = leaf;
     take_options.node = options.node_id;
-    take_options.reserve_bytes = 16ull << 20;
+    take_options.reserve_bytes = options.reserve_mib << 20;
     std::error_code ec;
     std::filesystem::create_directories(take_options.output_root, ec);
     std::vector<capture::recording::TakeCamera> cams;
-    for (auto& cam : cameras) {
+    for (std::size_t i = 0; i < cameras.size(); ++i) {
       capture::recording::TakeCamera tc;
-      tc.name = cam->info().id;
-      tc.camera = cam.get();
-      tc.options.media.ffv1_threads = 1;
-      tc.options.sync_interval = Milliseconds(500);
+      tc.name = cameras[i]->name();
+      tc.camera = cameras[i].get();
+      tc.options = options.cameras[i].recording;  // node config [recording] + per-camera overrides
       cams.push_back(tc);
+      cameras[i]->BeginTake(&mapping);
     }
     t->recorder = std::make_unique<TakeRecorder>(take_options, std::move(cams), &mapping);
     if (auto st = t->recorder->Arm(); !st) {
@@ -179,6 +203,9 @@ struct NodeSession::Impl {
       return SendAck(cmd.command_id(), false, st.error().message);
     }
     t->folder = t->recorder->folder();
+    for (const auto& cam : cameras) {
+      t->tails.emplace_back((std::filesystem::path(t->folder) / (cam->name() + ".frames.csv")).string());
+    }
     take = std::move(t);
     Note(options.node_id, fmt::format("armed take {} -> {}", take->id, take->folder));
     SendAck(cmd.command_id(), true, "");
@@ -230,6 +257,7 @@ struct NodeSession::Impl {
     take->started = true;
     take->start_cmd = cmd;
     take->t0 = effective;
+    for (auto& cam : cameras) cam->SetTakeStart(effective);
     counters.triggers_applied++;
     Note(options.node_id, fmt::format("take {} start at T0 {} via {} (arrived {} before T0)", take->id, effective.ns(),
                                       from_udp ? "udp" : "tcp", FormatDuration(t0 - arrival)));
@@ -239,7 +267,10 @@ struct NodeSession::Impl {
   void StopAt(const std::string& take_id, SessionTime t1, std::uint64_t cmd, bool from_udp, const std::string& why) {
     if (!take || take->id != take_id) {
       if (last_finished.id == take_id) {
-        if (!from_udp) SendAck(cmd, last_finished.ok, last_finished.error, last_finished.first, last_finished.last);
+        if (!from_udp) {
+          SendAck(cmd, last_finished.ok, last_finished.error, last_finished.first, last_finished.last,
+                  &last_finished.cameras);
+        }
         return;
       }
       if (from_udp) {
@@ -257,6 +288,7 @@ struct NodeSession::Impl {
       take->t0 = t1;
       (void)take->recorder->Start(t1);
     }
+    for (auto& cam : cameras) cam->SetTakeStop(t1);
     if (auto st = take->recorder->Stop(t1); !st) {
       Note(options.node_id, "stop failed: " + st.error().ToString());
     }
@@ -273,7 +305,7 @@ struct NodeSession::Impl {
     take->aborted = true;
     if (!take->stop_set) StopAt(take->id, SessionNow(), 0, false, "abort");
     FinishTake();
-    SendAck(cmd.command_id(), true, "");
+    SendAck(cmd.command_id(), true, "", last_finished.first, last_finished.last, &last_finished.cameras);
   }
 
   void CheckTake() {
@@ -282,9 +314,12 @@ struct NodeSession::Impl {
       Start(take->id, take->waiting_t0, *take->start_waiting_for_sync, clock.Now(), false);
     }
     const SessionTime now = SessionNow();
-    if (take->started && !take->stop_set && !connected &&
-        NowMonotonic() - disconnected_since > options.orphan_timeout) {
-      StopAt(take->id, now, 0, false, fmt::format("server gone for {}", FormatDuration(options.orphan_timeout)));
+    if (take->started && !take->stop_set && take->orphan_since.valid() &&
+        NowMonotonic() - take->orphan_since > options.orphan_timeout) {
+      StopAt(take->id, now, 0, false,
+             connected ? fmt::format("server gone for {}: the server it reconnected to did not resume the take",
+                                     FormatDuration(options.orphan_timeout))
+                       : fmt::format("server gone for {}", FormatDuration(options.orphan_timeout)));
     }
     if (take->stop_set && (take->recorder->AllDone() || now > take->t1 + Seconds(2))) FinishTake();
   }
@@ -299,7 +334,26 @@ struct NodeSession::Impl {
       f.error = result.error().message;
       Note(options.node_id, "finish failed: " + result.error().ToString());
     } else {
-      for (const auto& cam : result->cameras) {
+      for (std::size_t i = 0; i < result->cameras.size() && i < cameras.size(); ++i) {
+        const auto& cam = result->cameras[i];
+        // The take's own counts go into the STOP ack; the node's cumulative counts grow.
+        proto::CameraStatus c;
+        c.set_camera_id(cameras[i]->name());
+        c.set_fps(cameras[i]->counts().fps);
+        c.set_frames_written(cam.frames_written);
+        c.set_frames_captured(cameras[i]->counts().take_frames);
+        c.mutable_drops()->set_device_gap(cam.drops.device);
+        c.mutable_drops()->set_queue_overflow(cam.drops.queue_full);
+        c.mutable_drops()->set_damaged(cam.drops.damaged);
+        if (cam.failed) c.set_last_error(cam.error.substr(0, 4000));
+        f.cameras.push_back(c);
+        CommittedCounts done;
+        done.written = cam.frames_written;
+        done.damaged = cam.drops.damaged;
+        done.device_gap = cam.drops.device;
+        done.queue_full = cam.drops.queue_full;
+        finished_counts[i] += done;
+        if (cam.failed) record_errors[i] = cam.error;
         if (cam.failed) {
           f.ok = false;
           f.error = cam.error;
@@ -315,15 +369,18 @@ struct NodeSession::Impl {
     nlohmann::json session_info = {{"take", take->id}, {"node", options.node_id}, {"t0_ns", take->t0.ns()},
                                    {"t1_ns", take->t1.ns()}, {"stop_reason", take->stop_reason},
                                    {"aborted", take->aborted}, {"disconnects_during_take", disconnects_in_take},
+                                   {"rejoined_during_take", rejoined_in_take},
                                    {"triggers", trigger_verifier.counters().ToString()}};
     std::ofstream(std::filesystem::path(take->folder) / "session.json") << session_info.dump(2) << '\n';
     Note(options.node_id, fmt::format("take {} finished ({}), {} clock samples saved", take->id,
                                       f.ok ? "ok" : f.error, exchanges.size()));
     counters.takes_finished++;
     last_finished = f;
-    if (f.stop_cmd != 0) SendAck(f.stop_cmd, f.ok, f.error, f.first, f.last);
+    for (auto& cam : cameras) cam->EndTake();
+    if (f.stop_cmd != 0) SendAck(f.stop_cmd, f.ok, f.error, f.first, f.last, &f.cameras);
     take.reset();
     disconnects_in_take = 0;
+    rejoined_in_take = 0;
   }
 
   void WriteClockTruth(const std::vector<clocksync::RawExchange>& exchanges) {
@@ -400,13 +457,64 @@ struct NodeSession::Impl {
       r->set_clock_offset_ns(m.ToSession(local).ns() - local.ns());
       r->set_clock_uncertainty_ns(m.uncertainty.count());
     }
-    for (const auto& cam : cameras) {
-      auto* c = r->add_cameras();
-      c->set_camera_id(cam->info().id);
-      c->set_fps(static_cast<double>(cam->format().rate_num) / cam->format().rate_den);
-      c->set_frames_captured(cam->stats().frames_delivered);
-    }
+    FillCameraStatus(*r);
     Send(env);
+  }
+
+  // Per camera, cumulative since the camera was opened (docs/protocol.md StatusReport):
+  // captured/gaps/damaged live from the ObservedCamera; written and queue-full from what is
+  // committed on disk (finished takes + the committed frames.csv lines of the current take);
+  // queue_depth = frames of the current take not yet committed (writer queue + the
+  // uncommitted sync interval).
+  void FillCameraStatus(proto::StatusReport& r) {
+    std::lock_guard lock(mu);
+    for (std::size_t i = 0; i < cameras.size(); ++i) {
+      const ObservedCounts live = cameras[i]->counts();
+      CommittedCounts disk = finished_counts[i];
+      std::uint64_t backlog = 0;
+      std::string error = live.last_error;
+      if (take && i < take->tails.size()) {
+        if (auto st = take->tails[i].Poll(); !st && error.empty()) error = st.error().message;
+        const CommittedCounts& now = take->tails[i].counts();
+        disk += now;
+        if (take->started && live.take_frames > now.received()) backlog = live.take_frames - now.received();
+      }
+      if (error.empty()) error = record_errors[i];
+      auto* c = r.add_cameras();
+      c->set_camera_id(cameras[i]->name());
+      c->set_fps(live.fps);
+      c->set_frames_captured(live.frames_captured);
+      c->set_frames_written(disk.written);
+      c->mutable_drops()->set_device_gap(live.device_gaps);
+      c->mutable_drops()->set_queue_overflow(disk.queue_full);
+      c->mutable_drops()->set_damaged(live.damaged);
+      c->set_queue_depth(static_cast<std::uint32_t>(std::min<std::uint64_t>(backlog, UINT32_MAX)));
+      c->set_last_error(error.substr(0, 4000));
+    }
+  }
+
+  // Preview JPEG of a raw frame: gray, RGB/BGR and YUV layouts are converted; MJPEG is
+  // decoded (to scale it); DV is not decodable here (no DV decoder in the node).
+  static Result<cv::Mat> FrameToBgr(capture::Frame& frame) {
+    const int w = frame.format.width, h = frame.format.height;
+    std::uint8_t* d = frame.data.data();
+    cv::Mat out;
+    switch (frame.format.pixel_format) {
+      case capture::PixelFormat::kMono8: return cv::Mat(h, w, CV_8UC1, d).clone();
+      case capture::PixelFormat::kBgr24: return cv::Mat(h, w, CV_8UC3, d).clone();
+      case capture::PixelFormat::kRgb24: cv::cvtColor(cv::Mat(h, w, CV_8UC3, d), out, cv::COLOR_RGB2BGR); return out;
+      case capture::PixelFormat::kYuv420p:
+        cv::cvtColor(cv::Mat(h + h / 2, w, CV_8UC1, d), out, cv::COLOR_YUV2BGR_I420);
+        return out;
+      case capture::PixelFormat::kYuyv422: cv::cvtColor(cv::Mat(h, w, CV_8UC2, d), out, cv::COLOR_YUV2BGR_YUYV); return out;
+      case capture::PixelFormat::kUyvy422: cv::cvtColor(cv::Mat(h, w, CV_8UC2, d), out, cv::COLOR_YUV2BGR_UYVY); return out;
+      case capture::PixelFormat::kMjpeg:
+        out = cv::imdecode(cv::Mat(1, static_cast<int>(frame.data.size()), CV_8UC1, d), cv::IMREAD_COLOR);
+        if (out.empty()) return MakeError(ErrorCode::kInvalidArgument, "MJPEG frame does not decode");
+        return out;
+      case capture::PixelFormat::kDv: break;
+    }
+    return MakeError(ErrorCode::kUnsupported, "no preview for {} frames", capture::PixelFormatName(frame.format.pixel_format));
   }
 
   void HandlePreview(const proto::PreviewRequest& req) {
@@ -418,8 +526,8 @@ struct NodeSession::Impl {
       *reply->mutable_error() = proto::ToProtoError(e);
       Send(env);
     };
-    SimClockCamera* cam = nullptr;
-    for (auto& c : cameras) if (c->info().id == req.camera_id()) cam = c.get();
+    ObservedCamera* cam = nullptr;
+    for (auto& c : cameras) if (c->name() == req.camera_id()) cam = c.get();
     if (!cam) return fail(MakeError(ErrorCode::kNotFound, "node {} has no camera '{}'", options.node_id, req.camera_id()));
     // At most 5 previews per second per camera: previews must never load a recording node.
     auto& last = last_preview[req.camera_id()];
@@ -429,7 +537,14 @@ struct NodeSession::Impl {
     last = NowMonotonic();
     auto frame = cam->LastFrame();
     if (!frame) return fail(MakeError(ErrorCode::kUnavailable, "camera '{}' is not streaming (no take armed)", req.camera_id()));
-    cv::Mat img(frame->format.height, frame->format.width, CV_8UC1, frame->data.data());
+    const bool raw = !capture::IsCompressed(frame->format.pixel_format);
+    if (raw && frame->data.size() < capture::FrameBytes(frame->format)) {
+      return fail(MakeError(ErrorCode::kInternal, "camera '{}': frame has {} bytes, {} needs {}", req.camera_id(),
+                            frame->data.size(), frame->format.ToString(), capture::FrameBytes(frame->format)));
+    }
+    auto converted = FrameToBgr(*frame);
+    if (!converted) return fail(converted.error().Context(fmt::format("camera '{}'", req.camera_id())));
+    cv::Mat img = *converted;
     cv::Mat out = img;
     if (req.max_width() > 0 && static_cast<int>(req.max_width()) < img.cols) {
       const int w = static_cast<int>(req.max_width());
@@ -485,17 +600,19 @@ struct NodeSession::Impl {
     for (const auto& cam : cameras) {
       auto* d = h->add_devices();
       d->set_backend(cam->info().backend);
-      d->set_id(cam->info().id);
+      d->set_id(cam->name());
       d->set_model(cam->info().model);
       d->set_vendor(cam->info().vendor);
       d->set_serial(cam->info().serial);
+      // The negotiated format (what this take records), first; proto enums mirror capture's.
+      const capture::Format fmt = cam->format();
       auto* f = d->add_formats();
-      f->set_pixel_format(proto::PIXEL_FORMAT_MONO8);
-      f->set_width(static_cast<std::uint32_t>(cam->format().width));
-      f->set_height(static_cast<std::uint32_t>(cam->format().height));
-      f->set_rate_num(static_cast<std::uint32_t>(cam->format().rate_num));
-      f->set_rate_den(static_cast<std::uint32_t>(cam->format().rate_den));
-      f->set_field_order(proto::FIELD_ORDER_PROGRESSIVE);
+      f->set_pixel_format(static_cast<proto::PixelFormat>(static_cast<int>(fmt.pixel_format) + 1));
+      f->set_width(static_cast<std::uint32_t>(fmt.width));
+      f->set_height(static_cast<std::uint32_t>(fmt.height));
+      f->set_rate_num(static_cast<std::uint32_t>(fmt.rate_num));
+      f->set_rate_den(static_cast<std::uint32_t>(fmt.rate_den));
+      f->set_field_order(static_cast<proto::FieldOrder>(static_cast<int>(fmt.field_order) + 1));
     }
     return env;
   }
@@ -577,9 +694,39 @@ struct NodeSession::Impl {
       disconnected_since = NowMonotonic();
       if (take) disconnects_in_take++;
     }
+    if (take && !take->orphan_since.valid()) take->orphan_since = NowMonotonic();
+  }
+
+  // Every configured camera through the backend registry, as `swimcap-client record` does:
+  // "" device = the backend's first device; Open(format) before anything else starts.
+  Status OpenCameras() {
+    for (const client::CameraConfig& c : options.cameras) {
+      auto backend = capture::BackendRegistry::Instance().Create(c.backend);
+      if (!backend) return backend.error().Context(fmt::format("camera '{}'", c.name));
+      std::string device = c.device;
+      if (device.empty()) {
+        auto devices = (*backend)->Enumerate(c.options);
+        if (!devices) return devices.error().Context(fmt::format("camera '{}': backend {}", c.name, c.backend));
+        if (devices->empty()) {
+          return MakeError(ErrorCode::kNotFound, "camera '{}': backend {} has no devices", c.name, c.backend);
+        }
+        device = devices->front().id;
+      }
+      auto camera = (*backend)->Create(device, c.options);
+      if (!camera) return camera.error().Context(fmt::format("camera '{}'", c.name));
+      if (Status st = (*camera)->Open(c.format); !st) {
+        return st.error().Context(fmt::format("camera '{}': cannot open {}", c.name, c.format.ToString()));
+      }
+      cameras.push_back(std::make_unique<ObservedCamera>(c.name, std::move(*camera), &clock));
+      backends.push_back(std::move(*backend));
+      finished_counts.emplace_back();
+      record_errors.emplace_back();
+    }
+    return OkStatus();
   }
 
   void Tick() {
+    last_tick_ns.store(NowMonotonic().ns());
     mapping.Update(sync.mapping());
     std::lock_guard lock(mu);
     CheckTake();
@@ -589,7 +736,10 @@ struct NodeSession::Impl {
   clocksync::LocalClock clock;
   clocksync::ClockSyncClient sync;
   capture::recording::ClockSyncMapping mapping;
-  std::vector<std::unique_ptr<SimClockCamera>> cameras;
+  std::vector<std::unique_ptr<capture::CameraBackend>> backends;  // outlive their cameras
+  std::vector<std::unique_ptr<ObservedCamera>> cameras;            // options.cameras order
+  std::vector<CommittedCounts> finished_counts;  ///< per camera, takes already finished (mu)
+  std::vector<std::string> record_errors;        ///< per camera, last failed recording (mu)
   clocksync::UdpSocket trigger_socket;
   proto::DatagramVerifier trigger_verifier;
   std::thread trigger_thread;
@@ -602,11 +752,13 @@ struct NodeSession::Impl {
   bool connected = false;
   MonotonicTime disconnected_since = NowMonotonic();
   int disconnects_in_take = 0;
+  int rejoined_in_take = 0;  ///< times a server told the active take again after losing it
   std::unique_ptr<Take> take;
   Finished last_finished;
   std::map<std::string, std::vector<EarlyTrigger>> early_triggers;
   std::map<std::string, MonotonicTime> last_preview;
   NodeCounters counters;
+  std::atomic<std::int64_t> last_tick_ns{0};
 };
 
 NodeSession::NodeSession(NodeOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
@@ -626,15 +778,7 @@ Status NodeSession::Start() {
   Impl& s = *impl_;
   SWIMCAP_RETURN_IF_ERROR(s.options.Check());
   s.output_root = s.options.output_root;
-  for (const auto& c : s.options.cameras) {
-    auto opts = c;
-    if (!s.options.truth_dir.empty()) {
-      opts.truth_path = (std::filesystem::path(s.options.truth_dir) / fmt::format("{}.{}.truth.csv", s.options.node_id, c.id)).string();
-    }
-    auto cam = std::make_unique<SimClockCamera>(opts, &s.clock);
-    SWIMCAP_RETURN_IF_ERROR(cam->Open(cam->format()));
-    s.cameras.push_back(std::move(cam));
-  }
+  SWIMCAP_RETURN_IF_ERROR(s.OpenCameras());
   if (!s.options.trigger_disabled) {
     SWIMCAP_ASSIGN_OR_RETURN(s.trigger_socket,
                              clocksync::UdpSocket::Bind(s.options.trigger_bind, s.options.trigger_port, {false, true, true}));
@@ -662,6 +806,48 @@ void NodeSession::Run(const std::atomic<bool>& stop) {
     }
     backoff = std::min<Duration>(backoff * 2, Seconds(5));
   }
+}
+
+bool NodeSession::Healthy() const {
+  const std::int64_t last = impl_->last_tick_ns.load();
+  return last != 0 && NowMonotonic().ns() - last < Seconds(5).count();
+}
+
+std::string NodeSession::StatusLine() const {
+  const Impl& s = *impl_;
+  std::string line = fmt::format("node {}: ", s.options.node_id);
+  {
+    std::lock_guard lock(s.mu);
+    line += s.connected ? fmt::format("connected to {}:{}", s.options.server_host, s.options.server_port)
+                        : fmt::format("server {}:{} not connected, retrying", s.options.server_host,
+                                      s.options.server_port);
+    if (s.take) {
+      line += fmt::format(", take {} {}", s.take->id,
+                          s.take->stop_set ? "stopping" : s.take->started ? "recording" : "armed");
+    } else {
+      line += ", idle";
+    }
+  }
+  const auto m = s.sync.mapping();
+  if (m.valid()) {
+    const MonotonicTime local = s.clock.Now();
+    line += fmt::format(", clock offset {} +- {}", FormatDuration(m.ToSession(local) - SessionTime::FromNs(local.ns())),
+                        FormatDuration(m.uncertainty));
+  } else {
+    line += ", clock not synced yet";
+  }
+  line += fmt::format(", {} camera(s)", s.cameras.size());
+  return line;
+}
+
+Status NodeSession::OpenCamerasOnly() {
+  Impl& s = *impl_;
+  SWIMCAP_RETURN_IF_ERROR(s.options.Check());
+  Status st = s.OpenCameras();
+  for (auto& cam : s.cameras) cam->Close();
+  s.cameras.clear();
+  s.backends.clear();
+  return st;
 }
 
 NodeCounters NodeSession::counters() const {

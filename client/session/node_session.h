@@ -8,6 +8,13 @@
 //  - Trigger receiver: signed START/STOP datagrams (UDP broadcast or unicast), verified
 //    (MAC, replay window, stale rule against the synced clock), rejections counted. The
 //    UDP and TCP copies of a command share its command id, so it is applied once.
+//  - Cameras: the node config's [[cameras]] (client/node_config.h), created through the
+//    capture backend registry exactly as `swimcap-client record` does (sim, aravis, v4l2,
+//    dv1394, testpattern), each wrapped in an ObservedCamera (node clock, live counts,
+//    preview frames).
+//  - Status: every second, per camera fps, frames captured/written, drops by reason and the
+//    backlog not yet on disk (client/session/take_stats.h); the STOP ack carries each
+//    camera's counts for the take.
 //  - Recording: capture/recording TakeRecorder; cameras stream while armed and exactly
 //    the frames with T0 <= session time < T1 are kept. A START that arrives after T0 (a
 //    node that joined late, or an immediate-mode start) keeps frames from its arrival.
@@ -24,7 +31,7 @@
 
 #include "client/clocksync/clock_sync_client.h"
 #include "client/clocksync/local_clock.h"
-#include "client/session/sim_clock_camera.h"
+#include "client/node_config.h"
 #include "common/result.h"
 
 namespace swimcap::session {
@@ -42,11 +49,12 @@ struct NodeOptions {
   /// Trigger datagrams are accepted with this key only; tests give a node a wrong one.
   std::vector<std::uint8_t> trigger_key;  ///< empty = `key`
   std::string output_root;              ///< overrides the server's NodeConfig.output_root
+  std::uint64_t reserve_mib = 512;      ///< free space a take must leave (node config)
   clocksync::LocalClockOptions clock;   ///< injected offset/drift (tests); identity otherwise
-  std::vector<SimClockCameraOptions> cameras;
+  std::vector<client::CameraConfig> cameras;  ///< from the node config's [[cameras]]
   Duration orphan_timeout = Seconds(60);  ///< stop a take this long after losing the server
   Duration status_period = Seconds(1);
-  std::string truth_dir;                ///< ground-truth files (sim cameras, clock), "" = none
+  std::string truth_dir;                ///< clock ground truth per take, "" = none
   clocksync::ClockSyncOptions sync;     ///< server_host/port are filled from the above
 
   Status Check() const;
@@ -67,11 +75,20 @@ class NodeSession {
   NodeSession(const NodeSession&) = delete;
   NodeSession& operator=(const NodeSession&) = delete;
 
-  /// Opens cameras, starts clock sync and the trigger receiver.
+  /// Creates and opens every camera (an error names the camera), starts clock sync and the
+  /// trigger receiver.
   Status Start();
+  /// Only creates and opens the cameras, then closes them: checks the camera config and
+  /// builds what a backend prepares at Open() (e.g. the sim's pre-render cache).
+  Status OpenCamerasOnly();
   /// Runs the server connection until `stop` becomes true (reconnecting as needed).
   void Run(const std::atomic<bool>& stop);
   NodeCounters counters() const;
+  /// True while Run()'s loop keeps ticking (at least every 5 s); the systemd watchdog pings
+  /// only while this holds.
+  bool Healthy() const;
+  /// One line for systemd's STATUS=: connection, take state, clock offset +- uncertainty.
+  std::string StatusLine() const;
 
  private:
   struct Impl;
