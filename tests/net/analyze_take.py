@@ -3,9 +3,12 @@
 
 For every node of the take folder <nodes_root>/<output_dir>/<node>/ it joins each
 camera's <camera>.frames.csv (what was kept, with the session time the node gave each
-frame) with the truth file <truth_dir>/<node>.<camera>.truth.csv (every frame the sim
-camera produced, with its true session time) and reports:
-  ts error   recorded session time - true session time, every kept frame (mean, max |.|)
+frame) with the sim backend's ground truth <truth_dir>/<node>/<device>.truth.csv (every
+frame the sim camera produced: true capture and true delivery instants on CLOCK_MONOTONIC,
+which all namespaces share and which is the session timebase) and reports:
+  ts error   recorded session time - true session time of the instant the host stamped
+             (the sim's true_delivery_ns), every kept frame (mean, max |.|); the capture
+             instant is a frame period + latency earlier and is in the truth file too
   cut        frames kept with true time outside [T0, T1) and frames with true time inside
              that were not kept; only frames within the node's stated uncertainty of T0/T1
              may be on the wrong side (those are counted apart as 'edge')
@@ -19,10 +22,12 @@ import argparse, csv, json, os, sys
 
 
 def read_truth(path):
+    """sequence -> true session time of the frame's host stamp (delivered frames only)."""
     truth = {}
     with open(path) as f:
         for row in csv.DictReader(f):
-            truth[int(row["sequence"])] = int(row["true_session_ns"])
+            if row["delivered"] == "1":
+                truth[int(row["sequence"])] = int(row["true_delivery_ns"])
     return truth
 
 
@@ -47,7 +52,7 @@ def analyze_node(node_dir, node, truth_dir, t0_server, t1_server, args):
     for cam in manifest["cameras"]:
         name = cam["name"]
         rows = read_frames(os.path.join(node_dir, cam["frames_csv"]))
-        truth = read_truth(os.path.join(truth_dir, f"{node}.{name}.truth.csv"))
+        truth = read_truth(os.path.join(truth_dir, node, f"{cam.get('device_id') or name}.truth.csv"))
         kept = {}
         unc = 0
         for r in rows:

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Networked session test and demo: one swimcap-server and three capture nodes, each in its
 # own network namespace on one bridge (TESTING.md "Several hosts on one machine"), each
-# node with two timing sim cameras and an injected clock offset/drift; takes are recorded
-# and checked against ground truth by tests/net/analyze_take.py.
+# node with two rendered sim cameras from its node config (backend "sim", the pool6 scene
+# through small 120x96 cameras, one shared world epoch) and an injected node clock
+# offset/drift; takes are recorded and checked against the sim's ground truth by
+# tests/net/analyze_take.py.
 #
 #   session_test.sh --mode ci    CTest: clean take (3.5 s) with one node that holds the wrong
 #                                trigger key, hostile triggers (forged/replayed/stale), a
@@ -11,6 +13,13 @@
 #   session_test.sh --mode long  the clean take for 10 s, then the same fault takes.
 #   session_test.sh --mode demo  one 4 s take, per-node figures (make demo). Without root it
 #                                runs on loopback ports instead of namespaces and says so.
+#   session_test.sh --mode pool --out DIR [--seconds 4] [--format yuv420p|dv] [--cache DIR]
+#                                [--codec rawvideo|ffv1] (rawvideo by default: six FFV1
+#                                encoders do not keep up on two shared cores)
+#                                one take of 3 nodes x 2 full-size pool6 cameras (720x576,
+#                                crawl swimmer, pre-rendered into --cache first) kept in DIR:
+#                                DIR/nodes/<session>/<NNN>_<name>/<node>/, DIR/truth/<node>/
+#                                (sim ground truth per camera), DIR/server/ (session manifest).
 # Exit 77 = skipped (ci/long need root for namespaces). Everything created is torn down on
 # exit (trap), only processes this script started are signalled, by PID.
 set -euo pipefail
@@ -18,18 +27,29 @@ set -euo pipefail
 MODE=ci
 BUILD=${SWIMCAP_BINARY_DIR:-build/release}
 KEEP=${KEEP:-0}
+OUT=
+POOL_SECS=4
+POOL_FORMAT=yuv420p
+POOL_CODEC=rawvideo
+CACHE=
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) MODE=$2; shift 2 ;;
     --build) BUILD=$2; shift 2 ;;
-    *) echo "usage: $0 [--mode ci|long|demo] [--build DIR]" >&2; exit 2 ;;
+    --out) OUT=$2; shift 2 ;;
+    --seconds) POOL_SECS=$2; shift 2 ;;
+    --format) POOL_FORMAT=$2; shift 2 ;;
+    --cache) CACHE=$2; shift 2 ;;
+    --codec) POOL_CODEC=$2; shift 2 ;;
+    *) echo "usage: $0 [--mode ci|long|demo|pool] [--build DIR] [--out DIR --seconds N --format F --cache DIR]" >&2; exit 2 ;;
   esac
 done
+if [ "$MODE" = pool ] && [ -z "$OUT" ]; then echo "usage: --mode pool needs --out DIR" >&2; exit 2; fi
 HERE=$(cd "$(dirname "$0")" && pwd)
 BUILD=$(cd "$BUILD" && pwd)
 SERVER=$BUILD/server/swimcap-server
 CTL=$BUILD/server/swimcapctl
-NODE=$BUILD/client/session/swimcap-client-session
+NODE=$BUILD/client/swimcap-client
 PROBE=$BUILD/tests/net/swimcap-trigger-probe
 for exe in "$SERVER" "$CTL" "$NODE" "$PROBE"; do
   [ -x "$exe" ] || { echo "FAIL: $exe not built" >&2; exit 1; }
@@ -37,7 +57,12 @@ done
 
 RUN=$(( $$ % 1000 ))
 P=sc5${RUN}
-WORK=$(mktemp -d /tmp/swimcap-net.XXXXXX)
+if [ "$MODE" = pool ]; then
+  mkdir -p "$OUT"; WORK=$(cd "$OUT" && pwd); KEEP=1
+  CACHE=${CACHE:-$WORK/sim-cache}
+else
+  WORK=$(mktemp -d /tmp/swimcap-net.XXXXXX)
+fi
 PIDS=()
 NAMESPACES=()
 LINKS=()
@@ -78,13 +103,23 @@ TRUTH=$WORK/truth
 mkdir -p "$NODES_ROOT" "$TRUTH" "$WORK/server"
 CTLPORT=17703
 
-# Node table: id offset_ms drift_ppm camera:phase camera:phase
+# Node table: id offset_ms drift_ppm camera:phase_ms camera:phase_ms (cameras of pool6)
 NODE_SPECS=(
-  "n1 -37 40 cam0:0 cam1:13.7"
-  "n2 12 -80 cam0:7.1 cam1:31.3"
-  "n3 250 65 cam0:19.9 cam1:3.3"
-  "n4 -5 25 cam0:11.0 cam1:27.5"
+  "n1 -37 40 lat-1:0 lat-2:13.7"
+  "n2 12 -80 lat-3:7.1 lat-4:31.3"
+  "n3 250 65 bottom-1:19.9 bottom-2:3.3"
+  "n4 -5 25 lat-1:11.0 bottom-1:27.5"
 )
+# Cameras: the ci/long/demo takes film the pool6 scene through 120x96 cameras (8 rendered
+# cameras on 2 shared cores); --mode pool uses the real 720x576 rig, pre-rendered.
+if [ "$MODE" = pool ]; then
+  RIG=$HERE/../../deploy/rigs/pool6.yaml; CAM_W=720; CAM_H=576; CAM_FMT=$POOL_FORMAT
+  CAM_ORDER=bottom-first; EDGES=4; CAM_CODEC=$POOL_CODEC
+else
+  RIG=$WORK/pool6_small.yaml; CAM_W=120; CAM_H=96; CAM_FMT=gray; CAM_ORDER=progressive; EDGES=1; CAM_CODEC=ffv1
+  python3 "$HERE/scale_rig.py" "$HERE/../../deploy/rigs/pool6.yaml" "$RIG" $CAM_W $CAM_H
+fi
+RIG=$(cd "$(dirname "$RIG")" && pwd)/$(basename "$RIG")
 
 SUBNET=10.251.$(( RUN % 250 ))
 if [ "$NETNS" = 1 ]; then
@@ -120,7 +155,7 @@ NODE_PORT=7700; CLOCK_PORT=7701
 if [ "$NETNS" = 0 ]; then NODE_PORT=$((BASE + 5)); CLOCK_PORT=$((BASE + 6)); CTLPORT=$((BASE + 7)); fi
 
 SERVER_PID=
-start_server() {  # first take number
+start_server() {  # the session state in --log-dir carries take numbers and an active take over
   "${NS_EXEC[@]}" ${NS_EXEC:+${P}srv} "$SERVER" --session net --node-output-root "$NODES_ROOT" --log-dir "$WORK/server" \
     --bind "$SERVER_ADDR" --node-port $NODE_PORT --clock-port $CLOCK_PORT --control-port $CTLPORT \
     "${TRIGGERS[@]}" --key "$KEY" --token-file "$WORK/token" --stop-ack-timeout-ms 4000 \
@@ -131,13 +166,64 @@ start_server() {  # first take number
 }
 ctl() { in_ns srv "$CTL" --port $CTLPORT --token-file "$WORK/token" "$@"; }
 
+PRERENDER=0
+EPOCH=0
+write_node_config() {  # index -> $WORK/<id>.toml
+  local i=$1
+  read -r id off drift c0 c1 <<<"${NODE_SPECS[$((i - 1))]}"
+  local cfg=$WORK/$id.toml
+  cat > "$cfg" <<CFG
+[node]
+name = "$id"
+output_root = "$NODES_ROOT"
+reserve_mib = 16
+[recording]
+codec = "$CAM_CODEC"
+ffv1_threads = 1
+sync_interval = "500ms"
+[session]
+server = "$SERVER_ADDR"
+server_port = $NODE_PORT
+clock_port = $CLOCK_PORT
+trigger_port = $(node_trigger_port "$i")
+key = "$KEY"
+orphan_timeout = "3s"
+clock_offset = "${off}ms"
+clock_drift_ppm = $drift
+truth_dir = "$TRUTH"
+CFG
+  local cam
+  for cam in "$c0" "$c1"; do
+    local name=${cam%%:*} phase_ms=${cam#*:}
+    cat >> "$cfg" <<CFG
+[[cameras]]
+name = "$name"
+backend = "sim"
+device = "$name"
+pixel_format = "$CAM_FMT"
+width = $CAM_W
+height = $CAM_H
+fps = 25
+field_order = "$CAM_ORDER"
+[cameras.options]
+rig = "$RIG"
+motion = "crawl"
+epoch_ns = "$EPOCH"
+phase_ns = "$(python3 -c "print(round($phase_ms * 1e6))")"
+edge_samples = "$EDGES"
+ground_truth_dir = "$TRUTH/$id"
+CFG
+    if [ "$PRERENDER" -gt 0 ]; then
+      printf 'cache_dir = "%s"\nprerender_frames = "%s"\n' "$CACHE" "$PRERENDER" >> "$cfg"
+    fi
+  done
+}
+
 start_node() {  # index [extra args]
   local i=$1; shift
-  read -r id off drift c0 c1 <<<"${NODE_SPECS[$((i - 1))]}"
-  "${NS_EXEC[@]}" ${NS_EXEC:+${P}n$i} "$NODE" --node-id "$id" --server "$SERVER_ADDR" --server-port $NODE_PORT \
-    --clock-port $CLOCK_PORT --trigger-port "$(node_trigger_port "$i")" --key "$KEY" \
-    --output-root "$NODES_ROOT" --camera "$c0" --camera "$c1" --clock-offset-ms "$off" \
-    --clock-drift-ppm "$drift" --truth-dir "$TRUTH" --orphan-timeout-ms 2000 "$@" \
+  read -r id _ <<<"${NODE_SPECS[$((i - 1))]}"
+  write_node_config "$i"
+  "${NS_EXEC[@]}" ${NS_EXEC:+${P}n$i} "$NODE" session --config "$WORK/$id.toml" "$@" \
     >>"$WORK/$id.log" 2>&1 &
   PIDS+=("$!")
 }
@@ -172,8 +258,23 @@ check() {  # description, command...
 }
 
 echo "== swimcap net session ($MODE, $([ "$NETNS" = 1 ] && echo "network namespaces $SUBNET.0/24" || echo loopback))"
+if [ "$MODE" = pool ]; then
+  # Pre-render every camera's frames into the cache first (once; the cache is keyed by scene,
+  # camera, format and clock faults, not by the epoch), then film one world from an epoch
+  # just ahead of the session: every camera of every node sees the same swimmer.
+  PRERENDER=$(python3 -c "print(int(($POOL_SECS + 14) * 25))")
+  mkdir -p "$CACHE"
+  for i in 1 2 3; do
+    write_node_config "$i"
+    read -r id _ <<<"${NODE_SPECS[$((i - 1))]}"
+    echo "pre-rendering $id's cameras ($PRERENDER frames each) into $CACHE ..."
+    "$NODE" session --config "$WORK/$id.toml" --open-and-exit >>"$WORK/$id.log" 2>&1 ||
+      { echo "FAIL: $id: cannot open its cameras (see $WORK/$id.log)"; exit 1; }
+  done
+fi
+EPOCH=$(python3 -c 'import time; print(time.clock_gettime_ns(time.CLOCK_MONOTONIC) + 2_000_000_000)')
 start_server 1
-if [ "$MODE" = demo ]; then
+if [ "$MODE" = demo ] || [ "$MODE" = pool ]; then
   for i in 1 2 3; do start_node $i; done
 else
   start_node 1; start_node 2
@@ -182,20 +283,42 @@ fi
 wait_synced 3
 sleep 4.5   # > 4 s of clock-sync samples so drift is fitted
 
-if [ "$MODE" != demo ]; then
+if [ "$MODE" != demo ] && [ "$MODE" != pool ]; then
   in_ns srv "$PROBE" "$([ "$NETNS" = 1 ] && echo "$SUBNET.11:7702" || echo "127.0.0.1:$(node_trigger_port 1)")" "$KEY" "$SERVER_ADDR"
 fi
 
 CLEAN_SECS=3.5
 [ "$MODE" = long ] && CLEAN_SECS=10
 [ "$MODE" = demo ] && CLEAN_SECS=4
+[ "$MODE" = pool ] && CLEAN_SECS=$POOL_SECS
+STATUS_MID=
 take clean "$CLEAN_SECS"
+STATUS_MID=$(ctl status --json)
 ctl stop > "$WORK/stop1.json"
 MANIFEST=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["manifest"])' "$WORK/stop1.json")
 echo "-- take clean: scheduled start, T0 = now + 250 ms"
 analyze "$TAKE_DIR" --server-manifest "$MANIFEST"
-if [ "$MODE" = demo ]; then
-  [ "$FAILS" = 0 ] && echo "demo: all nodes within limits" || echo "demo: $FAILS check(s) failed"
+check "server status carries per-camera stats during the take (fps, captured, written)" python3 -c '
+import json,sys; s=json.loads(sys.argv[1])
+for n in s["nodes"]:
+    if not n.get("connected"): continue
+    assert len(n["cameras"]) == 2, n
+    for c in n["cameras"]:
+        assert c["fps"] > 15 and c["frames_captured"] > 0 and c["frames_written"] > 0, (n["node"], c)
+        assert set(c["drops"]) >= {"device_gap", "queue_overflow", "damaged", "write_error"}, c' "$STATUS_MID"
+check "the take record has frames_written from every node's STOP ack" python3 -c '
+import json,sys; m=json.load(open(sys.argv[1])); t=m["take"]
+assert t["frames_written_total"] > 0 and len(t["frames_written"]) == 3, t
+for node, n in m["nodes"].items():
+    cams = n["stop"]["cameras"]
+    assert sum(c["frames_written"] for c in cams) == t["frames_written"][node], (node, cams, t)
+    on_disk = {c["name"]: c["frames_written"] for c in n["node_manifest"]["cameras"]}
+    assert all(on_disk[c["camera"]] == c["frames_written"] > 0 for c in cams), (node, cams, on_disk)' "$MANIFEST"
+if [ "$MODE" = demo ] || [ "$MODE" = pool ]; then
+  [ "$FAILS" = 0 ] && echo "$MODE: all nodes within limits" || echo "$MODE: $FAILS check(s) failed"
+  if [ "$MODE" = pool ]; then
+    echo "take folder: $TAKE_DIR"; echo "sim ground truth: $TRUTH/<node>/<camera>.truth.csv"; echo "session manifest: $MANIFEST"
+  fi
   [ "$FAILS" = 0 ]; exit $?
 fi
 check "n3 (wrong trigger key) started via TCP" grep -q "take 001 start at T0 .* via tcp" "$WORK/n3.log"
@@ -225,17 +348,42 @@ import json,sys; s=json.load(open(sys.argv[1])); m=json.load(open(sys.argv[2]))
 assert s["t0_ns"] > m["take"]["t0_ns"], (s["t0_ns"], m["take"]["t0_ns"])
 assert any(e["event"]=="node_connected" and e["node"]=="n4" for e in m["events"])' "$TAKE2/n4/session.json" "$MANIFEST2"
 
-echo "-- take orphan: server killed (SIGKILL) 1.5 s into the take"
+echo "-- take orphan: server killed (SIGKILL) 1.5 s into the take, back only after the nodes gave up"
 ctl start orphan > "$WORK/start3.json"
 T0_3=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["t0_ns"])' "$WORK/start3.json")
 sleep 1.5
 kill -KILL "$SERVER_PID"; wait "$SERVER_PID" 2>/dev/null || true
-sleep 4   # orphan timeout 2 s + finishing
+sleep 5   # orphan timeout 3 s + finishing
 analyze "$NODES_ROOT/net/003_orphan" --t0 "$T0_3"
 check "nodes say why they stopped (server gone)" grep -q "server gone" "$NODES_ROOT/net/003_orphan/n1/session.json"
-start_server 4
+start_server
 wait_synced 4
 check "nodes reconnected to the restarted server" grep -q '"node_reconnected"\|"node_connected".*"n1"' "$WORK/server/net/session.jsonl"
+check "the restarted server resumed take 003 from its saved state" python3 -c '
+import json,sys; s=json.loads(sys.argv[1]); assert s["state"] == "recording" and s["take"]["id"] == "003", s' "$(ctl status --json)"
+ctl stop > "$WORK/stop3.json"
+check "stopping the resumed take 003 collects every node's answer (what it kept before the orphan stop)" python3 -c '
+import json,sys; r=json.load(open(sys.argv[1])); m=json.load(open(r["manifest"]))
+assert m["finished_because"] == "all nodes acked stop", m["finished_because"]
+assert any(e["event"] == "take_resumed_after_restart" for e in m["events"]), m["events"]
+for n in ("n1", "n2", "n3", "n4"):
+    assert m["nodes"][n]["stop"]["ok"] and m["take"]["frames_written"][n] > 0, (n, m["nodes"][n], m["take"])' "$WORK/stop3.json"
+
+echo "-- take resume: server killed and restarted at once 1.5 s into the take; nodes keep recording and rejoin"
+ctl start resume > "$WORK/start4.json"
+sleep 1.5
+kill -KILL "$SERVER_PID"; wait "$SERVER_PID" 2>/dev/null || true
+start_server
+sleep 2.5
+ctl stop > "$WORK/stop4.json"
+MANIFEST4=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["manifest"])' "$WORK/stop4.json")
+analyze "$NODES_ROOT/net/004_resume" --server-manifest "$MANIFEST4"
+check "every node rejoined take 004 and stopped at the operator's T1" python3 -c '
+import json,sys,os
+for n in ("n1", "n2", "n3", "n4"):
+    s = json.load(open(os.path.join(sys.argv[1], n, "session.json")))
+    assert s["rejoined_during_take"] >= 1 and s["stop_reason"] == "stop" and s["disconnects_during_take"] >= 1, (n, s)
+m = json.load(open(sys.argv[2])); assert m["take"]["frames_written_total"] > 0, m["take"]' "$NODES_ROOT/net/004_resume" "$MANIFEST4"
 
 echo "== net/session: $FAILS failure(s)"
 [ "$FAILS" = 0 ]
