@@ -37,6 +37,8 @@ packages=(
   clang-format-14
   # server/console: browser end-to-end test (headless Chromium driven by playwright-core)
   chromium
+  # processing/pipeline: report plots (PNG/SVG) without a display
+  gnuplot-nox
 )
 
 stamp=/var/lib/swimcap-deps.stamp

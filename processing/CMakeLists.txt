@@ -12,6 +12,7 @@ set(SWIMCAP_PROCESS_STAGES
   timing
   kinematics
   track
+  pipeline
 )
 
 foreach(stage IN LISTS SWIMCAP_PROCESS_STAGES)

@@ -13,6 +13,9 @@ void RegisterDeinterlaceCommands(CLI::App& app);
 void RegisterHullCommands(CLI::App& app);
 void RegisterSegmentCommands(CLI::App& app);
 void RegisterTimingCommands(CLI::App& app);
+void RegisterRunCommands(CLI::App& app);     // processing/pipeline
+void RegisterMergeCommands(CLI::App& app);   // processing/pipeline
+void RegisterReportCommands(CLI::App& app);  // processing/pipeline
 
 inline constexpr std::array kSubcommands = {
     SubcommandEntry{"calib", &RegisterCalibCommands},
@@ -20,6 +23,9 @@ inline constexpr std::array kSubcommands = {
     SubcommandEntry{"hull", &RegisterHullCommands},
     SubcommandEntry{"segment", &RegisterSegmentCommands},
     SubcommandEntry{"timing", &RegisterTimingCommands},
+    SubcommandEntry{"run", &RegisterRunCommands},
+    SubcommandEntry{"merge", &RegisterMergeCommands},
+    SubcommandEntry{"report", &RegisterReportCommands},
 };
 
 }  // namespace swimcap::processing

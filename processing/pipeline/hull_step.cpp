@@ -1,0 +1,50 @@
+// Stage "hull": processing/hull RunHullStage over the segment stage's masks (frame number =
+// frame set). Outputs in processed/hull/: frame_NNNNNN.ply, frame_NNNNNN.points.ply,
+// hull.csv (docs/processing.md "hull").
+#include <filesystem>
+
+#include "processing/hull/hull_stage.h"
+#include "processing/pipeline/captured_log.h"
+#include "processing/pipeline/pipeline_internal.h"
+
+namespace swimcap::processing::pipeline {
+
+nlohmann::json HullOptionsJson(const StageContext& ctx) {
+  const HullStageOptions& h = ctx.options->hull;
+  return {{"voxel", h.voxel},         {"min_agree", h.min_agree}, {"min_views", h.min_views},
+          {"roi_margin", h.roi_margin}, {"smooth", h.smooth},      {"keep_largest", h.keep_largest}};
+}
+
+std::vector<std::string> HullInputs(const StageContext& ctx) { return {ctx.options->take.rig}; }
+
+nlohmann::json RunHull(StageContext& ctx) {
+  const HullStageOptions& h = ctx.options->hull;
+  hull::HullStageOptions o;
+  o.rig_path = ctx.options->take.rig;
+  o.silhouettes_dir = ctx.StageDir(Stage::kSegment);
+  o.out_dir = ctx.StageDir(Stage::kHull);
+  o.hull.voxel_size = h.voxel;
+  o.hull.min_agree = h.min_agree;
+  o.hull.min_views = h.min_views;
+  o.hull.roi_margin = h.roi_margin;
+  o.hull.threads = h.threads;
+  o.surface.smoothing_iterations = h.smooth;
+  o.keep_largest_component = h.keep_largest;
+  o.first_frame = static_cast<int>(ctx.first_set);
+  o.last_frame = static_cast<int>(ctx.last_set);
+  o.Check();
+  const std::int64_t sets = ctx.last_set - ctx.first_set + 1;
+  ctx.progress->StageStart("hull", sets, "hulls");
+  hull::HullStageSummary s;
+  {
+    FileCounter counter(o.out_dir, ".ply", ".points.ply", ctx.progress);
+    s = WithCapturedLog(ctx.progress, false, [&](std::FILE* log) { return hull::RunHullStage(o, log); });
+  }
+  return {{"frames", s.frames},
+          {"mean_carve_ms", s.mean_carve_ms},
+          {"mean_mesh_ms", s.mean_mesh_ms},
+          {"table_mib", static_cast<double>(s.table_bytes) / 1048576.0},
+          {"frames_with_empty_hull", s.frames_with_empty_hull}};
+}
+
+}  // namespace swimcap::processing::pipeline

@@ -1,0 +1,115 @@
+// Stages "track" and "kinematics": processing/track RunTrackStage over the hull point sets
+// (frame = frame set) and processing/kinematics RunKinematicsStage over its poses, with the
+// frame-set instants as frame times (scene time with [truth], so the comparison with the
+// true joint centres needs no offset; else time since the first frame set).
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "processing/io/csv.h"
+#include "processing/io/input_error.h"
+#include "processing/kinematics/kinematics_stage.h"
+#include "processing/pipeline/captured_log.h"
+#include "processing/pipeline/pipeline_internal.h"
+#include "processing/track/track_stage.h"
+
+namespace swimcap::processing::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string InitPose(const StageContext& ctx) {
+  const std::string& init = ctx.options->track.init;
+  if (init == "auto") return "";
+  if (init == "truth") return (fs::path(ctx.StageDir(Stage::kTruth)) / "segments.csv").string();
+  return init;
+}
+
+}  // namespace
+
+nlohmann::json TrackOptionsJson(const StageContext& ctx) {
+  const TrackStageOptions& t = ctx.options->track;
+  return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
+          {"max_iterations", t.max_iterations}};
+}
+
+std::vector<std::string> TrackInputs(const StageContext& ctx) {
+  const std::string init = InitPose(ctx);
+  if (init.empty() || ctx.options->track.init == "truth") return {};  // truth: through the upstream digest
+  return {init};
+}
+
+nlohmann::json RunTrack(StageContext& ctx) {
+  const TrackStageOptions& t = ctx.options->track;
+  track::TrackStageOptions o;
+  o.hulls_dir = ctx.StageDir(Stage::kHull);
+  o.out_dir = ctx.StageDir(Stage::kTrack);
+  o.chain = t.chain;
+  o.init_pose_path = InitPose(ctx);
+  o.first_frame = static_cast<int>(ctx.first_set);
+  o.last_frame = static_cast<int>(ctx.last_set);
+  o.workers = t.threads;
+  o.icp.max_iterations = t.max_iterations;
+  o.model_sampling.points_per_square_metre = t.samples_per_m2;
+  o.Check();
+  ctx.progress->StageStart("track", ctx.last_set - ctx.first_set + 1, "frames");
+  const track::TrackStageSummary s =
+      WithCapturedLog(ctx.progress, true, [&](std::FILE* log) { return track::RunTrackStage(o, log); });
+  return {{"frames", s.frames},
+          {"diverged", s.diverged},
+          {"mean_rms_mm", s.mean_rms_mm},
+          {"mean_ms_per_frame", s.mean_ms_per_frame}};
+}
+
+nlohmann::json KinematicsOptionsJson(const StageContext& ctx) {
+  const KinematicsStageOptions& k = ctx.options->kinematics;
+  return {{"cutoff_hz", k.cutoff_hz}, {"truth", ctx.has_truth}};
+}
+
+std::vector<std::string> KinematicsInputs(const StageContext&) { return {}; }
+
+nlohmann::json RunKinematics(StageContext& ctx) {
+  const fs::path dir = ctx.StageDir(Stage::kKinematics);
+  const FrameSetTable sets = ReadFrameSets((fs::path(ctx.StageDir(Stage::kTiming)) / "frame_sets.csv").string());
+  if (sets.sets.empty()) throw StageFailure("kinematics", "", -1, "no frame sets");
+  // Frame times: scene time with [truth] (set_times.csv), else time since the first set.
+  std::map<std::int64_t, std::int64_t> time_of;
+  std::string reference;
+  if (ctx.has_truth) {
+    const std::string path = (fs::path(ctx.StageDir(Stage::kTruth)) / "set_times.csv").string();
+    const CsvTable t = ReadCsvFile(path, {"set", "instant_ns", "scene_time_ns", "latency_ns"});
+    for (const CsvRecord& r : t.records) time_of[std::stoll(t.Text(r, 0))] = std::stoll(t.Text(r, 2));
+    reference = (fs::path(ctx.StageDir(Stage::kTruth)) / "joints.csv").string();
+  } else {
+    for (const timing::FrameSet& s : sets.sets) time_of[s.index] = s.instant.ns() - sets.sets.front().instant.ns();
+  }
+  std::string times = "set,time_ns\n";
+  for (const auto& [set, t] : time_of) times += fmt::format("{},{}\n", set, t);
+  {
+    std::ofstream out(dir / "frame_times.csv");
+    out << times;
+    if (!out.flush()) throw InputError((dir / "frame_times.csv").string(), "", "write failed");
+  }
+  kinematics::KinematicsStageOptions o;
+  o.track_dir = ctx.StageDir(Stage::kTrack);
+  o.out_dir = dir.string();
+  o.frame_times_csv = (dir / "frame_times.csv").string();
+  o.cutoff_hz = ctx.options->kinematics.cutoff_hz;
+  o.reference_path = reference;
+  o.Check();
+  ctx.progress->StageStart("kinematics", 1, "steps");
+  const kinematics::KinematicsStageSummary s =
+      WithCapturedLog(ctx.progress, false, [&](std::FILE* log) { return kinematics::RunKinematicsStage(o, log); });
+  ctx.progress->Advance();
+  nlohmann::json rmse = nlohmann::json::object();
+  for (const auto& [joint, v] : s.joint_rmse) rmse[joint] = v;
+  return {{"frames", s.frames},
+          {"joints", s.joints},
+          {"phase_markers", s.phase_markers},
+          {"overall_rmse_m", s.overall_rmse},
+          {"joint_rmse_m", rmse}};
+}
+
+}  // namespace swimcap::processing::pipeline

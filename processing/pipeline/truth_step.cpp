@@ -1,0 +1,190 @@
+// Stage "truth" (only with [truth]): the simulator's ground truth at the frame-set
+// instants and the true capture instants of every recorded field.
+//
+// On one machine the session timebase is the server's CLOCK_MONOTONIC and the sim's true
+// capture instants are on that same clock (namespaces share it); scene time = true instant
+// - epoch_ns (the world epoch every sim camera of the take shares).
+//
+// Outputs in processed/truth/:
+//   set_times.csv      set,instant_ns,scene_time_ns,latency_ns  (latency = instant - true
+//                      instant: how late the timestamps are, delivery latency included)
+//   joints.csv         scene_time_ns,joint,x,y,z           true joint centres at the sets
+//   segments.csv       set,segment,rx,ry,rz,tx,ty,tz       true world_from_segment (track init)
+//   field_truth.csv    camera,frame,field,true_ns,scene_time_ns   per recorded field
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "capture/recording/sidecar/frames_csv.h"
+#include "capture/sim/world.h"
+#include "common/atomic_file.h"
+#include "processing/hull/carver.h"
+#include "processing/io/csv.h"
+#include "processing/io/input_error.h"
+#include "processing/pipeline/pipeline_internal.h"
+#include "processing/pipeline/truth.h"
+
+namespace swimcap::processing::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string TruthName(const StageContext& ctx, const std::string& rig_name) {
+  auto it = ctx.options->truth.camera_names.find(rig_name);
+  return it == ctx.options->truth.camera_names.end() ? rig_name : it->second;
+}
+
+void WriteText(const fs::path& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  if (!out.flush()) throw InputError(path.string(), "", "write failed");
+}
+
+}  // namespace
+
+std::int64_t ReadTruthEpoch(const std::string& faults_json) {
+  auto text = ReadFileToString(faults_json);
+  if (!text) throw InputError(faults_json, "", text.error().message);
+  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw InputError(faults_json, "", "not a JSON object");
+  if (!j.contains("epoch_ns") || !j["epoch_ns"].is_number_integer()) throw InputError(faults_json, "epoch_ns", "missing");
+  return j["epoch_ns"].get<std::int64_t>();
+}
+
+std::vector<TruthFrame> ReadTruthFrames(const std::string& truth_csv) {
+  const CsvTable t = ReadCsvFile(truth_csv, {"index", "sequence", "delivered", "true_capture_ns", "true_second_field_ns",
+                                             "scene_time_ns", "device_time_ns", "true_delivery_ns", "host_time_ns"});
+  std::vector<TruthFrame> out;
+  for (const CsvRecord& r : t.records) {
+    TruthFrame f;
+    f.sequence = static_cast<std::uint64_t>(t.Number(r, 1));
+    f.delivered = t.Number(r, 2) != 0;
+    f.true_capture_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 3)));
+    f.true_second_field_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 4)));
+    f.scene_time_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 5)));
+    out.push_back(f);
+  }
+  return out;
+}
+
+nlohmann::json TruthOptionsJson(const StageContext& ctx) {
+  const TruthStageOptions& t = ctx.options->truth;
+  nlohmann::json names = nlohmann::json::object();
+  for (const auto& [k, v] : t.camera_names) names[k] = v;
+  return {{"dir", t.dir}, {"motion", t.motion}, {"cameras", names}};
+}
+
+std::vector<std::string> TruthInputs(const StageContext& ctx) {
+  std::vector<std::string> in;
+  for (const TakeCamera& c : ctx.cameras) {
+    const std::string base = (fs::path(ctx.options->truth.dir) / TruthName(ctx, c.rig_name)).string();
+    in.push_back(base + ".truth.csv");
+    in.push_back(base + ".faults.json");
+    in.push_back(c.frames_csv);
+  }
+  in.push_back((fs::path(ctx.StageDir(Stage::kTiming)) / "frame_sets.csv").string());
+  in.push_back(ctx.options->take.rig);
+  return in;
+}
+
+nlohmann::json RunTruth(StageContext& ctx) {
+  const fs::path dir = ctx.StageDir(Stage::kTruth);
+  const FrameSetTable sets = ReadFrameSets((fs::path(ctx.StageDir(Stage::kTiming)) / "frame_sets.csv").string());
+  ctx.progress->StageStart("truth", static_cast<std::int64_t>(sets.sets.size() + ctx.cameras.size()), "items");
+
+  // One world epoch for every camera (else they filmed different worlds).
+  std::int64_t epoch = 0;
+  std::string epoch_camera;
+  for (const TakeCamera& c : ctx.cameras) {
+    const std::string faults = (fs::path(ctx.options->truth.dir) / (TruthName(ctx, c.rig_name) + ".faults.json")).string();
+    const std::int64_t e = ReadTruthEpoch(faults);
+    if (epoch_camera.empty()) {
+      epoch = e, epoch_camera = c.rig_name;
+    } else if (e != epoch) {
+      throw StageFailure("truth", c.rig_name, -1,
+                         fmt::format("{}: epoch_ns {} differs from {}'s {}: the sim cameras filmed different "
+                                     "worlds (give every camera the same epoch_ns)",
+                                     faults, e, epoch_camera, epoch));
+    }
+  }
+
+  const std::optional<Eigen::AlignedBox3d> volume = ctx.rig.volume;
+  // The sim places its motions in the rig's volume (the reference volume without one).
+  auto motion = sim::MakeMotion(ctx.options->truth.motion, volume.value_or(hull::ReferenceVolume()));
+  if (!motion) throw StageFailure("truth", "", -1, motion.error().message);
+
+  // True instants of every recorded field (matched by device sequence).
+  std::string fields = "camera,frame,field,true_ns,scene_time_ns\n";
+  // rig camera -> (frame, field) -> true instant (ns, true CLOCK_MONOTONIC)
+  std::map<std::string, std::map<std::pair<std::int64_t, int>, std::int64_t>> true_field;
+  for (const TakeCamera& c : ctx.cameras) {
+    const std::string truth_csv = (fs::path(ctx.options->truth.dir) / (TruthName(ctx, c.rig_name) + ".truth.csv")).string();
+    std::map<std::uint64_t, TruthFrame> by_sequence;
+    for (const TruthFrame& f : ReadTruthFrames(truth_csv)) by_sequence[f.sequence] = f;
+    auto text = ReadFileToString(c.frames_csv);
+    if (!text) throw InputError(c.frames_csv, "", text.error().message);
+    auto frames = capture::recording::ParseFramesCsv(*text, c.frames_csv);
+    if (!frames) throw InputError("", "", frames.error().message);
+    for (const auto& r : frames->records) {
+      if (r.index < 0) continue;
+      auto it = by_sequence.find(r.sequence);
+      if (it == by_sequence.end())
+        throw StageFailure("truth", c.rig_name, -1,
+                           fmt::format("{}: frame {} (sequence {}) is not in {}", c.frames_csv, r.index, r.sequence,
+                                       truth_csv));
+      const TruthFrame& t = it->second;
+      true_field[c.rig_name][{r.index, 0}] = t.true_capture_ns;
+      true_field[c.rig_name][{r.index, 1}] = t.true_second_field_ns;
+      fields += fmt::format("{},{},0,{},{}\n", c.rig_name, r.index, t.true_capture_ns, t.scene_time_ns);
+      fields += fmt::format("{},{},1,{},{}\n", c.rig_name, r.index, t.true_second_field_ns,
+                            t.scene_time_ns + (t.true_second_field_ns - t.true_capture_ns));
+    }
+    ctx.progress->Advance();
+  }
+  WriteText(dir / "field_truth.csv", fields);
+  std::string set_times = "set,instant_ns,scene_time_ns,latency_ns\n";
+  std::string joints = "scene_time_ns,joint,x,y,z\n";
+  std::string segments = "set,segment,rx,ry,rz,tx,ty,tz\n";
+  // The world instant a frame set shows: per camera the true instant of its field minus
+  // its residual (the timestamps include each camera's delivery latency, the truth does
+  // not), averaged over the cameras.
+  for (const timing::FrameSet& s : sets.sets) {
+    double sum = 0;
+    int n = 0;
+    for (std::size_t k = 0; k < sets.cameras.size(); ++k) {
+      const timing::FieldRef& ref = s.cameras[k];
+      if (ref.frame < 0) continue;
+      auto cam = true_field.find(sets.cameras[k]);
+      if (cam == true_field.end()) continue;
+      auto it = cam->second.find({ref.frame, ref.field});
+      if (it == cam->second.end()) continue;
+      sum += static_cast<double>(it->second - ref.residual.count());
+      ++n;
+    }
+    if (n == 0) throw StageFailure("truth", "", s.index, "no camera of the set has a true instant");
+    const std::int64_t true_instant = std::llround(sum / n);
+    const std::int64_t scene = true_instant - epoch;
+    set_times += fmt::format("{},{},{},{}\n", s.index, s.instant.ns(), scene, s.instant.ns() - true_instant);
+    for (const sim::JointSample& j : (*motion)->Joints(Duration(scene)))
+      joints += fmt::format("{},{},{:.7f},{:.7f},{:.7f}\n", scene, j.name, j.point_in_world.x(), j.point_in_world.y(),
+                            j.point_in_world.z());
+    for (const sim::SegmentSample& g : (*motion)->Segments(Duration(scene))) {
+      const Eigen::Vector3d r = g.world_from_segment.RotationVector();
+      const Eigen::Vector3d t = g.world_from_segment.translation;
+      segments += fmt::format("{},{},{:.9f},{:.9f},{:.9f},{:.7f},{:.7f},{:.7f}\n", s.index, g.name, r.x(), r.y(), r.z(),
+                              t.x(), t.y(), t.z());
+    }
+    ctx.progress->Advance();
+  }
+  WriteText(dir / "set_times.csv", set_times);
+  WriteText(dir / "joints.csv", joints);
+  WriteText(dir / "segments.csv", segments);
+
+  return {{"epoch_ns", epoch}, {"motion", ctx.options->truth.motion}, {"sets", sets.sets.size()}};
+}
+
+}  // namespace swimcap::processing::pipeline
