@@ -9,3 +9,10 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/deploy/CMakeLists.txt)
   add_subdirectory(deploy)
 endif()
+
+# --- h-chaos: fault matrix and hostile peers (tests/chaos/), soak (tests/soak/) ---
+foreach(chaos_dir chaos soak)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${chaos_dir}/CMakeLists.txt)
+    add_subdirectory(${chaos_dir})
+  endif()
+endforeach()
