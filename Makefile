@@ -71,3 +71,10 @@ clean:
 .PHONY: package
 package: build
 	cd build/release && cpack -G DEB
+
+# h-console: the operator console on a live session (server + 3 nodes x 2 simulated pool
+# cameras on loopback); prints the URL and the login token, runs until Ctrl-C.
+# DEMO_CONSOLE_HEADLESS=SECONDS: a bounded take with screenshots (build/demo/console.png).
+.PHONY: demo-console
+demo-console: build
+	./deploy/demo/console_demo.sh build/release

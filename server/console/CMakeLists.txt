@@ -52,3 +52,13 @@ swimcap_add_script_test(console/tiles
 if(SWIMCAP_BUILD_TESTS)
   set_tests_properties(console/tiles PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+# make demo-console's bounded run (deploy/demo/console_demo.sh --headless): a live session of
+# 3 nodes x 2 rendered sim cameras, a take from the REST API, screenshots by headless Chromium
+# into <build>/demo-console/console.png, the take log and the files on disk checked.
+swimcap_add_script_test(console/demo
+  COMMAND env DEMO_CONSOLE_OUT=${PROJECT_BINARY_DIR}/demo-console DEMO_CONSOLE_REQUIRE_SCREENSHOTS=1
+          ${PROJECT_SOURCE_DIR}/deploy/demo/console_demo.sh ${PROJECT_BINARY_DIR} --headless 6
+  LABELS browser TIMEOUT 240)
+if(SWIMCAP_BUILD_TESTS)
+  set_tests_properties(console/demo PROPERTIES SKIP_RETURN_CODE 77)
+endif()

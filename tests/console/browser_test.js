@@ -77,6 +77,16 @@ const ok = (what) => console.log('ok: ' + what);
       console.log('   thumbnails ' + sizes.join(' '));
       const before = await page.$eval('.cam img', (i) => i.src);
       await page.waitForFunction((b) => document.querySelector('.cam img').src !== b, before, { timeout: 5000 });
+      if (process.env.EXPECT_CAMERA_STATS === '1') {
+        // The nodes' own per-camera counts (StatusReport.cameras) reach the tiles, live.
+        await page.waitForFunction(() => [...document.querySelectorAll('.cam')].every((t) => {
+          const fps = t.querySelector('.fps'), w = t.querySelector('.written');
+          return fps && parseFloat(fps.textContent) > 10 && w && Number(w.textContent.replace('written ', '')) > 0;
+        }), null, { timeout: 10000 });
+        const tiles = await page.$$eval('.cam', (t) => t.map((x) => x.dataset.camera + ' ' + x.querySelector('.fps').textContent + ' ' +
+          x.querySelector('.written').textContent + ' ' + x.querySelector('.queue').textContent + ' ' + x.querySelector('.drops').textContent));
+        console.log('   tiles ' + tiles.join('; '));
+      }
       await page.screenshot({ path: path.join(shots, 'console_recording.png'), fullPage: true });
     });
     await step('take stopped, in the take log with duration and a note', async () => {
@@ -91,6 +101,15 @@ const ok = (what) => console.log('ok: ' + what);
       await page.click('#take-log tr[data-take="001"] button');
       await page.waitForFunction(() => document.querySelector('#take-log tr[data-take="001"] li') &&
         document.querySelector('#take-log tr[data-take="001"] li').textContent === 'clean stroke, swimmer centred', null, { timeout: 5000 });
+      if (process.env.EXPECT_CAMERA_STATS === '1') {
+        // Frames written per camera in the take log, once the nodes' last reports are in.
+        await page.waitForFunction(() => {
+          const cams = [...document.querySelectorAll('#take-log tr[data-take="001"] .log-cam')];
+          return cams.length === 4 && cams.every((c) => Number(c.textContent.split(' ')[1]) >= 25);
+        }, null, { timeout: 10000 });
+        const lines = await page.$$eval('#take-log tr[data-take="001"] td:nth-child(5) div', (d) => d.map((x) => x.textContent));
+        console.log('   take log ' + lines.join('; '));
+      }
       const next = await page.inputValue('#take-name');
       if (next !== 'crawl2') throw new Error('next take name is ' + next);
       await page.screenshot({ path: path.join(shots, 'console_takelog.png'), fullPage: true });

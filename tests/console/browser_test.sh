@@ -65,20 +65,71 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 
-start_node() {  # id trigger_port phase0 phase1
-  "$NODE" --node-id "$1" --server 127.0.0.1 --server-port "$NODE_PORT" --clock-port "$CLOCK_PORT" \
-    --trigger-port "$2" --key "$KEY" --output-root "$WORK/nodes" --camera "cam0:$3" --camera "cam1:$4" \
-    --width 320 --height 240 >"$WORK/$1.log" 2>&1 &
-  PIDS+=("$!")
-}
-start_node n1 "$TRIG1" 0 13.7
-start_node n2 "$TRIG2" 7.1 31.3
+# Nodes take their cameras from a node config ([[cameras]], client/node_config.h): here two
+# rendered sim pool cameras each (pool6 at 160x120, cheap enough for two shared cores). A
+# client still built with the older flag interface (timing-only sim cameras) gets flags.
+if "$NODE" --help 2>&1 | grep -q -- '--config'; then
+  RIG=$WORK/pool6_small.yaml
+  python3 "$SRC/tests/net/scale_rig.py" "$SRC/deploy/rigs/pool6.yaml" "$RIG" 160 120
+  start_node() {  # id trigger_port camera:phase_ms camera:phase_ms
+    local cfg=$WORK/$1.toml cam name phase
+    cat >"$cfg" <<CFG
+[node]
+name = "$1"
+output_root = "$WORK/nodes"
+reserve_mib = 16
+[recording]
+ffv1_threads = 1
+sync_interval = "500ms"
+[session]
+server = "127.0.0.1"
+server_port = $NODE_PORT
+clock_port = $CLOCK_PORT
+trigger_port = $2
+key = "$KEY"
+CFG
+    for cam in "$3" "$4"; do
+      name=${cam%%:*}; phase=${cam#*:}
+      cat >>"$cfg" <<CFG
+[[cameras]]
+name = "$name"
+backend = "sim"
+device = "$name"
+pixel_format = "gray"
+width = 160
+height = 120
+fps = 25
+field_order = "progressive"
+[cameras.options]
+rig = "$RIG"
+motion = "crawl"
+phase_ns = "$(python3 -c "print(round($phase * 1e6))")"
+edge_samples = "1"
+CFG
+    done
+    "$NODE" --config "$cfg" >"$WORK/$1.log" 2>&1 &
+    PIDS+=("$!")
+  }
+  CAMS=(lat-1 lat-2 lat-3 lat-4)
+  EXPECT_CAMERA_STATS=1
+else
+  EXPECT_CAMERA_STATS=0
+  start_node() {  # id trigger_port camera:phase_ms camera:phase_ms
+    "$NODE" --node-id "$1" --server 127.0.0.1 --server-port "$NODE_PORT" --clock-port "$CLOCK_PORT" \
+      --trigger-port "$2" --key "$KEY" --output-root "$WORK/nodes" --camera "$3" --camera "$4" \
+      --width 320 --height 240 >"$WORK/$1.log" 2>&1 &
+    PIDS+=("$!")
+  }
+  CAMS=(cam0 cam1 cam0 cam1)
+fi
+start_node n1 "$TRIG1" "${CAMS[0]}:0" "${CAMS[1]}:13.7"
+start_node n2 "$TRIG2" "${CAMS[2]}:7.1" "${CAMS[3]}:31.3"
 NODE2_PID=${PIDS[-1]}
 
 SHOTS=$WORK/shots
 mkdir -p "$SHOTS"
 set +e
-URL="http://127.0.0.1:$CONSOLE_PORT/" TOKEN="$CONSOLE_TOKEN" SHOTS="$SHOTS" NODE2_PID="$NODE2_PID" \
+URL="http://127.0.0.1:$CONSOLE_PORT/" TOKEN="$CONSOLE_TOKEN" SHOTS="$SHOTS" NODE2_PID="$NODE2_PID" EXPECT_CAMERA_STATS="$EXPECT_CAMERA_STATS" \
   CHROMIUM="$CHROMIUM" PLAYWRIGHT_CORE="$SRC/node_modules/playwright-core" node "$HERE/browser_test.js" > "$WORK/browser.out" 2>"$WORK/browser.log"
 rc=$?
 set -e
@@ -95,18 +146,17 @@ fi
 TAKE_DIR=$(ls -d "$WORK"/nodes/pool/001_* 2>/dev/null | head -n1)
 [ -n "$TAKE_DIR" ] || { echo "FAIL: no take folder under $WORK/nodes/pool"; ls -R "$WORK/nodes" | head -20; exit 1; }
 FAILS=0
-for node in n1 n2; do
-  for cam in cam0 cam1; do
-    csv="$TAKE_DIR/$node/$cam.frames.csv"
-    media=$(ls "$TAKE_DIR/$node/$cam".{mkv,dv} 2>/dev/null | head -n1 || true)
-    rows=$( [ -f "$csv" ] && tail -n +2 "$csv" | grep -c . || echo 0)
-    if [ "$rows" -lt 25 ] || [ -z "$media" ]; then
-      echo "FAIL: $node/$cam: $rows frame rows, media '${media}'"; FAILS=$((FAILS + 1)); continue
-    fi
-    probed=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$media" 2>/dev/null || echo 0)
-    if [ "${probed:-0}" -lt 25 ]; then echo "FAIL: ffprobe reads ${probed:-0} frames of $media"; FAILS=$((FAILS + 1)); continue; fi
-    echo "ok: $node/$cam: $rows frames.csv rows, ffprobe reads $probed frames of $(basename "$media")"
-  done
+for nc in "n1 ${CAMS[0]}" "n1 ${CAMS[1]}" "n2 ${CAMS[2]}" "n2 ${CAMS[3]}"; do
+  read -r node cam <<<"$nc"
+  csv="$TAKE_DIR/$node/$cam.frames.csv"
+  media=$(ls "$TAKE_DIR/$node/$cam".{mkv,dv} 2>/dev/null | head -n1 || true)
+  rows=$( [ -f "$csv" ] && tail -n +2 "$csv" | grep -c . || echo 0)
+  if [ "$rows" -lt 25 ] || [ -z "$media" ]; then
+    echo "FAIL: $node/$cam: $rows frame rows, media '${media}'"; FAILS=$((FAILS + 1)); continue
+  fi
+  probed=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$media" 2>/dev/null || echo 0)
+  if [ "${probed:-0}" -lt 25 ]; then echo "FAIL: ffprobe reads ${probed:-0} frames of $media"; FAILS=$((FAILS + 1)); continue; fi
+  echo "ok: $node/$cam: $rows frames.csv rows, ffprobe reads $probed frames of $(basename "$media")"
 done
 grep -q '"kind":"note"' "$WORK/server/console_notes.jsonl" || { echo "FAIL: note not in console_notes.jsonl"; FAILS=$((FAILS + 1)); }
 [ "$FAILS" -eq 0 ] || exit 1
