@@ -77,7 +77,7 @@ const ok = (what) => console.log('ok: ' + what);
       console.log('   thumbnails ' + sizes.join(' '));
       const before = await page.$eval('.cam img', (i) => i.src);
       await page.waitForFunction((b) => document.querySelector('.cam img').src !== b, before, { timeout: 5000 });
-      if (process.env.EXPECT_CAMERA_STATS === '1') {
+      {
         // The nodes' own per-camera counts (StatusReport.cameras) reach the tiles, live.
         await page.waitForFunction(() => [...document.querySelectorAll('.cam')].every((t) => {
           const fps = t.querySelector('.fps'), w = t.querySelector('.written');
@@ -101,7 +101,7 @@ const ok = (what) => console.log('ok: ' + what);
       await page.click('#take-log tr[data-take="001"] button');
       await page.waitForFunction(() => document.querySelector('#take-log tr[data-take="001"] li') &&
         document.querySelector('#take-log tr[data-take="001"] li').textContent === 'clean stroke, swimmer centred', null, { timeout: 5000 });
-      if (process.env.EXPECT_CAMERA_STATS === '1') {
+      {
         // Frames written per camera in the take log, once the nodes' last reports are in.
         await page.waitForFunction(() => {
           const cams = [...document.querySelectorAll('#take-log tr[data-take="001"] .log-cam')];

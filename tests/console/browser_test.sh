@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Operator console end to end in a real headless Chromium (playwright-core): one
-# swimcap-server with the console on, two sim capture nodes on loopback; the browser logs
-# in, sees the camera tiles, starts a take, sees it recording with live thumbnails, stops it,
-# finds it in the take log, adds a note, and sees the alert when a node dies; then the
+# swimcap-server with the console on, two capture nodes with two rendered sim cameras each on
+# loopback; the browser logs in, sees the camera tiles, starts a take, sees it recording with
+# live thumbnails and the nodes' own per-camera fps and frame counts, stops it, finds it in the
+# take log with frames per camera, adds a note, and sees the alert when a node dies; then the
 # recorded files are checked on disk (frames.csv rows, media file readable by ffprobe).
 #   tests/console/browser_test.sh [build_dir]   (CTest: console/browser)
 #   SWIMCAP_CONSOLE_SCREENSHOTS=docs/img  also writes the screenshots there.
@@ -66,14 +67,12 @@ for _ in $(seq 100); do
 done
 
 # Nodes take their cameras from a node config ([[cameras]], client/node_config.h): here two
-# rendered sim pool cameras each (pool6 at 160x120, cheap enough for two shared cores). A
-# client still built with the older flag interface (timing-only sim cameras) gets flags.
-if "$NODE" --help 2>&1 | grep -q -- '--config'; then
-  RIG=$WORK/pool6_small.yaml
-  python3 "$SRC/tests/net/scale_rig.py" "$SRC/deploy/rigs/pool6.yaml" "$RIG" 160 120
-  start_node() {  # id trigger_port camera:phase_ms camera:phase_ms
-    local cfg=$WORK/$1.toml cam name phase
-    cat >"$cfg" <<CFG
+# rendered sim pool cameras each (pool6 at 160x120, cheap enough for two shared cores).
+RIG=$WORK/pool6_small.yaml
+python3 "$SRC/tests/net/scale_rig.py" "$SRC/deploy/rigs/pool6.yaml" "$RIG" 160 120
+start_node() {  # id trigger_port camera:phase_ms camera:phase_ms
+  local cfg=$WORK/$1.toml cam name phase
+  cat >"$cfg" <<CFG
 [node]
 name = "$1"
 output_root = "$WORK/nodes"
@@ -88,9 +87,9 @@ clock_port = $CLOCK_PORT
 trigger_port = $2
 key = "$KEY"
 CFG
-    for cam in "$3" "$4"; do
-      name=${cam%%:*}; phase=${cam#*:}
-      cat >>"$cfg" <<CFG
+  for cam in "$3" "$4"; do
+    name=${cam%%:*}; phase=${cam#*:}
+    cat >>"$cfg" <<CFG
 [[cameras]]
 name = "$name"
 backend = "sim"
@@ -106,22 +105,11 @@ motion = "crawl"
 phase_ns = "$(python3 -c "print(round($phase * 1e6))")"
 edge_samples = "1"
 CFG
-    done
-    "$NODE" --config "$cfg" >"$WORK/$1.log" 2>&1 &
-    PIDS+=("$!")
-  }
-  CAMS=(lat-1 lat-2 lat-3 lat-4)
-  EXPECT_CAMERA_STATS=1
-else
-  EXPECT_CAMERA_STATS=0
-  start_node() {  # id trigger_port camera:phase_ms camera:phase_ms
-    "$NODE" --node-id "$1" --server 127.0.0.1 --server-port "$NODE_PORT" --clock-port "$CLOCK_PORT" \
-      --trigger-port "$2" --key "$KEY" --output-root "$WORK/nodes" --camera "$3" --camera "$4" \
-      --width 320 --height 240 >"$WORK/$1.log" 2>&1 &
-    PIDS+=("$!")
-  }
-  CAMS=(cam0 cam1 cam0 cam1)
-fi
+  done
+  "$NODE" --config "$cfg" >"$WORK/$1.log" 2>&1 &
+  PIDS+=("$!")
+}
+CAMS=(lat-1 lat-2 lat-3 lat-4)
 start_node n1 "$TRIG1" "${CAMS[0]}:0" "${CAMS[1]}:13.7"
 start_node n2 "$TRIG2" "${CAMS[2]}:7.1" "${CAMS[3]}:31.3"
 NODE2_PID=${PIDS[-1]}
@@ -129,7 +117,7 @@ NODE2_PID=${PIDS[-1]}
 SHOTS=$WORK/shots
 mkdir -p "$SHOTS"
 set +e
-URL="http://127.0.0.1:$CONSOLE_PORT/" TOKEN="$CONSOLE_TOKEN" SHOTS="$SHOTS" NODE2_PID="$NODE2_PID" EXPECT_CAMERA_STATS="$EXPECT_CAMERA_STATS" \
+URL="http://127.0.0.1:$CONSOLE_PORT/" TOKEN="$CONSOLE_TOKEN" SHOTS="$SHOTS" NODE2_PID="$NODE2_PID" \
   CHROMIUM="$CHROMIUM" PLAYWRIGHT_CORE="$SRC/node_modules/playwright-core" node "$HERE/browser_test.js" > "$WORK/browser.out" 2>"$WORK/browser.log"
 rc=$?
 set -e
