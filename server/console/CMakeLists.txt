@@ -7,6 +7,14 @@ swimcap_add_library(console_http
   PUBLIC_LIBS swimcap::common Boost::boost nlohmann_json::nlohmann_json
   PRIVATE_LIBS OpenSSL::Crypto toml11::toml11)
 swimcap_add_fuzzer(console_http SOURCES console_http_fuzzer.cpp LIBS swimcap::console_http)
+# h-chaos: the console's WebSocket frames and its [console] config, and the server's control
+# channel decoder (server/control_channel_fuzz.cpp: server/ itself is not in the fuzz preset;
+# control_channel.cpp needs only common, nlohmann_json and OpenSSL).
+swimcap_add_fuzzer(console_ws SOURCES console_ws_fuzz.cpp LIBS swimcap::console_http)
+swimcap_add_fuzzer(console_config SOURCES console_config_fuzz.cpp LIBS swimcap::console_http)
+swimcap_add_fuzzer(control_decoder
+  SOURCES ${PROJECT_SOURCE_DIR}/server/control_channel_fuzz.cpp ${PROJECT_SOURCE_DIR}/server/control_channel.cpp
+  LIBS swimcap::common nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 if(SWIMCAP_FUZZ_ONLY)
   return()
@@ -57,7 +65,7 @@ endif()
 # into <build>/demo-console/console.png, the take log and the files on disk checked.
 swimcap_add_script_test(console/demo
   COMMAND env DEMO_CONSOLE_OUT=${PROJECT_BINARY_DIR}/demo-console DEMO_CONSOLE_REQUIRE_SCREENSHOTS=1
-          ${PROJECT_SOURCE_DIR}/deploy/demo/console_demo.sh ${PROJECT_BINARY_DIR} --headless 6
+          ${PROJECT_SOURCE_DIR}/deploy/demo/console_demo.sh ${PROJECT_BINARY_DIR} --headless 4
   LABELS browser TIMEOUT 240)
 if(SWIMCAP_BUILD_TESTS)
   set_tests_properties(console/demo PROPERTIES SKIP_RETURN_CODE 77)
