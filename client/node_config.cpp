@@ -73,6 +73,7 @@ Result<NodeConfig> Read(config::ConfigReader reader) {
   if (config::ConfigTable t = reader.Table("session"); t.present()) {
     SessionConfig& sc = node.session;
     sc.server = t.Get<std::string>("server", sc.server);
+    sc.discovery_broadcast = t.Get<std::string>("discovery_broadcast", sc.discovery_broadcast);
     sc.server_port = t.Get<std::uint16_t>("server_port", sc.server_port, {1, {}});
     sc.clock_port = t.Get<std::uint16_t>("clock_port", sc.clock_port, {1, {}});
     sc.trigger_bind = t.Get<std::string>("trigger_bind", sc.trigger_bind);

@@ -23,7 +23,8 @@ struct CameraConfig {
 /// [session]: how `swimcap-client session` joins a swimcap-server (ignored by `record`).
 /// Every key is optional; command-line flags override them.
 struct SessionConfig {
-  std::string server = "127.0.0.1";   ///< server IPv4 address
+  std::string server = "127.0.0.1";   ///< server IPv4 address, or "auto": find it by broadcast
+  std::string discovery_broadcast = "255.255.255.255";  ///< where "auto" asks (client/session/discovery.h)
   std::uint16_t server_port = 7700;   ///< TCP, node control channel
   std::uint16_t clock_port = 7701;    ///< UDP, clock-sync responder
   std::string trigger_bind = "0.0.0.0";

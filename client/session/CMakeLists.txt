@@ -2,7 +2,7 @@
 # recording through capture/recording) with the node config's cameras from the capture
 # backend registry (client/node_config.h).
 swimcap_add_library(client_session
-  SOURCES observed_camera.cpp take_stats.cpp node_session.cpp
+  SOURCES observed_camera.cpp take_stats.cpp discovery.cpp node_session.cpp
   PUBLIC_LIBS swimcap::clocksync swimcap::capture swimcap::capture_recording swimcap::proto swimcap::client_record
   PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs fmt::fmt)
 swimcap_add_library(client_session_command SOURCES session_command.cpp

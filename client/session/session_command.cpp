@@ -15,6 +15,7 @@
 #include <CLI/CLI.hpp>
 
 #include "client/node_config.h"
+#include "client/session/discovery.h"
 #include "client/session/node_session.h"
 #include "client/session/session_command.h"
 #include "common/preflight/notify.h"
@@ -41,7 +42,7 @@ int swimcap::session::RunSessionCommand(int argc, char** argv) {
   bool offset_given = false, drift_given = false, no_trigger = false, open_only = false;
   app.add_option("--config", config_path, "node config (TOML): [node], [[cameras]], [session]")->required();
   app.add_option("--node-id", node_id, "node id (default: [node] name)");
-  app.add_option("--server", server_host, "server IPv4 address ([session] server)");
+  app.add_option("--server", server_host, "server IPv4 address, or 'auto' to find it by broadcast ([session] server)");
   app.add_option("--server-port", server_port, "server TCP port ([session] server_port)");
   app.add_option("--clock-port", clock_port, "server clock-sync UDP port ([session] clock_port)");
   app.add_option("--trigger-port", trigger_port, "UDP port to receive START/STOP on ([session] trigger_port)");
@@ -109,6 +110,40 @@ int swimcap::session::RunSessionCommand(int argc, char** argv) {
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGHUP, OnHup);
   std::signal(SIGPIPE, SIG_IGN);
+  if (!open_only && o.server_host == "auto") {
+    // Find the server by a signed broadcast (client/session/discovery.h), retrying until one
+    // holding our key answers or we are told to stop.
+    session::DiscoveryOptions d;
+    d.broadcast = sc.discovery_broadcast;
+    d.clock_port = o.clock_port;
+    d.key_id = o.key_id;
+    d.key = o.key;
+    d.node_id = o.node_id;
+    std::fprintf(stderr, "swimcap-client session: looking for the server (broadcast to %s:%u)\n", d.broadcast.c_str(),
+                 o.clock_port);
+    // systemd: READY after 20 s without an answer (and watchdog pings meanwhile), so a server
+    // that is not up yet does not get the node killed and restarted in a loop.
+    (void)preflight::NotifyStatus("looking for the server by broadcast");
+    preflight::WatchdogPinger searching([] { return true; });
+    d.max_wait = Seconds(20);
+    Result<std::string> found = MakeError(ErrorCode::kUnavailable, "not searched");
+    bool said_ready = false;
+    for (;;) {
+      found = session::DiscoverServer(d, g_stop);
+      if (found || g_stop || found.error().code != ErrorCode::kTimeout) break;
+      std::fprintf(stderr, "swimcap-client session: %s; still looking\n", found.error().message.c_str());
+      if (!said_ready) {
+        (void)preflight::NotifyReady("no server answered the discovery broadcast yet; still looking");
+        said_ready = true;
+      }
+    }
+    if (!found) {
+      std::fprintf(stderr, "swimcap-client session: %s\n", found.error().ToString().c_str());
+      return g_stop ? 0 : 1;
+    }
+    std::fprintf(stderr, "swimcap-client session: found the server at %s\n", found->c_str());
+    o.server_host = *found;
+  }
   session::NodeSession node_session(o);
   if (open_only) {
     if (auto st = node_session.OpenCamerasOnly(); !st) {

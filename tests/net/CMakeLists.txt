@@ -1,6 +1,9 @@
 # tests/net/: cross-process session tests (server + nodes in network namespaces).
 swimcap_add_executable(swimcap-trigger-probe SOURCES trigger_probe.cpp
   LIBS swimcap::clocksync swimcap::proto)
+# Server discovery against the real clock-sync responder (loopback).
+swimcap_add_test(net/discovery SOURCES discovery_test.cpp
+  LIBS swimcap::client_session swimcap::server_clock LABELS threads parser)
 if(SWIMCAP_BUILD_TESTS)
   swimcap_add_script_test(net/session
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/session_test.sh --mode ci --build ${PROJECT_BINARY_DIR}

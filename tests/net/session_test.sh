@@ -156,8 +156,10 @@ if [ "$NETNS" = 0 ]; then NODE_PORT=$((BASE + 5)); CLOCK_PORT=$((BASE + 6)); CTL
 
 SERVER_PID=
 start_server() {  # the session state in --log-dir carries take numbers and an active take over
+  # In namespaces the server listens on 0.0.0.0 (its namespace has one link) so that it
+  # also hears the discovery broadcast; on loopback it stays on 127.0.0.1.
   "${NS_EXEC[@]}" ${NS_EXEC:+${P}srv} "$SERVER" --session net --node-output-root "$NODES_ROOT" --log-dir "$WORK/server" \
-    --bind "$SERVER_ADDR" --node-port $NODE_PORT --clock-port $CLOCK_PORT --control-port $CTLPORT \
+    --bind "$([ "$NETNS" = 1 ] && echo 0.0.0.0 || echo "$SERVER_ADDR")" --node-port $NODE_PORT --clock-port $CLOCK_PORT --control-port $CTLPORT \
     "${TRIGGERS[@]}" --key "$KEY" --token-file "$WORK/token" --stop-ack-timeout-ms 4000 \
     >>"$WORK/server.log" 2>&1 &
   SERVER_PID=$!; PIDS+=("$SERVER_PID")
@@ -168,6 +170,8 @@ ctl() { in_ns srv "$CTL" --port $CTLPORT --token-file "$WORK/token" "$@"; }
 
 PRERENDER=0
 EPOCH=0
+# n4 (joins late, ci/long) finds the server by a signed broadcast: [session] server = "auto".
+node_server() { if [ "$NETNS" = 1 ] && [ "$1" = 4 ]; then echo auto; else echo "$SERVER_ADDR"; fi; }
 write_node_config() {  # index -> $WORK/<id>.toml
   local i=$1
   read -r id off drift c0 c1 <<<"${NODE_SPECS[$((i - 1))]}"
@@ -182,7 +186,8 @@ codec = "$CAM_CODEC"
 ffv1_threads = 1
 sync_interval = "500ms"
 [session]
-server = "$SERVER_ADDR"
+server = "$(node_server "$i")"
+discovery_broadcast = "$SUBNET.255"
 server_port = $NODE_PORT
 clock_port = $CLOCK_PORT
 trigger_port = $(node_trigger_port "$i")
@@ -343,6 +348,7 @@ sleep 2
 ctl stop > "$WORK/stop2.json"
 MANIFEST2=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["manifest"])' "$WORK/stop2.json")
 analyze "$TAKE2" --server-manifest "$MANIFEST2"
+check "n4 found the server by broadcast (server = \"auto\")" grep -q "found the server at $SERVER_ADDR" "$WORK/n4.log"
 check "n4 joined late and was told the take (started after T0)" python3 -c '
 import json,sys; s=json.load(open(sys.argv[1])); m=json.load(open(sys.argv[2]))
 assert s["t0_ns"] > m["take"]["t0_ns"], (s["t0_ns"], m["take"]["t0_ns"])
@@ -374,7 +380,7 @@ ctl start resume > "$WORK/start4.json"
 sleep 1.5
 kill -KILL "$SERVER_PID"; wait "$SERVER_PID" 2>/dev/null || true
 start_server
-sleep 2.5
+sleep 2
 ctl stop > "$WORK/stop4.json"
 MANIFEST4=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["manifest"])' "$WORK/stop4.json")
 analyze "$NODES_ROOT/net/004_resume" --server-manifest "$MANIFEST4"
