@@ -86,5 +86,60 @@ backend = "v4l2"
   EXPECT_NE(missing.error().message.find("node.name"), std::string::npos) << missing.error().message;
 }
 
+TEST(NodeConfig, SessionTable) {
+  const std::string base = R"(
+[node]
+name = "n1"
+output_root = "/tmp/x"
+[[cameras]]
+name = "a"
+backend = "testpattern"
+)";
+  auto plain = ParseNodeConfig(base, "node.toml");
+  ASSERT_TRUE(plain.ok()) << plain.error().ToString();
+  EXPECT_EQ(plain->session.server, "127.0.0.1");
+  EXPECT_EQ(plain->session.server_port, 7700);
+  EXPECT_EQ(plain->session.orphan_timeout, Seconds(60));
+  auto node = ParseNodeConfig(base + R"(
+[session]
+server = "auto"
+discovery_broadcast = "10.77.0.255"
+server_port = 7710
+clock_port = 7711
+trigger_port = 7712
+key_file = "/etc/swimcap/key"
+orphan_timeout = "2s"
+clock_offset = "-37ms"
+clock_drift_ppm = 40.5
+truth_dir = "/tmp/truth"
+no_trigger = true
+)", "node.toml");
+  ASSERT_TRUE(node.ok()) << node.error().ToString();
+  const SessionConfig& s = node->session;
+  EXPECT_EQ(s.server, "auto");
+  EXPECT_EQ(s.discovery_broadcast, "10.77.0.255");
+  EXPECT_EQ(s.server_port, 7710);
+  EXPECT_EQ(s.clock_port, 7711);
+  EXPECT_EQ(s.trigger_port, 7712);
+  EXPECT_EQ(s.key_file, "/etc/swimcap/key");
+  EXPECT_EQ(s.orphan_timeout, Seconds(2));
+  EXPECT_EQ(s.clock_offset, Milliseconds(-37));
+  EXPECT_DOUBLE_EQ(s.clock_drift_ppm, 40.5);
+  EXPECT_EQ(s.truth_dir, "/tmp/truth");
+  EXPECT_TRUE(s.no_trigger);
+  // Errors name the file, line and key: typos, both key forms, out of range.
+  auto typo = ParseNodeConfig(base + "[session]\nsever = \"10.0.0.1\"\n", "node.toml");
+  ASSERT_FALSE(typo.ok());
+  EXPECT_NE(typo.error().message.find("node.toml:9: unknown key 'session.sever' (did you mean 'server'?)"), std::string::npos)
+      << typo.error().message;
+  auto both = ParseNodeConfig(base + "[session]\nkey = \"hex:00\"\nkey_file = \"k\"\n", "node.toml");
+  ASSERT_FALSE(both.ok());
+  EXPECT_NE(both.error().message.find("either key or key_file"), std::string::npos) << both.error().message;
+  auto range = ParseNodeConfig(base + "[session]\nserver_port = 70000\norphan_timeout = \"10ms\"\n", "node.toml");
+  ASSERT_FALSE(range.ok());
+  EXPECT_NE(range.error().message.find("session.server_port"), std::string::npos) << range.error().message;
+  EXPECT_NE(range.error().message.find("session.orphan_timeout"), std::string::npos) << range.error().message;
+}
+
 }  // namespace
 }  // namespace swimcap::client
