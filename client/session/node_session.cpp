@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -488,7 +489,16 @@ struct NodeSession::Impl {
       c->mutable_drops()->set_device_gap(live.device_gaps);
       c->mutable_drops()->set_queue_overflow(disk.queue_full);
       c->mutable_drops()->set_damaged(live.damaged);
-      c->set_queue_depth(static_cast<std::uint32_t>(std::min<std::uint64_t>(backlog, UINT32_MAX)));
+      // What the backlog can hold before frames are dropped: the writer queue plus the frames of
+      // one uncommitted sync interval (+2 in flight). Beyond it drops are counted, so the depth
+      // is reported up to the capacity (the validator's depth <= capacity holds).
+      const auto& rec = options.cameras[i].recording;
+      const capture::Format f = cameras[i]->format();
+      const std::uint64_t per_interval =
+          f.rate_den > 0 ? static_cast<std::uint64_t>(std::ceil(ToSeconds(rec.sync_interval) * f.rate_num / f.rate_den)) : 0;
+      const std::uint64_t capacity = std::min<std::uint64_t>(rec.queue.max_frames + per_interval + 2, UINT32_MAX);
+      c->set_queue_capacity(static_cast<std::uint32_t>(capacity));
+      c->set_queue_depth(static_cast<std::uint32_t>(std::min(backlog, capacity)));
       c->set_last_error(error.substr(0, 4000));
     }
   }

@@ -310,7 +310,8 @@ for n in s["nodes"]:
     assert len(n["cameras"]) == 2, n
     for c in n["cameras"]:
         assert c["fps"] > 15 and c["frames_captured"] > 0 and c["frames_written"] > 0, (n["node"], c)
-        assert set(c["drops"]) >= {"device_gap", "queue_overflow", "damaged", "write_error"}, c' "$STATUS_MID"
+        assert set(c["drops"]) >= {"device_gap", "queue_overflow", "damaged", "write_error"}, c
+        assert c["queue_capacity"] >= 50 and 0 <= c["queue_depth"] <= c["queue_capacity"], c' "$STATUS_MID"
 check "the take record has frames_written from every node's STOP ack" python3 -c '
 import json,sys; m=json.load(open(sys.argv[1])); t=m["take"]
 assert t["frames_written_total"] > 0 and len(t["frames_written"]) == 3, t
