@@ -78,3 +78,21 @@ package: build
 .PHONY: demo-console
 demo-console: build
 	./deploy/demo/console_demo.sh build/release
+
+# h-chaos: the fault matrix (tests/chaos/chaos.py --mode long: 20 client kills, link down
+# 5 s and 60 s, server kill, disk full, GigE camera loss, clock step/drift, slow disk) and
+# the hostile-LAN checks, as root; the table goes to build/release/chaos-long.md. Their
+# short versions are CTest tests (chaos/short, chaos/security), so `make check` runs them.
+# make soak: a 3-node session taking takes for SOAK_MINUTES (30), failing on an upward
+# trend of RSS, fds or threads of any daemon; in `make check` only with SWIMCAP_CI_SOAK=1
+# (3 minutes, CTest soak/ci).
+SOAK_MINUTES ?= 30
+.PHONY: chaos soak
+chaos: build
+	python3 tests/chaos/chaos.py --mode long --build build/release \
+	  --json build/release/chaos-long.json --markdown build/release/chaos-long.md
+	python3 tests/chaos/security.py --build build/release
+
+soak: build
+	SOAK_MINUTES=$(SOAK_MINUTES) python3 tests/soak/soak.py --build build/release \
+	  --csv build/release/soak.csv --json build/release/soak.json
