@@ -1,8 +1,10 @@
-// Articulated ICP tracking speed on synthetic surface samples (no hull): frames tracked per
-// second for the swim chain and the full body, on 1 and 2 threads, with the accuracy
-// reached. Baseline measured in the same run: one data-to-model nearest-neighbour pass of
-// the same frames (the least any ICP must do per iteration); the ratio is fit time /
-// baseline time per frame.
+// Articulated ICP tracking speed on synthetic whole-body surface samples at hull density
+// (10000 points/m^2, about a 1 cm voxel hull's surface; every segment's points, as a hull
+// has them, thinned to a 1.5 cm grid as the track stage does): frames tracked per second
+// for the swim chain and the full body, on 1 and 2 threads, with the accuracy reached.
+// Baseline measured in the same run: one data-to-model nearest-neighbour pass of the same
+// frames (the least any ICP must do per iteration); the ratio is fit time / baseline time
+// per frame. Goals (issue 9): >= 20 frames/s swim chain, >= 5 full body on 2 threads.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,15 +33,14 @@ void Run(const char* label, const body::Motion& motion, const track::Chain& chai
   for (int f = 0; f < count; ++f) {
     truth.push_back(motion.PoseAt(Milliseconds(20 * f)));
     body::SurfaceSamplingOptions sampling;
-    sampling.points_per_square_metre = 6000;
+    sampling.points_per_square_metre = 10000;
     sampling.seed = 500 + f;
     track::PointSet data;
     for (const auto& s : body::SampleSurface(body::Pose(model, truth.back()), sampling)) {
-      if (!chain.matched[s.segment]) continue;
       data.points_in_world.push_back(s.point_in_world);
       data.normals_in_world.push_back(s.normal_in_world);
     }
-    frames.push_back(std::move(data));
+    frames.push_back(track::SubsampleGrid(data, 0.015));
   }
   // Baseline: one nearest-neighbour pass (fit with a single iteration of data-to-model
   // matching and one LM step).
@@ -54,9 +55,10 @@ void Run(const char* label, const body::Motion& motion, const track::Chain& chai
   const double t0 = Now();
   const auto fits = track::TrackSequence(icp, frames, truth[0]);
   const double per_frame = (Now() - t0) / count;
-  double worst = 0, sum = 0;
+  double worst = 0, sum = 0, iterations = 0;
   int n = 0;
   for (int f = 0; f < count; ++f) {
+    iterations += fits[f].iterations;
     for (std::size_t s = 0; s < model.segments.size(); ++s) {
       if (!chain.active[s]) continue;
       const double e = (fits[f].pose.world_from_segment[s].translation - truth[f].world_from_segment[s].translation).norm();
@@ -65,8 +67,10 @@ void Run(const char* label, const body::Motion& motion, const track::Chain& chai
       ++n;
     }
   }
-  std::printf("%-10s threads %d: %6.1f frames/s  (%.1f x one matching pass)  joint RMSE %.2f mm, max %.2f mm\n", label,
-              threads, 1.0 / per_frame, per_frame / baseline, 1e3 * std::sqrt(sum / n), 1e3 * worst);
+  std::printf("%-10s threads %d: %6.1f frames/s  (%.1f x one matching pass)  joint RMSE %.2f mm, max %.2f mm, "
+              "%zu points, %.1f iterations\n",
+              label, threads, 1.0 / per_frame, per_frame / baseline, 1e3 * std::sqrt(sum / n), 1e3 * worst,
+              frames[0].points_in_world.size(), iterations / count);
 }
 
 }  // namespace

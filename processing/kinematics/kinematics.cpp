@@ -284,7 +284,7 @@ std::vector<AxisComparison> Compare(const TrajectorySet& ours, const TrajectoryS
     AxisComparison c;
     c.name = ref.name;
     double sum3 = 0;
-    std::array<double, 3> sum{};
+    std::array<double, 3> sum{}, sum_signed{};
     for (std::size_t i = 0; i < reference.times.size(); ++i) {
       const Duration t = reference.times[i];
       const auto upper = std::lower_bound(ours.times.begin(), ours.times.end(), t);
@@ -302,13 +302,18 @@ std::vector<AxisComparison> Compare(const TrajectorySet& ours, const TrajectoryS
       const Eigen::Vector3d d = p - ref.points[i];
       for (int a = 0; a < 3; ++a) {
         sum[a] += d[a] * d[a];
+        sum_signed[a] += d[a];
         c.max_abs[a] = std::max(c.max_abs[a], std::abs(d[a]));
       }
       sum3 += d.squaredNorm();
       ++c.samples;
     }
     if (c.samples > 0) {
-      for (int a = 0; a < 3; ++a) c.rmsd[a] = std::sqrt(sum[a] / c.samples);
+      for (int a = 0; a < 3; ++a) {
+        c.rmsd[a] = std::sqrt(sum[a] / c.samples);
+        c.mean[a] = sum_signed[a] / c.samples;
+        c.sd[a] = std::sqrt(std::max(0.0, c.rmsd[a] * c.rmsd[a] - c.mean[a] * c.mean[a]));
+      }
       c.rmsd_3d = std::sqrt(sum3 / c.samples);
     }
     out.push_back(c);

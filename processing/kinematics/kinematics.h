@@ -85,6 +85,8 @@ struct AxisComparison {
   std::string name;
   std::array<double, 3> rmsd{};      ///< x, y, z
   std::array<double, 3> max_abs{};   ///< x, y, z
+  std::array<double, 3> mean{};      ///< mean signed difference (ours - reference), x, y, z
+  std::array<double, 3> sd{};        ///< standard deviation of the signed difference
   double rmsd_3d = 0;                ///< RMS of the 3D distance
   int samples = 0;
 };

@@ -145,25 +145,35 @@ kin::TrajectorySet ReadReferenceTrajectories(const std::string& path) {
 
 double WriteComparisonCsv(const std::vector<kin::AxisComparison>& rows, const std::string& path) {
   std::ofstream out(path);
-  out << "joint,samples,rmsd_x_mm,rmsd_y_mm,rmsd_z_mm,max_x_mm,max_y_mm,max_z_mm,rmsd_3d_mm\n";
-  std::array<double, 3> sum{}, worst{};
+  out << "joint,samples,rmsd_x_mm,rmsd_y_mm,rmsd_z_mm,sd_x_mm,sd_y_mm,sd_z_mm,max_x_mm,max_y_mm,max_z_mm,"
+         "rmsd_3d_mm\n";
+  auto row = [&](const std::string& name, int samples, const std::array<double, 3>& rmsd,
+                 const std::array<double, 3>& sd, const std::array<double, 3>& max_abs, double rmsd_3d) {
+    out << fmt::format("{},{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n", name, samples,
+                       1e3 * rmsd[0], 1e3 * rmsd[1], 1e3 * rmsd[2], 1e3 * sd[0], 1e3 * sd[1], 1e3 * sd[2],
+                       1e3 * max_abs[0], 1e3 * max_abs[1], 1e3 * max_abs[2], 1e3 * rmsd_3d);
+  };
+  std::array<double, 3> sum_sq{}, sum_mean{}, worst{};
   double sum3 = 0;
   int samples = 0;
   for (const auto& c : rows) {
-    out << fmt::format("{},{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n", c.name, c.samples, 1e3 * c.rmsd[0],
-                       1e3 * c.rmsd[1], 1e3 * c.rmsd[2], 1e3 * c.max_abs[0], 1e3 * c.max_abs[1], 1e3 * c.max_abs[2],
-                       1e3 * c.rmsd_3d);
+    row(c.name, c.samples, c.rmsd, c.sd, c.max_abs, c.rmsd_3d);
     for (int a = 0; a < 3; ++a) {
-      sum[a] += c.rmsd[a] * c.rmsd[a] * c.samples;
+      sum_sq[a] += c.rmsd[a] * c.rmsd[a] * c.samples;
+      sum_mean[a] += c.mean[a] * c.samples;
       worst[a] = std::max(worst[a], c.max_abs[a]);
     }
     sum3 += c.rmsd_3d * c.rmsd_3d * c.samples;
     samples += c.samples;
   }
+  std::array<double, 3> rmsd{}, sd{};
+  for (int a = 0; a < 3 && samples > 0; ++a) {
+    rmsd[a] = std::sqrt(sum_sq[a] / samples);
+    const double mean = sum_mean[a] / samples;
+    sd[a] = std::sqrt(std::max(0.0, rmsd[a] * rmsd[a] - mean * mean));
+  }
   const double overall = samples > 0 ? std::sqrt(sum3 / samples) : 0;
-  auto rms = [&](int a) { return samples > 0 ? std::sqrt(sum[a] / samples) : 0.0; };
-  out << fmt::format("overall,{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n", samples, 1e3 * rms(0),
-                     1e3 * rms(1), 1e3 * rms(2), 1e3 * worst[0], 1e3 * worst[1], 1e3 * worst[2], 1e3 * overall);
+  row("overall", samples, rmsd, sd, worst, overall);
   WriteOrThrow(out, path);
   return overall;
 }

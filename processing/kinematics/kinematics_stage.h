@@ -18,8 +18,10 @@
 //                    <joint>_internal_rotation_deg,...  (Grood & Suntay, clinical signs)
 //   phases.csv       time_s,joint,axis,sign_after  sign changes of the wrist velocities
 //                    (x, y and z; the stroke phase markers of the reference study)
-//   comparison.csv   joint,samples,rmsd_x_mm,rmsd_y_mm,rmsd_z_mm,max_x_mm,max_y_mm,
-//                    max_z_mm,rmsd_3d_mm  (with a reference; last row joint "overall")
+//   comparison.csv   joint,samples,rmsd_x_mm,rmsd_y_mm,rmsd_z_mm,sd_x_mm,sd_y_mm,sd_z_mm,
+//                    max_x_mm,max_y_mm,max_z_mm,rmsd_3d_mm  (with a reference; RMSD, SD of
+//                    the signed difference and max |difference| per axis as in the
+//                    reference study's tables; last row joint "overall")
 #pragma once
 
 #include <cstdint>

@@ -10,22 +10,28 @@ namespace swimcap::processing {
 // Each Register*Commands is defined in its stage library.
 void RegisterCalibCommands(CLI::App& app);
 void RegisterDeinterlaceCommands(CLI::App& app);
+void RegisterCompareCommands(CLI::App& app);
 void RegisterHullCommands(CLI::App& app);
+void RegisterKinematicsCommands(CLI::App& app);
 void RegisterSegmentCommands(CLI::App& app);
 void RegisterTimingCommands(CLI::App& app);
 void RegisterRunCommands(CLI::App& app);     // processing/pipeline
 void RegisterMergeCommands(CLI::App& app);   // processing/pipeline
 void RegisterReportCommands(CLI::App& app);  // processing/pipeline
+void RegisterTrackCommands(CLI::App& app);
 
 inline constexpr std::array kSubcommands = {
     SubcommandEntry{"calib", &RegisterCalibCommands},
     SubcommandEntry{"deinterlace", &RegisterDeinterlaceCommands},
+    SubcommandEntry{"compare", &RegisterCompareCommands},
     SubcommandEntry{"hull", &RegisterHullCommands},
+    SubcommandEntry{"kinematics", &RegisterKinematicsCommands},
     SubcommandEntry{"segment", &RegisterSegmentCommands},
     SubcommandEntry{"timing", &RegisterTimingCommands},
     SubcommandEntry{"run", &RegisterRunCommands},
     SubcommandEntry{"merge", &RegisterMergeCommands},
     SubcommandEntry{"report", &RegisterReportCommands},
+    SubcommandEntry{"track", &RegisterTrackCommands},
 };
 
 }  // namespace swimcap::processing

@@ -4,9 +4,12 @@
 #include <cmath>
 #include <functional>
 #include <stdexcept>
+#include <memory>
 #include <thread>
+#include <unordered_map>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <nanoflann.hpp>
 
 #include "common/body/rotation.h"
@@ -46,11 +49,39 @@ class Index {
     tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
     return true;
   }
+  // Nearest point closer than sqrt(bound_sq); false when there is none.
+  bool NearestWithin(const Vector3d& query, double bound_sq, std::uint32_t& index, double& distance_sq) const {
+    if (cloud_.points->empty()) return false;
+    nanoflann::KNNResultSet<double, std::uint32_t> result(1);
+    std::uint32_t found = 0;
+    double d2 = 0;
+    result.init(&found, &d2);
+    d2 = bound_sq;  // the search prunes with worstDist() from the start
+    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
+    if (result.size() == 0 || !(d2 < bound_sq)) return false;
+    index = found;
+    distance_sq = d2;
+    return true;
+  }
 
  private:
   Cloud cloud_;
   KdTree tree_;
 };
+
+}  // namespace
+
+// The model points of one segment in its own frame, indexed once: data-to-model matching
+// queries each data point in the frames of the segments whose (segment-frame) bounding
+// box is closer than the best match so far, so no tree is rebuilt per iteration.
+struct ArticulatedIcp::SegmentIndex {
+  std::vector<Vector3d> points;       // in the segment frame
+  std::vector<std::uint32_t> model;   // index into the TrackModel arrays
+  Eigen::AlignedBox3d box;
+  std::unique_ptr<Index> index;
+};
+
+namespace {
 
 Matrix3d Skew(const Vector3d& v) {
   Matrix3d m;
@@ -130,6 +161,26 @@ TrackModel BuildTrackModel(const BodyModel& model, const TrackModelOptions& opti
   return out;
 }
 
+PointSet SubsampleGrid(const PointSet& data, double spacing) {
+  if (!(spacing > 0)) return data;
+  const bool normals = data.normals_in_world.size() == data.points_in_world.size();
+  std::unordered_map<std::uint64_t, std::uint32_t> cells;  // cell key -> kept point
+  cells.reserve(data.points_in_world.size());
+  PointSet out;
+  for (std::size_t i = 0; i < data.points_in_world.size(); ++i) {
+    const Vector3d& p = data.points_in_world[i];
+    // 21 bits per axis: +-10 km at 1 cm spacing.
+    auto cell = [&](int a) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(p[a] / spacing)) + (1 << 20)) & 0x1fffff;
+    };
+    const std::uint64_t key = cell(0) | cell(1) << 21 | cell(2) << 42;
+    if (!cells.emplace(key, static_cast<std::uint32_t>(i)).second) continue;
+    out.points_in_world.push_back(p);
+    if (normals) out.normals_in_world.push_back(data.normals_in_world[i]);
+  }
+  return out;
+}
+
 Chain Chain::SwimArm(const BodyModel& model, bool right) {
   const std::string side = right ? "right_" : "left_";
   const int hand = model.FindSegment(side + "hand"), forearm = model.FindSegment(side + "forearm"),
@@ -191,9 +242,10 @@ void IcpOptions::Check() const {
   if (!(shoulder_translation_limit >= 0)) throw OptionsError("shoulder_translation_limit", "must be >= 0");
   if (!(translation_stiffness >= 0)) throw OptionsError("translation_stiffness", "must be >= 0");
   if (!(joint_limit_stiffness >= 0)) throw OptionsError("joint_limit_stiffness", "must be >= 0");
-  if (!(convergence_rotation > 0)) throw OptionsError("convergence_rotation", "must be > 0");
   if (!(convergence_translation > 0)) throw OptionsError("convergence_translation", "must be > 0");
   if (threads < 1 || threads > 64) throw OptionsError("threads", "must be in [1, 64]");
+  if (coarse_stride < 1) throw OptionsError("coarse_stride", "must be >= 1");
+  if (!(coarse_until > 0)) throw OptionsError("coarse_until", "must be > 0");
   if (!(lost_rms > 0)) throw OptionsError("lost_rms", "must be > 0");
   if (lost_min_correspondences < 0) throw OptionsError("lost_min_correspondences", "must be >= 0");
 }
@@ -260,7 +312,21 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
       angle_limited_[s] = options_.joint_angle_limits && options_.shoulder_angle_limits;
     }
   }
+  segment_index_.resize(n);
+  for (int s = 0; s < n; ++s) {
+    auto index = std::make_shared<SegmentIndex>();
+    for (std::size_t i = 0; i < model_.segment.size(); ++i) {
+      if (model_.segment[i] != s) continue;
+      index->points.push_back(model_.point_in_segment[i]);
+      index->model.push_back(static_cast<std::uint32_t>(i));
+      index->box.extend(model_.point_in_segment[i]);
+    }
+    if (!index->points.empty()) index->index = std::make_unique<Index>(index->points);
+    segment_index_[s] = std::move(index);
+  }
 }
+
+ArticulatedIcp::~ArticulatedIcp() = default;
 
 namespace {
 // Moves every segment of `segments` by world transform `motion`.
@@ -340,7 +406,37 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     std::uint32_t model;  // index into model_ arrays
     Vector3d target;      // data point in the world
   };
+  // Nearest model point (TrackModel index) of a data point over every segment with
+  // points, or over the matched ones only when all are matched.
+  const double max_sq = options_.max_distance * options_.max_distance;
+  std::vector<int> searched;
+  for (int s = 0; s < n; ++s) {
+    if (segment_index_[s]->index) searched.push_back(s);
+  }
+  auto nearest_model = [&](const BodyPose& pose, const Vector3d& q, std::uint32_t& model_index, double& d2) {
+    double best = max_sq;
+    bool found = false;
+    for (int s : searched) {
+      const SegmentIndex& si = *segment_index_[s];
+      const Rigid3& w = pose.world_from_segment[s];
+      const Vector3d local = w.rotation.transpose() * (q - w.translation);
+      if (si.box.squaredExteriorDistance(local) >= best) continue;
+      std::uint32_t k;
+      double dk;
+      if (si.index->NearestWithin(local, best, k, dk)) {
+        best = dk;
+        model_index = si.model[k];
+        found = true;
+      }
+    }
+    d2 = best;
+    return found;
+  };
+  std::vector<std::int32_t> matched_slot(model_.segment.size(), -1);  // model index -> k
+  for (std::size_t k = 0; k < model_points.size(); ++k) matched_slot[model_points[k]] = static_cast<std::int32_t>(k);
   std::vector<Vector3d> posed(model_points.size()), posed_normals(model_points.size());
+  // Data nearest to a segment that is not matched (a rigid passenger such as the head or
+  // the legs of the swim chain) gives no pair.
   auto pose_model = [&](const BodyPose& pose) {
     for (std::size_t k = 0; k < model_points.size(); ++k) {
       const std::uint32_t i = model_points[k];
@@ -350,7 +446,6 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     }
   };
 
-  const double max_sq = options_.max_distance * options_.max_distance;
   const double wp = options_.point_to_point_weight;
   // Cost of a pair at a pose: plane^2 + wp * point^2 with the Huber weight of the distance.
   auto pair_terms = [&](const BodyPose& pose, const Pair& pair, Vector3d& x, Vector3d& normal) {
@@ -363,18 +458,23 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
   std::vector<Pair> pairs;
   std::vector<std::vector<Pair>> thread_pairs(options_.threads);
   double lambda = 1e-3;
+  bool coarse = options_.coarse_stride > 1;
   for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
     result.iterations = iteration + 1;
+    const BodyPose iteration_start = result.pose;
     pose_model(result.pose);
     // --- correspondences
     for (auto& tp : thread_pairs) tp.clear();
+    // Coarse to fine: every coarse_stride-th point while the pose still moves a lot.
+    const std::size_t stride = coarse ? static_cast<std::size_t>(options_.coarse_stride) : 1;
     if (use_d2m) {
-      const Index model_index(posed);
       ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int t) {
-        for (std::size_t j = b; j < e; ++j) {
-          std::uint32_t k;
+        for (std::size_t j = (b + stride - 1) / stride * stride; j < e; j += stride) {
+          std::uint32_t i;
           double d2;
-          if (!model_index.Nearest(data.points_in_world[j], k, d2) || d2 > max_sq) continue;
+          if (!nearest_model(result.pose, data.points_in_world[j], i, d2)) continue;
+          if (matched_slot[i] < 0) continue;  // nearest to a passenger segment
+          const auto k = static_cast<std::uint32_t>(matched_slot[i]);
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
           thread_pairs[t].push_back({model_points[k], data.points_in_world[j]});
         }
@@ -389,7 +489,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     d2m_count = pairs.size();
     if (use_m2d) {
       ParallelFor(options_.threads, posed.size(), [&](std::size_t b, std::size_t e, int t) {
-        for (std::size_t k = b; k < e; ++k) {
+        for (std::size_t k = (b + stride - 1) / stride * stride; k < e; k += stride) {
           std::uint32_t j;
           double d2;
           if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;
@@ -469,59 +569,81 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     };
 
     for (int step = 0; step < options_.lm_steps_per_iteration; ++step) {
-      std::vector<Eigen::MatrixXd> hs(options_.threads, Eigen::MatrixXd::Zero(unknowns, unknowns));
-      std::vector<Eigen::VectorXd> gs(options_.threads, Eigen::VectorXd::Zero(unknowns));
+      // Normal equations. Every pair of segment s is linearised in one twist (w0, v0) at
+      // the segment's origin c0: dx = w0 x (x - c0) + v0, and link a's twist maps onto it
+      // by (w0, v0) = T_a (w_a, v_a), T_a = [I 0; -[c0 - c_a]x I]. So per segment only a
+      // 6x6 moment M_s = sum J0^T W J0 (and g_s) is accumulated over its pairs, and
+      // H_ab += T_a^T M_s T_b afterwards: the per-pair cost no longer grows with the
+      // chain length.
+      using Mat6 = Eigen::Matrix<double, 6, 6>;
+      using Vec6 = Eigen::Matrix<double, 6, 1>;
+      std::vector<std::vector<Mat6>> ms(options_.threads, std::vector<Mat6>(n, Mat6::Zero()));
+      std::vector<std::vector<Vec6>> gs_seg(options_.threads, std::vector<Vec6>(n, Vec6::Zero()));
       std::vector<double> costs(options_.threads, 0.0);
       ParallelFor(options_.threads, pairs.size(), [&](std::size_t b, std::size_t e, int t) {
-        Eigen::MatrixXd& h = hs[t];
-        Eigen::VectorXd& g = gs[t];
+        auto& m_seg = ms[t];
+        auto& g_seg = gs_seg[t];
         Vector3d x, normal;
-        Eigen::Matrix<double, 3, Eigen::Dynamic> jp;  // d x / d unknowns (ancestor blocks)
-        Eigen::Matrix<double, 1, Eigen::Dynamic> jn;
+        Eigen::Matrix<double, 3, 6> jp;
+        jp.rightCols<3>().setIdentity();
+        double c = 0;
         for (std::size_t k = b; k < e; ++k) {
           const Pair& pair = pairs[k];
+          const int s = model_.segment[pair.model];
           pair_terms(result.pose, pair, x, normal);
           const Vector3d d = x - pair.target;
           const double w = Huber(d.norm(), options_.huber_delta);
           const double plane = normal.dot(d);
-          costs[t] += w * (plane * plane + wp * d.squaredNorm());
-          const auto& links = active_ancestors_[model_.segment[pair.model]];
-          const int m = static_cast<int>(links.size());
-          jp.resize(3, 6 * m);
-          for (int a = 0; a < m; ++a) {
-            const int s = links[a];
-            const Vector3d pivot = result.pose.world_from_segment[s] * joint_in_child_[s];
-            jp.block<3, 3>(0, 6 * a) = -Skew(x - pivot);
-            jp.block<3, 3>(0, 6 * a + 3) = Matrix3d::Identity();
-          }
-          jn = normal.transpose() * jp;
-          const Eigen::MatrixXd local = w * (jn.transpose() * jn + wp * jp.transpose() * jp);
-          const Eigen::VectorXd local_g = w * (jn.transpose() * plane + wp * jp.transpose() * d);
-          for (int a = 0; a < m; ++a) {
-            const int ua = unknown_of_[links[a]];
-            g.segment<6>(ua) += local_g.segment<6>(6 * a);
-            for (int c = 0; c < m; ++c) {
-              h.block<6, 6>(ua, unknown_of_[links[c]]) += local.block<6, 6>(6 * a, 6 * c);
-            }
-          }
+          c += w * (plane * plane + wp * d.squaredNorm());
+          const Vector3d r = x - result.pose.world_from_segment[s].translation;
+          jp.leftCols<3>() = -Skew(r);
+          Vec6 jn;
+          jn.head<3>() = r.cross(normal);
+          jn.tail<3>() = normal;
+          m_seg[s].noalias() += w * (jn * jn.transpose() + wp * jp.transpose() * jp);
+          g_seg[s].noalias() += w * (jn * plane + wp * jp.transpose() * d);
         }
+        costs[t] = c;
       });
       Eigen::MatrixXd h = Eigen::MatrixXd::Zero(unknowns, unknowns);
       Eigen::VectorXd g = Eigen::VectorXd::Zero(unknowns);
       double cost = 0;
-      for (int t = 0; t < options_.threads; ++t) {
-        h += hs[t];
-        g += gs[t];
-        cost += costs[t];
+      for (int t = 0; t < options_.threads; ++t) cost += costs[t];
+      for (int s = 0; s < n; ++s) {
+        Mat6 m = Mat6::Zero();
+        Vec6 gv = Vec6::Zero();
+        for (int t = 0; t < options_.threads; ++t) {
+          m += ms[t][s];
+          gv += gs_seg[t][s];
+        }
+        if (m.isZero(0)) continue;
+        const Vector3d c0 = result.pose.world_from_segment[s].translation;
+        const auto& links = active_ancestors_[s];
+        std::vector<Mat6> tl(links.size());
+        for (std::size_t a = 0; a < links.size(); ++a) {
+          const Vector3d pivot = result.pose.world_from_segment[links[a]] * joint_in_child_[links[a]];
+          tl[a].setIdentity();
+          tl[a].block<3, 3>(3, 0) = -Skew(c0 - pivot);
+        }
+        for (std::size_t a = 0; a < links.size(); ++a) {
+          const int ua = unknown_of_[links[a]];
+          g.segment<6>(ua) += tl[a].transpose() * gv;
+          const Mat6 left = tl[a].transpose() * m;
+          for (std::size_t bb = 0; bb < links.size(); ++bb) {
+            h.block<6, 6>(ua, unknown_of_[links[bb]]) += left * tl[bb];
+          }
+        }
       }
       h *= pair_scale;
       g *= pair_scale;
       cost *= pair_scale;
+      // The damping scale comes from the data curvature alone: the slip springs are stiff
+      // (30 / limit^2) and, mixed in, damped every step to a crawl.
+      const double scale = std::max(h.diagonal().mean(), 1e-12);
       cost += prior_cost(result.pose, &h, &g);
 
       // LM: damping scaled per unknown; rotations weighted by rotation_weight^2.
       Eigen::VectorXd damping(unknowns);
-      const double scale = h.diagonal().mean();
       for (int u = 0; u < unknowns; u += 6) {
         damping.segment<3>(u).setConstant(scale * options_.rotation_weight * options_.rotation_weight);
         damping.segment<3>(u + 3).setConstant(scale);
@@ -565,13 +687,32 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
         }
       }
       if (!accepted) break;
-      if (max_rotation < options_.convergence_rotation && max_translation < options_.convergence_translation) {
-        result.converged = true;
-        break;
-      }
+      (void)max_rotation;
+      (void)max_translation;
     }
     Clip(result.pose);
-    if (result.converged) break;
+    // Converged when a whole iteration (new correspondences, LM steps, clipping) moved no
+    // segment by more than the thresholds. A single LM step is no test: a damped or
+    // partly rejected step is small without being at the optimum.
+    // Motion is measured at each segment's joint centre (origin) and at the centre of its
+    // surface points: a turn about a segment's own long axis (barely observable on a
+    // near-cylindrical limb, and irrelevant to joint centres) does not hold the loop.
+    double moved = 0;
+    for (int s = 0; s < n; ++s) {
+      const Rigid3& a = iteration_start.world_from_segment[s];
+      const Rigid3& b = result.pose.world_from_segment[s];
+      const Vector3d probe = segment_index_[s]->points.empty() ? Vector3d(Vector3d::Zero())
+                                                               : Vector3d(segment_index_[s]->box.center());
+      moved = std::max({moved, (a.translation - b.translation).norm(), (a * probe - b * probe).norm()});
+    }
+    if (coarse) {
+      if (moved < options_.coarse_until) coarse = false;
+      continue;
+    }
+    if (moved < options_.convergence_translation) {
+      result.converged = true;
+      break;
+    }
     (void)d2m_count;
   }
 
@@ -583,11 +724,11 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
   double total_sq = 0;
   int total = 0;
   {
-    const Index model_index(posed);
     for (const Vector3d& q : data.points_in_world) {
-      std::uint32_t k;
+      std::uint32_t i;
       double d2;
-      if (!model_index.Nearest(q, k, d2) || d2 > max_sq) continue;
+      if (!nearest_model(result.pose, q, i, d2) || matched_slot[i] < 0) continue;
+      const auto k = static_cast<std::uint32_t>(matched_slot[i]);
       const int s = model_.segment[model_points[k]];
       sum_sq[s] += d2;
       ++result.segments[s].correspondences;

@@ -19,6 +19,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -93,8 +94,13 @@ struct IcpOptions {
   double max_clip_rotation = 0.1;
   double translation_stiffness = 30;  ///< spring weight on slip, per (slip / limit)
   double joint_limit_stiffness = 30;  ///< penalty weight per radian outside the limits
-  double convergence_rotation = 2e-5;     ///< stop when every link turns less (rad) ...
-  double convergence_translation = 2e-6;  ///< ... and moves less (m) in one iteration
+  /// Stop when, over one whole iteration, no segment's joint centre or surface-point
+  /// centre moved more than this, m.
+  double convergence_translation = 5e-5;
+  /// Coarse to fine: iterations use every coarse_stride-th data and model point until an
+  /// iteration moves less than coarse_until (m), then all points (1 = always all).
+  int coarse_stride = 4;
+  double coarse_until = 1e-3;
   int threads = 2;                        ///< threads for matching and normal equations
   /// A segment lost its fit when its residual RMS exceeds this (m) ...
   double lost_rms = 0.025;
@@ -109,6 +115,11 @@ struct PointSet {
   std::vector<Eigen::Vector3d> points_in_world;
   std::vector<Eigen::Vector3d> normals_in_world;  ///< empty or one per point
 };
+
+/// One point per cell of a `spacing` grid (the first in input order), normals kept;
+/// spacing <= 0 returns the input. Hull surfaces at 1 cm voxels are denser than the fit
+/// needs: a 1.5 cm grid keeps about half the points.
+PointSet SubsampleGrid(const PointSet& data, double spacing);
 
 struct SegmentFit {
   /// RMS distance of data points to their nearest model point on this segment, m (the
@@ -131,6 +142,7 @@ class ArticulatedIcp {
  public:
   /// Throws on invalid options or chain. `model` must outlive this object.
   ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions options = {});
+  ~ArticulatedIcp();
   /// Fits from `initial` (a pose of every segment; joint slips of `initial` are kept as
   /// the starting point). Throws std::invalid_argument for an empty point set or a pose
   /// of the wrong size.
@@ -145,7 +157,7 @@ class ArticulatedIcp {
   const std::vector<int>& tree_parent() const { return tree_parent_; }
 
  private:
-  struct Link;
+  struct SegmentIndex;
   const TrackModel& model_;
   Chain chain_;
   IcpOptions options_;
@@ -160,6 +172,7 @@ class ArticulatedIcp {
   std::vector<bool> reversed_;         ///< tree parent is the anatomical child
   std::vector<double> slip_limit_;
   std::vector<bool> angle_limited_;
+  std::vector<std::shared_ptr<const SegmentIndex>> segment_index_;  ///< per segment, static
 };
 
 }  // namespace swimcap::track

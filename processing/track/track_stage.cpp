@@ -37,6 +37,7 @@ void TrackStageOptions::Check() const {
   if (first_frame >= 0 && last_frame >= 0 && last_frame < first_frame)
     throw OptionsError("frames", "last frame before the first");
   if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
+  if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
   icp.Check();
   if (!(model_sampling.points_per_square_metre > 0)) throw OptionsError("model-density", "must be > 0");
 }
@@ -291,9 +292,10 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   std::vector<body::BodyPose> history;
   double total_ms = 0, total_rms = 0;
   for (const auto& [frame, path] : frames) {
-    const PointSet data = ReadPointSet(path);
-    if (data.points_in_world.empty()) throw InputError(path, "", "empty hull point set (nothing to track)");
+    const PointSet all = ReadPointSet(path);
+    if (all.points_in_world.empty()) throw InputError(path, "", "empty hull point set (nothing to track)");
     const auto t0 = std::chrono::steady_clock::now();
+    const PointSet data = ::swimcap::track::SubsampleGrid(all, options.data_spacing);
     body::BodyPose start;
     if (history.empty()) {
       start = options.init_pose_path.empty() ? AutomaticStart(track_model, icp, options.chain, data, log)

@@ -45,7 +45,16 @@ struct TrackStageOptions {
   int first_frame = -1;  ///< frames [first, last] only; -1 = no bound
   int last_frame = -1;
   int workers = 0;  ///< ICP threads; 0 = hardware threads (at most 8)
-  ::swimcap::track::IcpOptions icp;                ///< solver (threads overridden by workers)
+  /// Hull points are thinned to one per cell of this grid before fitting, m (0 = all).
+  double data_spacing = 0.015;
+  /// Solver (threads overridden by workers). Default lost_rms here is 40 mm, not 25: a
+  /// 6-camera hull over-approximates the body, and on correctly tracked sim swim frames
+  /// the upper arm's residual reaches 32 mm (the hull fills the armpit).
+  ::swimcap::track::IcpOptions icp = [] {
+    ::swimcap::track::IcpOptions o;
+    o.lost_rms = 0.04;
+    return o;
+  }();
   ::swimcap::track::TrackModelOptions model_sampling;  ///< model surface density
   void Check() const;  ///< throws OptionsError naming the option
 };

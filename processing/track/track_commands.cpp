@@ -1,0 +1,77 @@
+// CLI of the track stage: `swimcap-process track`. Flags map onto TrackStageOptions /
+// IcpOptions (defaults shown by --help).
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "processing/io/input_error.h"
+#include "processing/track/track_stage.h"
+
+namespace swimcap::processing {
+namespace track {
+namespace {
+
+struct TrackCli {
+  std::string frames, matching = "symmetric";
+  TrackStageOptions options;
+};
+
+void Run(TrackCli& cli) {
+  TrackStageOptions& o = cli.options;
+  if (!cli.frames.empty()) {
+    int a = -1, b = -1;
+    char colon = 0, extra = 0;
+    if (std::sscanf(cli.frames.c_str(), "%d%c%d%c", &a, &colon, &b, &extra) != 3 || colon != ':')
+      throw OptionsError("--frames", "expected FIRST:LAST, got '" + cli.frames + "'");
+    o.first_frame = a, o.last_frame = b;
+  }
+  if (cli.matching == "symmetric") o.icp.matching = ::swimcap::track::Matching::kSymmetric;
+  else if (cli.matching == "data-to-model") o.icp.matching = ::swimcap::track::Matching::kDataToModel;
+  else if (cli.matching == "model-to-data") o.icp.matching = ::swimcap::track::Matching::kModelToData;
+  else throw OptionsError("--matching", "expected symmetric, data-to-model or model-to-data, got '" + cli.matching + "'");
+  const TrackStageSummary s = RunTrackStage(o, stderr);
+  std::printf("track: %d frames -> %s (poses.csv, joints.csv, fit.csv, track.csv); %.1f ms/frame (%.1f frames/s), "
+              "mean residual %.2f mm%s\n",
+              s.frames, o.out_dir.c_str(), s.mean_ms_per_frame, 1e3 / std::max(s.mean_ms_per_frame, 1e-9),
+              s.mean_rms_mm,
+              s.diverged ? (", " + std::to_string(s.diverged) + " FRAMES WITH A LOST SEGMENT (see fit.csv)").c_str() : "");
+}
+
+}  // namespace
+}  // namespace track
+
+void RegisterTrackCommands(CLI::App& app) {
+  auto cli = std::make_shared<track::TrackCli>();
+  track::TrackStageOptions& o = cli->options;
+  CLI::App* cmd = app.add_subcommand("track", "Articulated ICP of the body model to the hull point sets: segment poses, "
+                                              "joint centres, residuals and lost-fit flags per frame");
+  cmd->add_option("--hulls", o.hulls_dir, "Hull stage output folder (frame_NNNNNN.points.ply)")->required();
+  cmd->add_option("--out,-o", o.out_dir, "Output folder")->required();
+  cmd->add_option("--model", o.model_path, "Body model joints file (JSON); default: the 1.80 m humanoid");
+  cmd->add_option("--chain", o.chain, "swim-right, swim-left, gait or full")->capture_default_str();
+  cmd->add_option("--init", o.init_pose_path,
+                  "First-frame pose CSV (segment,rx,ry,rz,tx,ty,tz; the sim's segments.csv works); default: automatic");
+  cmd->add_option("--frames", cli->frames, "Only frames FIRST:LAST");
+  cmd->add_option("--workers", o.workers, "Threads (0 = hardware threads)")->capture_default_str();
+  cmd->add_option("--data-spacing", o.data_spacing, "Thin hull points to one per cell of this grid, m (0 = all)")
+      ->capture_default_str();
+  cmd->add_option("--matching", cli->matching, "symmetric, data-to-model or model-to-data")->capture_default_str();
+  cmd->add_option("--iterations", o.icp.max_iterations, "Correspondence updates per frame")->capture_default_str();
+  cmd->add_option("--max-distance", o.icp.max_distance, "Correspondences farther apart are dropped, m")
+      ->capture_default_str();
+  cmd->add_option("--rotation-weight", o.icp.rotation_weight, "LM weight of rotational DOF, m/rad")->capture_default_str();
+  cmd->add_option("--slip", o.icp.translation_limit, "Joint translation limit, m")->capture_default_str();
+  cmd->add_option("--shoulder-slip", o.icp.shoulder_translation_limit, "Shoulder translation limit, m")
+      ->capture_default_str();
+  cmd->add_flag("--joint-limits,!--no-joint-limits", o.icp.joint_angle_limits, "Clinical joint-angle limits")
+      ->capture_default_str();
+  cmd->add_option("--lost-rms", o.icp.lost_rms, "A segment lost its fit above this residual RMS, m")
+      ->capture_default_str();
+  cmd->add_option("--model-density", o.model_sampling.points_per_square_metre, "Model surface points per m^2")
+      ->capture_default_str();
+  cmd->callback([cli] { track::Run(*cli); });
+}
+
+}  // namespace swimcap::processing

@@ -1,0 +1,254 @@
+#include "processing/track/track_stage.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include "capture/sim/rigs.h"
+#include "capture/sim/world.h"
+#include "common/body/humanoid.h"
+#include "common/body/ply.h"
+#include "processing/hull/carver.h"
+#include "processing/hull/hull_test_scenes.h"
+#include "processing/hull/surface.h"
+#include "processing/io/csv.h"
+#include "processing/io/input_error.h"
+#include "processing/kinematics/kinematics_stage.h"
+
+namespace swimcap::processing::track {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / fmt::format("swimcap_track_stage_{}_{}", ::getpid(), counter++);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  static inline int counter = 0;
+};
+
+// The sim's crawl seen by the pool6 rig: exact silhouettes (ray cast per pixel), carved
+// at 1 cm, meshed, written as the hull stage writes them. `damage` drops the primitives
+// of that segment from camera 0's silhouette (a damaged silhouette: the limb vanishes
+// from the hull).
+struct SimTake {
+  Rig rig = sim::Pool6Rig();
+  std::unique_ptr<sim::Motion> motion;
+  std::vector<Duration> times;
+
+  SimTake() {
+    auto m = sim::MakeMotion("crawl", *rig.volume);
+    if (!m) throw std::runtime_error(m.error().message);
+    motion = std::move(*m);
+  }
+
+  void WriteHulls(const fs::path& dir, int frames, Duration start, int damage = -1) {
+    hull::HullOptions options;
+    options.threads = 1;
+    const hull::Carver carver(rig, options);
+    fs::create_directories(dir);
+    for (int f = 0; f < frames; ++f) {
+      const Duration t = start + Milliseconds(40) * f;
+      times.push_back(t);
+      const body::PosedPrimitives solid = motion->Pose(t);
+      std::vector<cv::Mat> silhouettes = hull::testing::RenderSilhouettes(rig.cameras, solid);
+      if (damage >= 0) {
+        body::PosedPrimitives without = solid;
+        std::erase_if(without.capsules, [&](const auto& c) { return c.segment == damage; });
+        std::erase_if(without.ellipsoids, [&](const auto& e) { return e.segment == damage; });
+        silhouettes[0] = hull::testing::RenderSilhouette(rig.cameras[0], without);
+      }
+      const body::Mesh mesh = hull::SurfaceMesh(carver.Carve(silhouettes), carver.grid());
+      body::Mesh points;
+      points.vertices = mesh.vertices;
+      points.normals = mesh.normals;
+      ASSERT_TRUE(body::WritePlyFile(points, (dir / fmt::format("frame_{:06}.points.ply", f)).string()));
+    }
+  }
+
+  // The first frame's segment poses as an init CSV.
+  void WriteInit(const fs::path& path) const {
+    std::ofstream out(path);
+    out << "segment,rx,ry,rz,tx,ty,tz\n";
+    for (const auto& s : motion->Segments(times.front())) {
+      const Eigen::Vector3d r = s.world_from_segment.RotationVector();
+      const Eigen::Vector3d& p = s.world_from_segment.translation;
+      out << fmt::format("{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", s.name, r.x(), r.y(), r.z(), p.x(), p.y(),
+                         p.z());
+    }
+  }
+
+  // Ground-truth joint centres in the sim's poses.csv layout, time = frame instant.
+  void WriteReference(const fs::path& path) const {
+    std::ofstream out(path);
+    out << "time_ns,joint,x,y,z\n";
+    for (std::size_t f = 0; f < times.size(); ++f) {
+      for (const auto& j : motion->Joints(times[f])) {
+        out << fmt::format("{},{},{:.9f},{:.9f},{:.9f}\n", Milliseconds(40).count() * static_cast<std::int64_t>(f),
+                           j.name, j.point_in_world.x(), j.point_in_world.y(), j.point_in_world.z());
+      }
+    }
+  }
+};
+
+std::map<std::string, std::vector<Eigen::Vector3d>> ReadJoints(const fs::path& path) {
+  const CsvTable table = ReadCsvFile(path.string(), {"frame", "joint", "x", "y", "z"});
+  std::map<std::string, std::vector<Eigen::Vector3d>> out;
+  for (const auto& r : table.records) {
+    out[table.Text(r, 1)].push_back({table.Number(r, 2), table.Number(r, 3), table.Number(r, 4)});
+  }
+  return out;
+}
+
+// Sim swim take, 6 pool cameras, 1 cm voxels, exact silhouettes: the hand-rooted chain
+// tracked through 8 frames (0.32 s of the downsweep) from the first frame's true pose;
+// joint-centre RMSE against the sim's ground truth; then the kinematics stage reports
+// the same errors against the truth written as a reference CSV.
+TEST(TrackStage, SimSwimHullsJointCentresAgainstGroundTruth) {
+  TempDir dir;
+  SimTake take;
+  const int frames = 8;
+  take.WriteHulls(dir.path / "hulls", frames, Milliseconds(300));
+  take.WriteInit(dir.path / "init.csv");
+  take.WriteReference(dir.path / "truth.csv");
+  TrackStageOptions options;
+  options.hulls_dir = (dir.path / "hulls").string();
+  options.out_dir = (dir.path / "track").string();
+  options.init_pose_path = (dir.path / "init.csv").string();
+  options.workers = 1;
+  const TrackStageSummary summary = RunTrackStage(options, nullptr);
+  EXPECT_EQ(summary.frames, frames);
+  EXPECT_EQ(summary.diverged, 0);
+  {
+    const CsvTable fit = ReadCsvFile((dir.path / "track" / "fit.csv").string(),
+                                     {"frame", "segment", "matched", "rms_mm", "correspondences", "lost"});
+    for (const auto& r : fit.records) {
+      if (r.fields[2] == "1" && r.fields[0] == "0") {
+        std::printf("  frame 0 %-15s residual %s mm, %s pairs\n", r.fields[1].c_str(), r.fields[3].c_str(),
+                    r.fields[4].c_str());
+      }
+      if (r.fields[5] == "1") {
+        std::printf("  frame %s: %s lost (residual %s mm)\n", r.fields[0].c_str(), r.fields[1].c_str(),
+                    r.fields[3].c_str());
+      }
+    }
+  }
+  std::printf("sim swim hulls (pool6, 1 cm): %.1f ms/frame, residual %.2f mm\n", summary.mean_ms_per_frame,
+              summary.mean_rms_mm);
+
+  const auto ours = ReadJoints(dir.path / "track" / "joints.csv");
+  // Tolerances: the goals (wrist 10, elbow 15, shoulder 20 mm).
+  const std::map<std::string, double> tolerance = {
+      {"right_wrist", 0.010}, {"right_elbow", 0.015}, {"right_shoulder", 0.020}};
+  std::map<std::string, double> rmse;
+  for (const auto& [joint, limit] : tolerance) {
+    double sum = 0;
+    ASSERT_EQ(ours.at(joint).size(), static_cast<std::size_t>(frames));
+    for (int f = 0; f < frames; ++f) {
+      for (const auto& j : take.motion->Joints(take.times[f])) {
+        if (j.name == joint) sum += (ours.at(joint)[f] - j.point_in_world).squaredNorm();
+      }
+    }
+    rmse[joint] = std::sqrt(sum / frames);
+    std::printf("  %-15s RMSE %5.1f mm (goal %4.0f mm)\n", joint.c_str(), 1e3 * rmse[joint], 1e3 * limit);
+    EXPECT_LT(rmse[joint], limit) << joint;
+  }
+
+  kinematics::KinematicsStageOptions k;
+  k.track_dir = options.out_dir;
+  k.out_dir = (dir.path / "kinematics").string();
+  k.rate_hz = 25;
+  k.cutoff_hz = 6;
+  k.reference_path = (dir.path / "truth.csv").string();
+  const kinematics::KinematicsStageSummary ks = kinematics::RunKinematicsStage(k, nullptr);
+  EXPECT_EQ(ks.frames, frames);
+  for (const auto& [joint, value] : rmse) EXPECT_NEAR(ks.joint_rmse.at(joint), value, 1e-5) << joint;
+  EXPECT_GT(ks.overall_rmse, 0);
+  for (const char* file : {"joints.trc", "joints.csv", "velocities.csv", "angles.csv", "phases.csv", "comparison.csv"}) {
+    EXPECT_TRUE(fs::exists(dir.path / "kinematics" / file)) << file;
+  }
+  std::ifstream angles(dir.path / "kinematics" / "angles.csv");
+  std::string header;
+  std::getline(angles, header);
+  EXPECT_NE(header.find("right_elbow_flexion_deg"), std::string::npos) << header;
+}
+
+// Robustness: camera 0's silhouette misses the right hand, so the carved hull has no
+// hand; the fit must say so (lost flag in fit.csv and track.csv), not silently place it.
+TEST(TrackStage, HandMissingFromTheHullIsFlaggedLost) {
+  TempDir dir;
+  SimTake take;
+  take.WriteHulls(dir.path / "hulls", 2, Milliseconds(300), body::kRightHand);
+  take.WriteInit(dir.path / "init.csv");
+  TrackStageOptions options;
+  options.hulls_dir = (dir.path / "hulls").string();
+  options.out_dir = (dir.path / "track").string();
+  options.init_pose_path = (dir.path / "init.csv").string();
+  options.workers = 1;
+  const TrackStageSummary summary = RunTrackStage(options, nullptr);
+  EXPECT_EQ(summary.diverged, 2);
+  const CsvTable fit = ReadCsvFile((dir.path / "track" / "fit.csv").string(),
+                                   {"frame", "segment", "matched", "rms_mm", "correspondences", "lost"});
+  for (const auto& r : fit.records) {
+    const std::string& segment = r.fields[1];
+    if (segment == "right_hand") {
+      EXPECT_EQ(fit.Number(r, 5), 1) << "frame " << r.fields[0];
+    }
+    if (segment == "right_forearm" || segment == "torso") {
+      EXPECT_EQ(fit.Number(r, 5), 0) << segment;
+    }
+  }
+}
+
+TEST(TrackStage, BadInputNamesTheFile) {
+  TempDir dir;
+  TrackStageOptions options;
+  options.hulls_dir = (dir.path / "none").string();
+  options.out_dir = (dir.path / "out").string();
+  try {
+    RunTrackStage(options, nullptr);
+    ADD_FAILURE() << "missing folder accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), options.hulls_dir);
+  }
+  fs::create_directories(dir.path / "hulls");
+  std::ofstream(dir.path / "hulls" / "frame_000000.points.ply") << "ply\nformat ascii 1.0\nelement vertex 2\n";
+  options.hulls_dir = (dir.path / "hulls").string();
+  try {
+    RunTrackStage(options, nullptr);
+    ADD_FAILURE() << "broken PLY accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("frame_000000.points.ply"), std::string::npos) << e.what();
+  }
+  options.chain = "octopus";
+  EXPECT_THROW(RunTrackStage(options, nullptr), OptionsError);
+
+  const body::BodyModel model = body::DefaultHumanoid();
+  std::ofstream(dir.path / "pose.csv") << "segment,rx,ry,rz,tx,ty,tz\npelvis,0,0,0,0,0,0\ntentacle,0,0,0,0,0,0\n";
+  try {
+    ReadPoseCsv((dir.path / "pose.csv").string(), model);
+    ADD_FAILURE() << "unknown segment accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 3: unknown segment 'tentacle'"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir.path / "pose.csv") << "segment,rx,ry,rz,tx,ty,tz\npelvis,0,0,0,0,0,0\n";
+  try {
+    ReadPoseCsv((dir.path / "pose.csv").string(), model);
+    ADD_FAILURE() << "missing segments accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("segment 'torso' missing"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace swimcap::processing::track
