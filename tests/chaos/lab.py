@@ -147,7 +147,7 @@ class Node:
         os.makedirs(self.output_root, exist_ok=True)
         cfg, truth = self.write_config(k)
         argv = [self.lab.exe("node"), "session", "--config", cfg] + self.extra_args + (extra_args or [])
-        proc = self.lab.spawn("%s.%d" % (self.id, k), self.ns, argv)
+        proc = self.lab.spawn("%s.%d" % (self.id, k), self.ns, argv, env=self.lab.node_env)
         self.incarnations.append({"proc": proc, "truth_dir": truth, "config": cfg, "started_ns": now_ns(),
                                   "offset_ms": self.offset_ms, "drift_ppm": self.drift_ppm})
         return proc
@@ -179,6 +179,7 @@ class Lab:
         self.stop_ack_timeout_ms = stop_ack_timeout_ms
         self.console = console
         self.console_port = 8080
+        self.node_env = None  # environment of the node processes (None = ours)
         self.procs, self.namespaces, self.links, self.mounts, self.loops, self.cgroups = [], [], [], [], [], []
         self.key = "hex:" + os.urandom(32).hex()
         self.token = os.urandom(16).hex()
