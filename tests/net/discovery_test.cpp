@@ -8,6 +8,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "server/clock_responder.h"
 
 namespace swimcap::session {
@@ -33,6 +35,10 @@ TEST(Discovery, FindsTheServerThatHoldsTheKey) {
   auto found = DiscoverServer(o, stop);
   ASSERT_TRUE(found.ok()) << found.error().ToString();
   EXPECT_EQ(*found, "127.0.0.1");
+  // The responder counts a reply after sending it: wait for the count, not for luck.
+  for (int i = 0; i < 100 && responder.counters().replies == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   EXPECT_GE(responder.counters().replies, 1u);
   // Discovery signs as "<node>.discovery": the node's own clock-sync sender is untouched.
   auto again = DiscoverServer(o, stop);
