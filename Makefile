@@ -58,9 +58,12 @@ bench: build
 fuzz: fuzz-build
 	./tests/run_fuzzers.sh build/fuzz $(FUZZ_SECONDS)
 
-# make demo: one capture node with simulated + GigE cameras, then a 3-node networked
-# session (namespaces as root, loopback otherwise), then the simulator's ground truth.
-demo: build
+# make demo: the empty pool, a 3-node networked session take of the simulated swimmer
+# (namespaces as root, loopback otherwise), `swimcap-process run` on it and a summary
+# against the simulator's ground truth. Builds only what the demo runs.
+DEMO_TARGETS := swimcap-client swimcap-server swimcapctl swimcap-process swimcap-sim swimcap-trigger-probe
+demo: configure
+	cmake --build --preset release -j $(JOBS) --target $(DEMO_TARGETS)
 	./deploy/demo/demo.sh build/release
 
 clean:

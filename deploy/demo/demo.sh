@@ -1,128 +1,87 @@
 #!/usr/bin/env bash
-# `make demo`: the product end to end on simulated cameras, on this one machine.
+# `make demo`: the whole product on simulated cameras, on this one machine.
 #
-#   Part 1  one capture node, standalone: two simulated PAL underwater cameras (the crawl
-#           swimmer, pre-rendered so they run in real time) and a real GigE Vision peer
-#           (arv-fake-gv-camera-0.8 on 127.0.0.1) recorded for a few seconds; per camera:
-#           frames written, drops by reason, the take folder; ffprobe re-reads every file.
-#   Part 2  the networked session: a server and three nodes (network namespaces as root,
-#           loopback ports otherwise — the script says which) with injected clock offsets
-#           and drifts, one scheduled take; per node: offset error, uncertainty, start error,
-#           timestamp error, frames on the wrong side of T0/T1, drops.
-#   Part 3  the simulator's ground truth and a first processing stage on it.
+#   1. The empty pool: the six pool6 cameras film the pool without the swimmer for a
+#      second (one standalone capture node, `swimcap-client record`): the background the
+#      silhouettes are cut against.
+#   2. The networked session: a server and three capture nodes with two simulated PAL pool
+#      cameras each (network namespaces as root, loopback ports otherwise — said plainly),
+#      each node's clock given an offset and a drift; one scheduled take of the crawling
+#      swimmer (tests/net/session_test.sh --mode pool), checked against the sim's truth.
+#   3. `swimcap-process run` on the take: timing -> truth -> fields -> segment -> hull ->
+#      track -> kinematics -> evaluate -> report.
+#   4. The summary: per-node clock offset error, start skew, drops, silhouette IoU, hull
+#      volume error, joint-centre RMSE against the ground truth, wall time per stage, and
+#      the HTML report.
 #
-# usage: deploy/demo/demo.sh [BUILD_DIR]      (default build/release)
-# Everything is written under build/demo/ (kept for you to look at).
+# usage: deploy/demo/demo.sh [BUILD_DIR]   (default build/release)
+#   DEMO_SECONDS   length of the take (default 4)
+# Everything is written under build/demo/ (kept for you to look at); the pre-render cache
+# (build/demo/sim-cache) makes a second run quicker.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 repo=$(cd "$here/../.." && pwd)
 build=$(cd "${1:-$repo/build/release}" && pwd)
 out="$repo/build/demo"
 seconds=${DEMO_SECONDS:-4}
-rm -rf "$out"
+process="$build/processing/swimcap-process"
+for exe in "$build/client/swimcap-client" "$build/server/swimcap-server" "$build/server/swimcapctl" "$process"; do
+  [ -x "$exe" ] || { echo "demo: $exe is not built (make demo builds it)" >&2; exit 1; }
+done
 mkdir -p "$out"
-client="$build/client/swimcap-client"
-sim="$build/capture/sim/swimcap-sim"
-for exe in "$client" "$sim"; do
-  [ -x "$exe" ] || { echo "demo: $exe is not built (run make build)" >&2; exit 1; }
-done
-
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; wait "$p" 2>/dev/null || true; done; }
-trap cleanup EXIT
-
+rm -rf "$out/empty" "$out/session" "$out/pipeline.toml" "$out/summary.json"
+t_begin=$(date +%s.%N)
 banner() { printf '\n==================== %s\n' "$*"; }
+elapsed() { python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.0f}')" "$1" "$(date +%s.%N)"; }
 
-# ---------------------------------------------------------------- part 1
-banner "Part 1: one capture node, ${seconds} s take (2 simulated PAL cameras + fake GigE camera)"
-frames=$(( (seconds + 2) * 25 ))
-gige_block=""
-if command -v arv-fake-gv-camera-0.8 >/dev/null 2>&1; then
-  arv-fake-gv-camera-0.8 -i 127.0.0.1 >"$out/fake-gige.log" 2>&1 &
-  pids+=($!)
-  sleep 1
-  gige_block=$(cat <<TOML
+# ---------------------------------------------------------------- 1. empty pool
+banner "1/4 the empty pool: six simulated PAL cameras, 1 s, for the background models"
+t=$(date +%s.%N)
+"$here/record_sim_take.sh" "$build" "$out/empty" --only empty --empty-seconds 1.2
+ln -sfn ../sim-cache "$out/empty/sim-cache" 2>/dev/null || true
+echo "  empty take: $out/empty/takes/empty/sim-node  ($(elapsed "$t") s)"
 
-[[cameras]]
-name = "gige0"
-backend = "aravis"
-pixel_format = "gray"
-width = 512
-height = 512
-fps = 25
-field_order = "progressive"
-TOML
-)
-else
-  echo "demo: arv-fake-gv-camera-0.8 not found (package aravis-tools): GigE camera left out"
+# ---------------------------------------------------------------- 2. session
+banner "2/4 the networked session: 1 server + 3 nodes x 2 pool cameras, injected clock offsets/drifts, ${seconds} s take"
+t=$(date +%s.%N)
+session_log="$out/session.log"
+if ! "$repo/tests/net/session_test.sh" --mode pool --build "$build" --out "$out/session" --seconds "$seconds" \
+    --cache "$out/sim-cache" 2>&1 | tee "$session_log"; then
+  echo "demo: the session take failed (see $session_log)" >&2
+  exit 1
 fi
-cat >"$out/node.toml" <<TOML
-# make demo's capture node (see deploy/config/node.example.toml for every key)
-[node]
-name = "demo-node"
-output_root = "$out/takes"
-reserve_mib = 64
+take=$(sed -n 's/^take folder: //p' "$session_log" | tail -n 1)
+manifest=$(sed -n 's/^session manifest: //p' "$session_log" | tail -n 1)
+[ -d "$take" ] || { echo "demo: no take folder in the session output" >&2; exit 1; }
+python3 "$repo/tests/net/analyze_take.py" --take-dir "$take" --truth-dir "$out/session/truth" \
+  --server-manifest "$manifest" --json "$out/session_analysis.json" >/dev/null
+echo "  take: $take  ($(elapsed "$t") s)"
 
-[recording]
-codec = "ffv1"
-sync_interval = "1s"
-
-[[cameras]]
-name = "lat-1"
-backend = "sim"
-pixel_format = "yuv420p"
-width = 720
-height = 576
-fps = 25
-field_order = "bottom-first"
-[cameras.options]
+# ---------------------------------------------------------------- 3. processing
+banner "3/4 swimcap-process run: the take to silhouettes, hulls, tracked joints and a report"
+t=$(date +%s.%N)
+cat >"$out/pipeline.toml" <<TOML
+# written by deploy/demo/demo.sh (every key: deploy/config/pipeline.example.toml)
+[take]
 rig = "$repo/deploy/rigs/pool6.yaml"
+empty = "$out/empty/takes/empty"
+[timing]
+field_interval = "40ms"
+[truth]
+dir = "$out/session/truth"
 motion = "crawl"
-cache_dir = "$out/sim-cache"
-prerender_frames = "$frames"
-ground_truth_dir = "$out/truth"
-
-[[cameras]]
-name = "bottom-1"
-backend = "sim"
-pixel_format = "dv"
-width = 720
-height = 576
-fps = 25
-field_order = "bottom-first"
-[cameras.options]
-rig = "$repo/deploy/rigs/pool6.yaml"
-motion = "crawl"
-cache_dir = "$out/sim-cache"
-prerender_frames = "$frames"
-ground_truth_dir = "$out/truth"
-$gige_block
+iou_every = 10
+[report]
+title = "swimcap demo: simulated pool take, 3 nodes x 2 cameras"
 TOML
-echo "pre-rendering ${frames} frames per simulated camera (cached in $out/sim-cache) ..."
-"$client" record --config "$out/node.toml" --take demo-take --seconds "$seconds"
-take="$out/takes/demo-take/demo-node"
+"$process" run "$take" --pipeline "$out/pipeline.toml"
+echo "  processed in $(elapsed "$t") s"
+
+# ---------------------------------------------------------------- 4. summary
+banner "4/4 summary (against the simulator's ground truth)"
+python3 "$here/demo_summary.py" --take "$take" --session "$out/session_analysis.json" --json "$out/summary.json"
 echo
-echo "independent check with ffprobe:"
-for f in "$take"/*.mkv "$take"/*.dv; do
-  [ -f "$f" ] || continue
-  n=$(ffprobe -v error -count_packets -select_streams v:0 -show_entries stream=nb_read_packets -of csv=p=0 "$f")
-  lines=$(( $(wc -l <"${f%.*}.frames.csv") - 1 ))
-  printf '  %-14s ffprobe packets %-5s frames.csv lines %s\n' "$(basename "$f")" "$n" "$lines"
-done
-[ -n "${pids[*]}" ] && { kill -KILL "${pids[@]}" 2>/dev/null || true; wait 2>/dev/null || true; pids=(); }
-
-# ---------------------------------------------------------------- part 2
-banner "Part 2: networked session, 1 server + 3 nodes, scheduled start"
-"$repo/tests/net/demo_session.sh" "$build"
-
-# ---------------------------------------------------------------- part 3
-banner "Part 3: simulator ground truth and silhouettes of the crawl swimmer (6 pool cameras)"
-"$sim" render --rig "$repo/deploy/rigs/pool6.yaml" --motion crawl --seconds 0.4 --out "$out/sim-render" >"$out/sim-render.log" 2>&1
-echo "  rendered 6 cameras x 10 frames with true calibration, poses and silhouettes: $out/sim-render"
-echo "  contact sheet: $out/sim-render/contact_sheet.png"
-
-banner "Demo finished"
-echo "  take folder (part 1): $take"
-echo "  everything:           $out"
-echo "  not yet in the demo:  processing the take to hulls and kinematics in one command"
-echo "                        (swimcap-process run — see README status)"
+echo "  report:        $take/processed/report/report.html"
+echo "  take folder:   $take"
+echo "  everything:    $out   (whole demo $(elapsed "$t_begin") s)"
+echo "  the operator console on a live session: make demo-console"

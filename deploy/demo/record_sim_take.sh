@@ -6,21 +6,26 @@
 #
 #   record_sim_take.sh BUILD_DIR OUT_DIR [--seconds 4] [--empty-seconds 1.2]
 #                      [--cameras lat-1,lat-2,lat-3,lat-4,bottom-1,bottom-2] [--motion crawl]
+#                      [--only empty|swim]
 #
 # Writes OUT_DIR/takes/empty/sim-node/, OUT_DIR/takes/swim/sim-node/ (the take folders),
 # OUT_DIR/truth/ (the sim's per-camera ground truth of the swim take), OUT_DIR/rig.yaml,
 # and keeps the pre-render cache in OUT_DIR/sim-cache (a second run reuses it).
 # Every camera of a take gets the same world epoch (epoch_ns), so they film the same
 # instant; each has its own phase (free-running cameras) and a small frame-rate error.
+# The take holds at least the asked seconds (more when the cameras open quickly: cut it
+# with pipeline.toml [timing] duration). SIM_TAKE_LEAD / SIM_TAKE_LATE (s, default 6 / 4)
+# trade waiting against pre-rendering.
 set -euo pipefail
 build=$(cd "$1" && pwd); out=$2; shift 2
-seconds=4; empty_seconds=1.2; cameras=lat-1,lat-2,lat-3,lat-4,bottom-1,bottom-2; motion=crawl
+seconds=4; empty_seconds=1.2; cameras=lat-1,lat-2,lat-3,lat-4,bottom-1,bottom-2; motion=crawl; only=
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
     --empty-seconds) empty_seconds=$2; shift 2 ;;
     --cameras) cameras=$2; shift 2 ;;
     --motion) motion=$2; shift 2 ;;
+    --only) only=$2; shift 2 ;;
     *) echo "record_sim_take.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -33,11 +38,11 @@ out=$(cd "$out" && pwd)
 rig="$repo/deploy/rigs/pool6.yaml"
 cp "$rig" "$out/rig.yaml"
 IFS=, read -r -a cams <<<"$cameras"
-lead=6   # s from writing the config to the world epoch
-late=4   # s the cameras may start after the epoch
+lead=${SIM_TAKE_LEAD:-6}   # s from writing the config to the world epoch
+late=${SIM_TAKE_LATE:-4}   # s the cameras may start after the epoch (pre-rendered beyond the take)
 
 # Per camera: phase (ms) and frame-rate error (ppm), fixed so runs are repeatable; DV for
-# the bottom cameras (the PAL DV path), FFV1 for the lateral ones.
+# the bottom cameras (the PAL DV path), raw yuv420p in Matroska for the lateral ones.
 phase_of() { case "$1" in lat-1) echo 3.1;; lat-2) echo 17.9;; lat-3) echo 9.4;; lat-4) echo 33.0;;
                             bottom-1) echo 25.2;; bottom-2) echo 0.6;; *) echo 12.0;; esac; }
 drift_of() { case "$1" in lat-1) echo 0;; lat-2) echo 40;; lat-3) echo -25;; lat-4) echo 15;;
@@ -52,7 +57,7 @@ node_config() {
     echo "output_root = \"$out/takes\""
     echo "reserve_mib = 64"
     echo "[recording]"
-    echo "codec = \"ffv1\""
+    echo "codec = \"rawvideo\""   # several FFV1 encoders do not keep up on two shared cores
     echo "sync_interval = \"1s\""
     for c in "$@"; do
       local fmt=yuv420p
@@ -112,6 +117,6 @@ take() {
     || { echo "record_sim_take.sh: recording $name failed:" >&2; tail -n 20 "$out/record-$name.log" >&2; exit 1; }
 }
 
-take empty none "$empty_seconds"
-take swim "$motion" "$seconds"
-echo "record_sim_take.sh: empty take $out/takes/empty, swim take $out/takes/swim (${#cams[@]} cameras, ${seconds} s), truth $out/truth"
+if [ "$only" != swim ]; then take empty none "$empty_seconds"; fi
+if [ "$only" != empty ]; then take swim "$motion" "$seconds"; fi
+echo "record_sim_take.sh: ${only:-empty and swim} take(s) in $out/takes/ (${#cams[@]} cameras), truth $out/truth"

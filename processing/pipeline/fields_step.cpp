@@ -78,7 +78,7 @@ nlohmann::json RunFields(StageContext& ctx) {
     try {
       FrameDecoder decoder(cam.node_dir, cam.camera);
       const bool bob = options.mode == FieldMode::kBob && decoder.interlaced();
-      std::unique_ptr<deinterlace::Bobber> bobber;
+      std::unique_ptr<ColourBobber> bobber;
       std::int64_t field_counter = 0;  // fields out of the bobber, in time order
       std::vector<std::int64_t> pushed_frames;  // media index of every frame pushed
       const std::int64_t last_needed = wanted[c].empty() ? -1 : wanted[c].rbegin()->first;
@@ -107,8 +107,7 @@ nlohmann::json RunFields(StageContext& ctx) {
           continue;
         }
         if (!bobber)
-          bobber = std::make_unique<deinterlace::Bobber>(deinterlace::ParseFilter(options.filter), bgr.cols, bgr.rows,
-                                                         CV_8UC3, decoder.field_order());
+          bobber = std::make_unique<ColourBobber>(options.filter, bgr.cols, bgr.rows, decoder.field_order());
         pushed_frames.push_back(index);
         for (const cv::Mat& f : bobber->Push(bgr)) {
           const std::int64_t n = field_counter++;

@@ -4,7 +4,10 @@
 
 #include <fmt/format.h>
 
+#include <opencv2/core.hpp>
+
 #include "capture/recording/sidecar/manifest.h"
+#include "processing/deinterlace/deinterlace.h"
 #include "processing/io/input_error.h"
 
 namespace swimcap::processing::pipeline {
@@ -53,6 +56,44 @@ bool FrameDecoder::Next(cv::Mat& bgr, std::int64_t& index) {
   index = r.index;
   ++next_;
   return true;
+}
+
+struct ColourBobber::Impl {
+  std::unique_ptr<deinterlace::Bobber> planes[3];
+};
+
+ColourBobber::ColourBobber(const std::string& filter, int width, int height, capture::FieldOrder order)
+    : impl_(std::make_unique<Impl>()) {
+  for (auto& b : impl_->planes)
+    b = std::make_unique<deinterlace::Bobber>(deinterlace::ParseFilter(filter), width, height, CV_8UC1, order);
+}
+
+ColourBobber::~ColourBobber() = default;
+
+std::vector<cv::Mat> ColourBobber::Merge(std::vector<cv::Mat> planes[3]) {
+  if (planes[0].size() != planes[1].size() || planes[0].size() != planes[2].size())
+    throw std::runtime_error("deinterlace: the colour planes gave different numbers of fields");
+  std::vector<cv::Mat> out;
+  for (std::size_t i = 0; i < planes[0].size(); ++i) {
+    cv::Mat bgr;
+    cv::merge(std::vector<cv::Mat>{planes[0][i], planes[1][i], planes[2][i]}, bgr);
+    out.push_back(bgr);
+  }
+  return out;
+}
+
+std::vector<cv::Mat> ColourBobber::Push(const cv::Mat& bgr) {
+  std::vector<cv::Mat> channels;
+  cv::split(bgr, channels);
+  std::vector<cv::Mat> planes[3];
+  for (int c = 0; c < 3; ++c) planes[c] = impl_->planes[c]->Push(channels[static_cast<std::size_t>(c)]);
+  return Merge(planes);
+}
+
+std::vector<cv::Mat> ColourBobber::Flush() {
+  std::vector<cv::Mat> planes[3];
+  for (int c = 0; c < 3; ++c) planes[c] = impl_->planes[c]->Flush();
+  return Merge(planes);
 }
 
 }  // namespace swimcap::processing::pipeline

@@ -21,6 +21,23 @@
 
 namespace swimcap::processing::pipeline {
 
+/// Bobs 8-bit BGR frames as three single-channel processing/deinterlace Bobbers, one per
+/// channel. (The Bobber's own CV_8UC3 path hands BGR24 to yadif/bwdif, which take planar
+/// formats only: libavfilter converts to planar RGB and the sink's planar output was read
+/// back as packed BGR -- three grey copies side by side. Grey planes go through untouched.)
+class ColourBobber {
+ public:
+  ColourBobber(const std::string& filter, int width, int height, capture::FieldOrder order);
+  ~ColourBobber();
+  std::vector<cv::Mat> Push(const cv::Mat& bgr);
+  std::vector<cv::Mat> Flush();
+
+ private:
+  std::vector<cv::Mat> Merge(std::vector<cv::Mat> planes[3]);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 class FrameDecoder {
  public:
   /// Throws InputError naming the node folder / camera when it cannot be opened.

@@ -109,6 +109,7 @@ std::vector<std::string> MergeParts(const std::string& take_dir_in) {
                                                            : std::vector<Stage>{};
     for (Stage d : deps)
       if (merged.count(StageName(d))) up.emplace_back(StageName(d), merged[StageName(d)].OutputsDigest());
+    std::sort(up.begin(), up.end());
     return up;
   };
   for (Stage s : {Stage::kTiming, Stage::kTruth, Stage::kFields, Stage::kSegment, Stage::kHull}) {

@@ -1,5 +1,6 @@
 #include "processing/pipeline/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -134,6 +135,7 @@ RunResult RunPipeline(const RunRequest& request, ProgressReporter& progress) {
       auto it = records.find(up);
       if (it != records.end()) wanted.upstream.emplace_back(StageName(up), it->second.OutputsDigest());
     }
+    std::sort(wanted.upstream.begin(), wanted.upstream.end());  // the record keeps them by name
     const std::string dir = ctx.StageDir(step->stage);
     if (request.report_only && step->stage != Stage::kReport) {
       std::optional<StageRecord> done = ReadStageRecord(dir);

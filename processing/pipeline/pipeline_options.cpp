@@ -33,6 +33,8 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
   o.timing.max_residual = timing.Get<Duration>("max_residual", o.timing.max_residual,
                                                {Microseconds(100), Seconds(1)});
   o.timing.refit_clocks = timing.Get<bool>("refit_clocks", o.timing.refit_clocks);
+  o.timing.start = timing.Get<Duration>("start", o.timing.start, {Duration(0), {}});
+  o.timing.duration = timing.Get<Duration>("duration", o.timing.duration, {Duration(0), {}});
 
   config::ConfigTable fields = reader.Table("fields");
   o.fields.mode = fields.GetEnum("mode", o.fields.mode, {{"bob", FieldMode::kBob}, {"weave", FieldMode::kWeave}});

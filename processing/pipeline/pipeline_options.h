@@ -39,6 +39,10 @@ struct TimingStageOptions {
   Duration field_interval = Milliseconds(40);  ///< frame-set spacing (20 ms = every PAL field)
   Duration max_residual = Milliseconds(20);    ///< farther fields count as missing
   bool refit_clocks = true;                    ///< refit node clocks from the clock-sync samples
+  /// Window of the take processed: frame sets from `start` after the first one, for
+  /// `duration` (0 = to the end). Sets are numbered from 0 within the window.
+  Duration start{0};
+  Duration duration{0};
 };
 
 enum class FieldMode { kBob, kWeave };
@@ -93,7 +97,8 @@ struct TruthStageOptions {
   std::string dir;
   std::string motion = "crawl";  ///< the sim motion the take filmed
   int iou_every = 10;            ///< silhouette IoU on every n-th frame set
-  /// Rig camera -> the camera name used in the truth folder (default: the same).
+  /// Rig camera -> its files in the truth folder without the suffix, e.g. "n1/lat-1"
+  /// (default: <camera>, or <node>/<camera> as the networked session writes them).
   std::map<std::string, std::string> camera_names;
 };
 

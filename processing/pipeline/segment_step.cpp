@@ -61,7 +61,7 @@ int Learn(segment::Segmenter& segmenter, const TakeCamera& empty, const FieldsSt
       next += step;
     }
   };
-  std::unique_ptr<deinterlace::Bobber> bobber;
+  std::unique_ptr<ColourBobber> bobber;
   cv::Mat bgr;
   std::int64_t index = 0;
   while (decoder.Next(bgr, index)) {
@@ -70,8 +70,7 @@ int Learn(segment::Segmenter& segmenter, const TakeCamera& empty, const FieldsSt
       continue;
     }
     if (!bobber)
-      bobber = std::make_unique<deinterlace::Bobber>(deinterlace::ParseFilter(fields.filter), bgr.cols, bgr.rows,
-                                                     CV_8UC3, decoder.field_order());
+      bobber = std::make_unique<ColourBobber>(fields.filter, bgr.cols, bgr.rows, decoder.field_order());
     for (const cv::Mat& f : bobber->Push(bgr)) offer(f);
   }
   if (bobber)

@@ -42,7 +42,7 @@ struct StageRecord {
   std::int64_t first_set = 0;    ///< frame-set range covered, inclusive
   std::int64_t last_set = -1;
   std::vector<FileStamp> inputs;
-  /// Upstream stage name -> digest of its record's outputs.
+  /// Upstream stage name -> digest of its record's outputs, sorted by name.
   std::vector<std::pair<std::string, std::string>> upstream;
   std::vector<FileStamp> outputs;
   double wall_seconds = 0;

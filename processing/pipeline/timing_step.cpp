@@ -45,6 +45,8 @@ nlohmann::json TimingOptionsJson(const StageContext& ctx) {
   return {{"field_interval_ns", t.field_interval.count()},
           {"max_residual_ns", t.max_residual.count()},
           {"refit_clocks", t.refit_clocks},
+          {"start_ns", t.start.count()},
+          {"duration_ns", t.duration.count()},
           {"cameras", cams}};
 }
 
@@ -86,7 +88,24 @@ nlohmann::json RunTiming(StageContext& ctx) {
     nodes.push_back(c.node);
     ctx.progress->Advance();
   }
-  const timing::TimingResult result = timing::BuildFrameSets(timelines, options);
+  timing::TimingResult result = timing::BuildFrameSets(timelines, options);
+  // The window ([timing] start, duration), renumbered from 0.
+  const TimingStageOptions& window = ctx.options->timing;
+  if ((window.start.count() > 0 || window.duration.count() > 0) && !result.sets.empty()) {
+    const SessionTime from = result.sets.front().instant + window.start;
+    std::vector<timing::FrameSet> kept;
+    for (const timing::FrameSet& s : result.sets) {
+      if (s.instant < from) continue;
+      if (window.duration.count() > 0 && !(s.instant < from + window.duration)) break;
+      kept.push_back(s);
+      kept.back().index = static_cast<std::int64_t>(kept.size()) - 1;
+    }
+    if (kept.empty())
+      throw StageFailure("timing", "", -1,
+                         fmt::format("[timing] start {} ms is beyond the take's {} frame sets", ToMilliseconds(window.start),
+                                     result.sets.size()));
+    result.sets = std::move(kept);
+  }
 
   WriteText(dir / "frame_sets.csv", timing::FrameSetsCsv(timelines, result));
   WriteText(dir / "report.txt", timing::FormatReport(result));

@@ -33,9 +33,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string TruthName(const StageContext& ctx, const std::string& rig_name) {
-  auto it = ctx.options->truth.camera_names.find(rig_name);
-  return it == ctx.options->truth.camera_names.end() ? rig_name : it->second;
+/// Base path (without .truth.csv / .faults.json) of a camera's ground truth: [truth.cameras]
+/// names it, else <dir>/<camera> or, as the networked session writes it, <dir>/<node>/<camera>.
+std::string TruthBase(const StageContext& ctx, const TakeCamera& camera) {
+  const fs::path dir(ctx.options->truth.dir);
+  auto it = ctx.options->truth.camera_names.find(camera.rig_name);
+  if (it != ctx.options->truth.camera_names.end()) return (dir / it->second).string();
+  const fs::path per_node = dir / camera.node / camera.camera;
+  if (!fs::exists(dir / (camera.camera + ".truth.csv")) && fs::exists(per_node.string() + ".truth.csv"))
+    return per_node.string();
+  return (dir / camera.camera).string();
 }
 
 void WriteText(const fs::path& path, const std::string& text) {
@@ -81,7 +88,7 @@ nlohmann::json TruthOptionsJson(const StageContext& ctx) {
 std::vector<std::string> TruthInputs(const StageContext& ctx) {
   std::vector<std::string> in;
   for (const TakeCamera& c : ctx.cameras) {
-    const std::string base = (fs::path(ctx.options->truth.dir) / TruthName(ctx, c.rig_name)).string();
+    const std::string base = TruthBase(ctx, c);
     in.push_back(base + ".truth.csv");
     in.push_back(base + ".faults.json");
     in.push_back(c.frames_csv);
@@ -100,7 +107,7 @@ nlohmann::json RunTruth(StageContext& ctx) {
   std::int64_t epoch = 0;
   std::string epoch_camera;
   for (const TakeCamera& c : ctx.cameras) {
-    const std::string faults = (fs::path(ctx.options->truth.dir) / (TruthName(ctx, c.rig_name) + ".faults.json")).string();
+    const std::string faults = TruthBase(ctx, c) + ".faults.json";
     const std::int64_t e = ReadTruthEpoch(faults);
     if (epoch_camera.empty()) {
       epoch = e, epoch_camera = c.rig_name;
@@ -122,7 +129,7 @@ nlohmann::json RunTruth(StageContext& ctx) {
   // rig camera -> (frame, field) -> true instant (ns, true CLOCK_MONOTONIC)
   std::map<std::string, std::map<std::pair<std::int64_t, int>, std::int64_t>> true_field;
   for (const TakeCamera& c : ctx.cameras) {
-    const std::string truth_csv = (fs::path(ctx.options->truth.dir) / (TruthName(ctx, c.rig_name) + ".truth.csv")).string();
+    const std::string truth_csv = TruthBase(ctx, c) + ".truth.csv";
     std::map<std::uint64_t, TruthFrame> by_sequence;
     for (const TruthFrame& f : ReadTruthFrames(truth_csv)) by_sequence[f.sequence] = f;
     auto text = ReadFileToString(c.frames_csv);

@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""The summary `make demo` prints, and the figures tests/e2e checks: from a processed take
+(TAKE/processed/<stage>/stage.json and the evaluate stage's tables) and, for a networked
+take, tests/net/analyze_take.py's JSON.
+
+  demo_summary.py --take TAKE [--session analysis.json] [--json out.json]
+      [--check tolerances.json]     exit 1 when a figure is outside its tolerance
+
+Tolerances file: {"sync_max_ms": ["<=", 1.0], "iou_worst": [">=", 0.85], ...}: figure names
+as in the JSON written by --json; "<=" bounds |figure| from above, ">=" the figure from below.
+"""
+import argparse
+import csv
+import json
+import os
+import sys
+
+
+def record(take, stage):
+    path = os.path.join(take, "processed", stage, "stage.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def rows(path):
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--take", required=True)
+    p.add_argument("--session")
+    p.add_argument("--json")
+    p.add_argument("--check")
+    args = p.parse_args()
+    take = args.take
+    figures = {}
+    lines = []
+
+    timing = record(take, "timing")
+    if timing is None:
+        sys.exit(f"demo_summary: {take}/processed/timing/stage.json missing (run swimcap-process run first)")
+    session = None
+    if args.session and os.path.exists(args.session):
+        with open(args.session) as f:
+            session = json.load(f)
+
+    # Clocks and start: the session's online figures and our offline sync error per node.
+    ev = os.path.join(take, "processed", "evaluate")
+    nodes = {r["node"]: float(r["clock_offset_error_ms"]) for r in rows(os.path.join(ev, "nodes.csv"))}
+    lines.append("clocks and start")
+    if session:
+        figures["start_skew_us"] = session["start_skew_us"]
+        lines.append(f"  start skew between nodes (scheduled T0):        {session['start_skew_us']:.1f} us")
+        for n in session["nodes"]:
+            off = n.get("offset_error_us")
+            inj = n.get("injected_offset_ms")
+            lines.append(f"  {n['node']}: injected offset {inj:+.1f} ms, drift {n.get('injected_drift_ppm', 0):+.0f} ppm -> "
+                         f"online offset error {off:+.1f} us, frames {n['frames']}, timestamp error max "
+                         f"{n['ts_error_max_us']:.1f} us, drops {n['drops']}" if off is not None and inj is not None else
+                         f"  {n['node']}: frames {n['frames']}, drops {n['drops']}")
+            figures[f"node_{n['node']}_offset_error_us"] = off
+    for node, err in sorted(nodes.items()):
+        lines.append(f"  {node}: camera sync after the offline refit (vs the other nodes): {err * 1000:+.1f} us")
+        figures[f"node_{node}_sync_us"] = err * 1000
+    drops = sum(c.get("dropped_frames", 0) for c in timing["summary"].get("cameras", []))
+    figures["drops"] = drops
+    lines.append(f"  dropped frames (all cameras):                    {drops}")
+
+    evaluate = record(take, "evaluate")
+    if evaluate:
+        s = evaluate["summary"]
+        figures["sync_max_ms"] = s.get("max_abs_sync_ms")
+        figures["iou_mean"] = s.get("iou_mean")
+        figures["iou_worst"] = s.get("iou_min")
+        figures["volume_error_pct"] = s.get("volume_error_pct_mean")
+        lines.append("silhouettes and hulls")
+        lines.append(f"  silhouette IoU vs truth: mean {s['iou_mean']:.3f}, min {s['iou_min']:.3f} "
+                     f"({s['iou_samples']} camera pictures)")
+        lines.append(f"  hull volume vs the true body in the volume: {s['volume_error_pct_mean']:+.1f} % "
+                     f"(sd {s['volume_error_pct_sd']:.1f} %, {s['volume_samples']} sets; a 6-view hull over-approximates)")
+    kin = record(take, "kinematics")
+    track = record(take, "track")
+    if kin:
+        s = kin["summary"]
+        lines.append("tracking and kinematics")
+        if track:
+            t = track["summary"]
+            lines.append(f"  tracked {t['frames']} frame sets, {t['diverged']} with a lost segment, "
+                         f"mean residual {t['mean_rms_mm']:.1f} mm")
+            figures["track_frames"] = t["frames"]
+            figures["track_lost_frames"] = t["diverged"]
+        if s.get("overall_rmse_m", -1) >= 0:
+            figures["joint_rmse_mm"] = s["overall_rmse_m"] * 1000
+            per = ", ".join(f"{j} {v * 1000:.1f}" for j, v in sorted(s.get("joint_rmse_m", {}).items()))
+            lines.append(f"  joint-centre RMSE vs truth: {s['overall_rmse_m'] * 1000:.1f} mm ({per} mm)")
+    lines.append("wall time per stage")
+    total = 0.0
+    walls = []
+    for stage in ["timing", "truth", "fields", "segment", "hull", "track", "kinematics", "evaluate", "report"]:
+        r = record(take, stage)
+        if r:
+            walls.append(f"{stage} {r['wall_seconds']:.1f}")
+            figures[f"wall_{stage}_s"] = r["wall_seconds"]
+            total += r["wall_seconds"]
+    figures["wall_total_s"] = total
+    lines.append("  " + ", ".join(walls) + f" s; total {total:.1f} s for "
+                 f"{timing['summary'].get('sets', 0)} frame sets")
+    print("\n".join(lines))
+
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(figures, f, indent=2)
+    if args.check:
+        with open(args.check) as f:
+            tolerances = json.load(f)
+        bad = []
+        for name, (op, bound) in tolerances.items():
+            value = figures.get(name)
+            if value is None:
+                bad.append(f"{name}: missing")
+            elif op == "<=" and not abs(value) <= bound:
+                bad.append(f"{name} = {value:.4g}, allowed at most {bound}")
+            elif op == ">=" and not value >= bound:
+                bad.append(f"{name} = {value:.4g}, needs at least {bound}")
+            elif op not in ("<=", ">="):
+                bad.append(f"{name}: unknown comparison {op!r}")
+        for b in bad:
+            print("OUT OF TOLERANCE: " + b)
+        if bad:
+            sys.exit(1)
+        print(f"all {len(tolerances)} figures within tolerance")
+
+
+if __name__ == "__main__":
+    main()
