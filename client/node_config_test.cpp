@@ -19,6 +19,8 @@ TEST(NodeConfig, TheExampleConfigIsValid) {
   EXPECT_EQ(node->cameras[1].format.pixel_format, capture::PixelFormat::kDv);
   EXPECT_EQ(node->cameras[0].recording.sync_interval, Seconds(1));
   EXPECT_EQ(node->cameras[0].recording.low_space_bytes, 256ull << 20);
+  EXPECT_EQ(node->session.key_file, "/etc/swimcap/key");
+  EXPECT_EQ(node->session.orphan_timeout, Seconds(60));
 }
 
 TEST(NodeConfig, OverridesAndOptions) {
