@@ -4,8 +4,9 @@
 # take-level stage (deinterlace_stage.h) and the `swimcap-process deinterlace` CLI.
 swimcap_add_library(process_deinterlace
   SOURCES deinterlace.cpp media_source.cpp deinterlace_stage.cpp deinterlace_commands.cpp
-  PUBLIC_LIBS swimcap::common swimcap::capture swimcap::capture_sidecar swimcap::process_io opencv_core CLI11::CLI11
-  PRIVATE_LIBS swimcap::capture_recording swimcap::process_timing opencv_imgproc opencv_imgcodecs opencv_videoio
+  PUBLIC_LIBS swimcap::common swimcap::capture swimcap::capture_sidecar swimcap::process_io swimcap::process_timing
+    opencv_core CLI11::CLI11
+  PRIVATE_LIBS swimcap::capture_recording opencv_imgproc opencv_imgcodecs opencv_videoio
     fmt::fmt PkgConfig::LIBAV PkgConfig::LIBAVFILTER)
 
 if(TARGET swimcap_sim)

@@ -56,7 +56,9 @@ Bobber::Bobber(Filter filter, int width, int height, int type, capture::FieldOrd
     throw std::invalid_argument("deinterlace: bobbing needs an interlaced field order (top-first or bottom-first)");
   if (type != CV_8UC1 && type != CV_8UC3) throw std::invalid_argument("deinterlace: frames must be CV_8UC1 or CV_8UC3");
   if (width < 4 || height < 4) throw std::invalid_argument("deinterlace: frame too small");
-  const AVPixelFormat pix = type == CV_8UC1 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_BGR24;
+  // Colour goes through as planar GBR: yadif and bwdif have no packed-RGB path, and a
+  // format the filter lacks would be converted behind our back (and come out planar).
+  const AVPixelFormat pix = type == CV_8UC1 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_GBRP;
   Graph& g = *graph_;
   g.graph = avfilter_graph_alloc();
   g.in = av_frame_alloc();
@@ -70,6 +72,9 @@ Bobber::Bobber(Filter filter, int width, int height, int type, capture::FieldOrd
   if (err < 0) throw std::runtime_error("deinterlace: buffer source: " + AvError(err));
   err = avfilter_graph_create_filter(&g.sink, avfilter_get_by_name("buffersink"), "out", nullptr, nullptr, g.graph);
   if (err < 0) throw std::runtime_error("deinterlace: buffer sink: " + AvError(err));
+  const AVPixelFormat sink_formats[] = {pix, AV_PIX_FMT_NONE};
+  err = av_opt_set_int_list(g.sink, "pix_fmts", sink_formats, AV_PIX_FMT_NONE, AV_OPT_SEARCH_CHILDREN);
+  if (err < 0) throw std::runtime_error("deinterlace: buffer sink format: " + AvError(err));
   AVFilterContext* deint = nullptr;
   // parity=auto: the order set on every pushed frame; deint=all: every frame is interlaced.
   err = avfilter_graph_create_filter(&deint, avfilter_get_by_name(FilterName(filter)), "deint",
@@ -89,10 +94,23 @@ std::vector<cv::Mat> Bobber::Drain() {
     const int err = av_buffersink_get_frame(g.sink, g.out);
     if (err == AVERROR(EAGAIN) || err == AVERROR_EOF) break;
     if (err < 0) throw std::runtime_error("deinterlace: " + AvError(err));
+    if (g.out->format != (type_ == CV_8UC1 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_GBRP) || g.out->width != width_ ||
+        g.out->height != height_)
+      throw std::runtime_error("deinterlace: the filter returned another picture format or size");
     cv::Mat field(height_, width_, type_);
-    const std::size_t row_bytes = static_cast<std::size_t>(width_) * static_cast<std::size_t>(field.channels());
-    for (int r = 0; r < height_; ++r)
-      std::memcpy(field.ptr(r), g.out->data[0] + static_cast<std::ptrdiff_t>(r) * g.out->linesize[0], row_bytes);
+    const std::size_t w = static_cast<std::size_t>(width_);
+    if (type_ == CV_8UC1) {
+      for (int r = 0; r < height_; ++r)
+        std::memcpy(field.ptr(r), g.out->data[0] + static_cast<std::ptrdiff_t>(r) * g.out->linesize[0], w);
+    } else {
+      for (int r = 0; r < height_; ++r) {  // GBRP planes: data[0] G, data[1] B, data[2] R
+        const std::uint8_t* gp = g.out->data[0] + static_cast<std::ptrdiff_t>(r) * g.out->linesize[0];
+        const std::uint8_t* bp = g.out->data[1] + static_cast<std::ptrdiff_t>(r) * g.out->linesize[1];
+        const std::uint8_t* rp = g.out->data[2] + static_cast<std::ptrdiff_t>(r) * g.out->linesize[2];
+        std::uint8_t* dst = field.ptr(r);
+        for (std::size_t c = 0; c < w; ++c) dst[3 * c] = bp[c], dst[3 * c + 1] = gp[c], dst[3 * c + 2] = rp[c];
+      }
+    }
     fields.push_back(field);
     av_frame_unref(g.out);
   }
@@ -104,14 +122,24 @@ std::vector<cv::Mat> Bobber::Push(const cv::Mat& frame) {
     throw std::invalid_argument(fmt::format("deinterlace: frame {}x{} type {} differs from the stream's {}x{} type {}",
                                             frame.cols, frame.rows, frame.type(), width_, height_, type_));
   Graph& g = *graph_;
-  g.in->format = type_ == CV_8UC1 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_BGR24;
+  g.in->format = type_ == CV_8UC1 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_GBRP;
   g.in->width = width_;
   g.in->height = height_;
   int err = av_frame_get_buffer(g.in, 0);
   if (err < 0) throw std::runtime_error("deinterlace: " + AvError(err));
-  const std::size_t row_bytes = static_cast<std::size_t>(width_) * static_cast<std::size_t>(frame.channels());
-  for (int r = 0; r < height_; ++r)
-    std::memcpy(g.in->data[0] + static_cast<std::ptrdiff_t>(r) * g.in->linesize[0], frame.ptr(r), row_bytes);
+  const std::size_t w = static_cast<std::size_t>(width_);
+  if (type_ == CV_8UC1) {
+    for (int r = 0; r < height_; ++r)
+      std::memcpy(g.in->data[0] + static_cast<std::ptrdiff_t>(r) * g.in->linesize[0], frame.ptr(r), w);
+  } else {
+    for (int r = 0; r < height_; ++r) {
+      std::uint8_t* gp = g.in->data[0] + static_cast<std::ptrdiff_t>(r) * g.in->linesize[0];
+      std::uint8_t* bp = g.in->data[1] + static_cast<std::ptrdiff_t>(r) * g.in->linesize[1];
+      std::uint8_t* rp = g.in->data[2] + static_cast<std::ptrdiff_t>(r) * g.in->linesize[2];
+      const std::uint8_t* src = frame.ptr(r);
+      for (std::size_t c = 0; c < w; ++c) bp[c] = src[3 * c], gp[c] = src[3 * c + 1], rp[c] = src[3 * c + 2];
+    }
+  }
   g.in->interlaced_frame = 1;
   g.in->top_field_first = order_ == capture::FieldOrder::kTopFirst ? 1 : 0;
   g.in->pts = pts_++;

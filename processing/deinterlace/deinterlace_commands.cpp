@@ -2,6 +2,7 @@
 //   swimcap-process deinterlace --input NODE_DIR|FILE --output DIR [--mode field-native]
 // NODE_DIR is a recorded take's node folder (every camera, or --cameras a,b); FILE a video
 // file (one camera). See deinterlace_stage.h for the outputs.
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -19,6 +20,8 @@ namespace {
 
 struct DeinterlaceCli {
   std::string mode = "field-native", field_order, frames;
+  double timestamp_delay_ms = 0;
+  bool no_frame_clock_fit = false;
   DeinterlaceStageOptions stage;
 };
 
@@ -51,6 +54,8 @@ void Run(DeinterlaceCli& cli) {
     o.first_frame = FrameNumber(cli.frames.substr(0, colon));
     o.last_frame = FrameNumber(cli.frames.substr(colon + 1));
   }
+  o.timing.timestamp_delay = Duration(std::llround(cli.timestamp_delay_ms * 1e6));
+  o.timing.fit_frame_clock = !cli.no_frame_clock_fit;
   const DeinterlaceStageSummary s = RunDeinterlaceStage(o, stderr);
   for (const DeinterlaceCameraSummary& c : s.cameras)
     std::printf("%s (%s): %lld frames -> %lld pictures %dx%d (%s)\n", c.camera.c_str(),
@@ -75,6 +80,9 @@ void RegisterDeinterlaceCommands(CLI::App& app) {
   cmd->add_option("--field-order", cli->field_order, "Override the stream's field order (bottom-first, top-first)");
   cmd->add_flag("--gray", o.gray, "Write 8-bit luma pictures instead of BGR");
   cmd->add_option("--rig", o.rig_path, "Rig file: also write rig_top.yaml and rig_bottom.yaml (field geometry)");
+  cmd->add_option("--timestamp-delay-ms", cli->timestamp_delay_ms, "Field times: as `timing --timestamp-delay-ms`")
+      ->capture_default_str();
+  cmd->add_flag("--no-frame-clock-fit", cli->no_frame_clock_fit, "Field times: as `timing --no-frame-clock-fit`");
   cmd->callback([cli] { deinterlace::Run(*cli); });
 }
 

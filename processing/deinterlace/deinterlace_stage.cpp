@@ -46,6 +46,7 @@ void DeinterlaceStageOptions::Check() const {
     throw OptionsError("frames", fmt::format("last frame {} before the first {}", last_frame, first_frame));
   if (field_order == capture::FieldOrder::kProgressive && mode != FieldMode::kWeave)
     throw OptionsError("field-order", "progressive: there are no fields to separate (use --mode weave)");
+  timing.Check();
 }
 
 namespace {
@@ -56,13 +57,12 @@ struct FieldTimeKey {
   bool operator<(const FieldTimeKey& o) const { return frame != o.frame ? frame < o.frame : field < o.field; }
 };
 
-/// Field times of one camera of a node folder: the timing stage's (clock refit when the
-/// node has samples). Empty when the camera has no usable times.
-std::map<FieldTimeKey, std::int64_t> FieldTimesOf(const std::string& node_dir, const std::string& camera) {
+/// Field times of one camera of a node folder, as the timing stage makes them.
+std::map<FieldTimeKey, std::int64_t> FieldTimesOf(const std::string& node_dir, const std::string& camera,
+                                                  const timing::TimingOptions& options) {
   std::map<FieldTimeKey, std::int64_t> out;
   for (const timing::CameraTimeline& t : timing::ReadTakeTimelines(node_dir)) {
     if (t.name != camera) continue;
-    timing::TimingOptions options;
     for (const timing::FieldTime& f : timing::FieldTimes(t, options)) out[{f.frame, f.field}] = f.time.ns();
   }
   return out;
@@ -124,7 +124,7 @@ DeinterlaceCameraSummary RunCamera(const DeinterlaceStageOptions& o, const std::
   const fs::path dir = fs::path(o.out_dir) / camera;
   fs::create_directories(dir);
   PictureWriter writer(dir, o.gray,
-                       source.from_take() ? FieldTimesOf(o.input, camera) : std::map<FieldTimeKey, std::int64_t>{});
+                       source.from_take() ? FieldTimesOf(o.input, camera, o.timing) : std::map<FieldTimeKey, std::int64_t>{});
   const bool fields = source.interlaced() && o.mode != FieldMode::kWeave;
   const bool bob = fields && (o.mode == FieldMode::kYadif || o.mode == FieldMode::kBwdif);
   std::pair<Field, Field> order{Field::kFrame, Field::kFrame};

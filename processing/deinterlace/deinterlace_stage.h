@@ -16,9 +16,9 @@
 //   frame_NNNNNN.png  (weave, progressive cameras) NNNNNN = media frame index
 //   fields.csv        picture,frame,field,parity,row_offset,width,height,session_ns
 //                     (field 0/1 = first/second in time; parity top|bottom|frame; session_ns
-//                     = the field's time: the timing stage's clock refit of the node when the
-//                     take has clock samples, else frames.csv session_ns (second field + half
-//                     a frame period); empty when unknown, e.g. for plain video files)
+//                     = the field's time as the timing stage computes it (timing::FieldTimes
+//                     with `timing`: clock refit, frame clock fit, timestamp delay); empty
+//                     when unknown, e.g. for plain video files)
 // and, with a rig, <out_dir>/rig_top.yaml and rig_bottom.yaml: every rig camera as seen
 // through that field (CameraModel::ForField).
 #pragma once
@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "capture/camera.h"
+#include "processing/timing/frame_sets.h"
 
 namespace swimcap::processing::deinterlace {
 
@@ -54,6 +55,9 @@ struct DeinterlaceStageOptions {
   capture::FieldOrder field_order = capture::FieldOrder::kUnknown;
   /// Optional rig file: also write rig_top.yaml and rig_bottom.yaml (field-native geometry).
   std::string rig_path;
+  /// How the field times in fields.csv are made (clock refit, frame clock fit, timestamp
+  /// delay): give the timing stage's options so both agree.
+  timing::TimingOptions timing;
 
   void Check() const;  ///< throws OptionsError naming the option
 };

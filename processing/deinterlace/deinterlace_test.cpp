@@ -49,10 +49,13 @@ TEST(DeinterlaceSim, BobAndFieldNativeMatchTheFieldsAtTheirInstants) {
   auto rp = sim::FrameRenderer::Create(&world, camera, progressive).ValueOrThrow();
 
   constexpr int kFrames = 6;
-  std::vector<cv::Mat> frames, truth;  // truth: one progressive picture per field instant
+  std::vector<cv::Mat> frames, colour, truth;  // truth: one progressive picture per field instant
   for (int i = 0; i < kFrames; ++i) {
     const Duration t = Milliseconds(1000 + 40 * i);
-    frames.push_back(Gray(ri->Render(i, t, Milliseconds(20)).ValueOrThrow().rgb));
+    const cv::Mat rgb = ri->Render(i, t, Milliseconds(20)).ValueOrThrow().rgb;
+    frames.push_back(Gray(rgb));
+    colour.push_back(cv::Mat());
+    cv::cvtColor(rgb, colour.back(), cv::COLOR_RGB2BGR);
     truth.push_back(Gray(rp->Render(2 * i, t, Duration{0}).ValueOrThrow().rgb));
     truth.push_back(Gray(rp->Render(2 * i + 1, t + Milliseconds(20), Duration{0}).ValueOrThrow().rgb));
   }
@@ -93,6 +96,22 @@ TEST(DeinterlaceSim, BobAndFieldNativeMatchTheFieldsAtTheirInstants) {
     EXPECT_GT(bob_mean, weave_mean + 1.0) << FilterName(filter);
     EXPECT_GE(bob_mean, 30.0) << FilterName(filter);
     EXPECT_GE(in_order, static_cast<int>(fields.size()) - 1) << FilterName(filter);
+
+    // Colour (BGR) bobs to the same pictures: its luma matches the luma bob.
+    Bobber bob_bgr(filter, camera.intrinsics.width, camera.intrinsics.height, CV_8UC3, capture::FieldOrder::kBottomFirst);
+    std::vector<cv::Mat> bgr_fields;
+    for (const cv::Mat& f : colour)
+      for (cv::Mat& out : bob_bgr.Push(f)) bgr_fields.push_back(out);
+    for (cv::Mat& out : bob_bgr.Flush()) bgr_fields.push_back(out);
+    ASSERT_EQ(bgr_fields.size(), fields.size()) << FilterName(filter);
+    double colour_worst = 99;
+    for (std::size_t k = 0; k < fields.size(); ++k) {
+      cv::Mat luma;
+      cv::cvtColor(bgr_fields[k], luma, cv::COLOR_BGR2GRAY);
+      colour_worst = std::min(colour_worst, Psnr(luma, fields[k]));
+    }
+    std::printf("%s: colour bob luma vs luma bob, worst %.2f dB\n", FilterName(filter), colour_worst);
+    EXPECT_GE(colour_worst, 40.0) << FilterName(filter);
   }
   EXPECT_GE(native_worst, 45.0);  // exact rows, only 8-bit rounding differs
 }

@@ -18,9 +18,17 @@ namespace swimcap::processing::deinterlace {
 namespace fs = std::filesystem;
 namespace rec = capture::recording;
 
+// A recording's media files are read with OpenCV's FFmpeg backend, the n-th picture paired
+// with the n-th frames.csv line that has a picture (what TakeReader does; its own decoder
+// path fails on PAL DV with frame threads: after the first EAGAIN it flushes the decoder).
 struct MediaSource::Take {
-  std::unique_ptr<rec::CameraReader> reader;
-  rec::DecodedFrame decoded;
+  std::string folder;
+  std::vector<std::string> files;  // media files in segment order
+  std::vector<rec::FrameRecord> records;  // frames.csv lines with a picture, in order
+  std::string frames_csv;
+  std::size_t next = 0;
+  std::uint32_t segment = 0;
+  std::unique_ptr<cv::VideoCapture> video;
 };
 
 bool MediaSource::IsNodeFolder(const std::string& path) {
@@ -49,13 +57,15 @@ MediaSource::MediaSource(const std::string& path, const std::string& camera, cap
     order_ = *parsed;
     if (mc->format.rate_num > 0 && mc->format.rate_den > 0)
       frame_period_ns_ = FramePeriod(mc->format.rate_num, mc->format.rate_den).count();
-    auto reader = take->OpenCamera(camera, rec::DecodeTo::kYuv420p);
-    if (!reader) throw InputError(where_, "", reader.error().message);
+    auto frames = take->ReadFrames(camera);
+    if (!frames) throw InputError(where_, "", frames.error().message);
     take_ = std::make_unique<Take>();
-    take_->reader = std::move(*reader);
-    count_ = 0;
-    for (const rec::FrameRecord& r : take_->reader->frames().records)
-      if (rec::InMedia(r.status)) ++count_;
+    take_->folder = path;
+    take_->files = mc->files;
+    take_->frames_csv = (fs::path(path) / mc->frames_csv).string();
+    for (const rec::FrameRecord& r : frames->records)
+      if (rec::InMedia(r.status)) take_->records.push_back(r);
+    count_ = static_cast<std::int64_t>(take_->records.size());
   } else if (fs::is_directory(path, ec)) {
     for (const auto& entry : fs::directory_iterator(path)) {
       std::string ext = entry.path().extension().string();
@@ -88,17 +98,25 @@ MediaSource::~MediaSource() = default;
 
 bool MediaSource::Next(MediaFrame& frame) {
   if (take_) {
-    auto more = take_->reader->Next(take_->decoded);
-    if (!more) throw InputError(where_, "", more.error().message);
-    if (!*more) return false;
-    const rec::DecodedFrame& d = take_->decoded;
-    if (d.format != capture::PixelFormat::kYuv420p || d.width % 2 != 0 || d.height % 2 != 0)
-      throw InputError(where_, fmt::format("frame {}", d.record.index),
-                       fmt::format("expected an even-sized yuv420p picture, got {}x{}", d.width, d.height));
-    const cv::Mat i420(d.height * 3 / 2, d.width, CV_8UC1, const_cast<std::uint8_t*>(d.data.data()));
-    cv::cvtColor(i420, frame.bgr, cv::COLOR_YUV2BGR_I420);
-    frame.index = d.record.index;
-    frame.record = d.record;
+    Take& t = *take_;
+    if (t.next >= t.records.size()) return false;
+    const rec::FrameRecord& r = t.records[t.next];
+    if (r.segment >= t.files.size())
+      throw InputError(t.frames_csv, fmt::format("frame {}", r.index),
+                       fmt::format("segment {} but the manifest lists {} media file(s)", r.segment, t.files.size()));
+    if (!t.video || r.segment != t.segment) {
+      const std::string file = (fs::path(t.folder) / t.files[r.segment]).string();
+      t.video = std::make_unique<cv::VideoCapture>(file, cv::CAP_FFMPEG);
+      if (!t.video->isOpened()) throw InputError(file, "", "cannot open as a video");
+      t.segment = r.segment;
+    }
+    if (!t.video->read(frame.bgr))
+      throw InputError((fs::path(t.folder) / t.files[r.segment]).string(), fmt::format("frame {}", r.index),
+                       fmt::format("the media file ends before this frame, which {} says it holds", t.frames_csv));
+    if (frame.bgr.channels() == 1) cv::cvtColor(frame.bgr, frame.bgr, cv::COLOR_GRAY2BGR);
+    frame.index = r.index;
+    frame.record = r;
+    ++t.next;
     return true;
   }
   frame.record = rec::FrameRecord{};

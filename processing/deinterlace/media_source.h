@@ -1,8 +1,9 @@
 // One camera's pictures in media order, as 8-bit BGR, from whatever the stages are given:
-//   - a recorded take: a node folder (manifest.json) and a camera name, read through
-//     capture/recording TakeReader (decoded to yuv420p, BT.601 I420 -> BGR); the index is
-//     the frames.csv media index, the field order is the manifest's, each frame carries
-//     its frames.csv line (session time etc.);
+//   - a recorded take: a node folder (manifest.json) and a camera name: the manifest's media
+//     files in segment order, the n-th picture paired with the n-th frames.csv line that has
+//     a picture (as capture/recording TakeReader pairs them); the index is the frames.csv
+//     media index, the field order is the manifest's, each frame carries its frames.csv
+//     line (session time etc.);
 //   - a video file FFmpeg reads (through OpenCV's FFmpeg backend): index = position, field
 //     order from the stream (ProbeFieldOrder);
 //   - a folder of images (png/jpg/bmp/tif, sorted by name): index = position, progressive.

@@ -7,3 +7,12 @@ swimcap_add_library(process_timing
 
 swimcap_add_test(processing/timing_frame_sets SOURCES frame_sets_test.cpp LIBS swimcap::process_timing
   LABELS parser)
+
+# End to end on a real recorded take: server + two session nodes on loopback with injected
+# node clocks, sim pool cameras (FFV1 and PAL DV); timing residuals vs the sim's truth,
+# deinterlace vs FFmpeg's separatefields/bwdif (processing/timing/timing_session_test.sh).
+if(TARGET swimcap-server AND TARGET swimcap-client)
+  swimcap_add_script_test(processing/timing_session
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/timing_session_test.sh ${PROJECT_BINARY_DIR}
+    LABELS net TIMEOUT 300)
+endif()

@@ -23,18 +23,73 @@ void TimingOptions::Check() const {
   if (const Status s = estimator.Check(); !s) throw OptionsError("estimator", s.error().message);
 }
 
+namespace {
+
+struct Stamp {
+  std::int64_t sequence;
+  std::int64_t time;  // session ns
+};
+
+/// The lower-envelope line of (sequence, time): below every point, minimizing the sum of
+/// the distances above it. That sum is n * (mean time - line(mean sequence)), so the line
+/// is the lower convex hull's support at the mean sequence: the hull edge spanning it.
+/// Returns false (with why) when it cannot be fitted.
+bool FitLowerEnvelope(std::vector<Stamp> stamps, Duration nominal_period, double& at_zero, double& slope,
+                      std::string& why) {
+  std::sort(stamps.begin(), stamps.end(),
+            [](const Stamp& a, const Stamp& b) { return a.sequence != b.sequence ? a.sequence < b.sequence : a.time < b.time; });
+  std::vector<Stamp> pts;
+  for (const Stamp& p : stamps)
+    if (pts.empty() || pts.back().sequence != p.sequence) pts.push_back(p);
+  if (pts.size() < 3) {
+    why = "fewer than 3 frames";
+    return false;
+  }
+  const std::int64_t x0 = pts.front().sequence, y0 = pts.front().time;
+  // Cross product sign of (b - a) x (c - a) in long double: times span up to hours of ns.
+  auto cross = [&](const Stamp& a, const Stamp& b, const Stamp& c) {
+    const long double abx = static_cast<long double>(b.sequence - a.sequence);
+    const long double aby = static_cast<long double>(b.time - a.time);
+    const long double acx = static_cast<long double>(c.sequence - a.sequence);
+    const long double acy = static_cast<long double>(c.time - a.time);
+    return abx * acy - aby * acx;
+  };
+  std::vector<Stamp> hull;
+  for (const Stamp& p : pts) {
+    while (hull.size() >= 2 && cross(hull[hull.size() - 2], hull.back(), p) <= 0) hull.pop_back();
+    hull.push_back(p);
+  }
+  long double mean_x = 0;
+  for (const Stamp& p : pts) mean_x += static_cast<long double>(p.sequence - x0);
+  mean_x /= static_cast<long double>(pts.size());
+  std::size_t e = 0;
+  while (e + 2 < hull.size() && static_cast<long double>(hull[e + 1].sequence - x0) < mean_x) ++e;
+  const Stamp& a = hull[e];
+  const Stamp& b = hull[e + 1];
+  slope = static_cast<double>(b.time - a.time) / static_cast<double>(b.sequence - a.sequence);
+  const double nominal = static_cast<double>(nominal_period.count());
+  if (!(slope > 0.9 * nominal && slope < 1.1 * nominal)) {
+    why = fmt::format("fitted period {:.3f} ms is not within 10 % of the nominal {:.3f} ms", slope * 1e-6, nominal * 1e-6);
+    return false;
+  }
+  at_zero = static_cast<double>(a.time - y0) - slope * static_cast<double>(a.sequence - x0);
+  return true;
+}
+
+}  // namespace
+
 std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOptions& options,
-                                  std::string* clock_description) {
+                                  std::string* clock_description, FrameClockFit* fit) {
   std::optional<clock::ClockMapping> mapping;
   if (options.refit_clocks && !camera.clock_samples.empty()) {
     clock::ClockMapping m = clock::FitOffline(camera.clock_samples, options.estimator);
     if (m.valid()) mapping = m;
   }
-  if (clock_description)
-    *clock_description = mapping ? "refit: " + mapping->ToString() : std::string("as recorded");
   const int fields = camera.interlaced ? 2 : 1;
   const Duration half = camera.frame_period / 2;
-  std::vector<FieldTime> out;
+  // Session time of every frame's timestamp (refit mapping of host_ns, else session_ns).
+  std::vector<const rec::FrameRecord*> records;
+  std::vector<Stamp> stamps;
   for (const rec::FrameRecord& r : camera.frames) {
     if (!rec::InMedia(r.status)) continue;
     std::int64_t t = kInvalidTimeNs;
@@ -45,8 +100,46 @@ std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOpti
     if (t == kInvalidTimeNs)
       throw InputError(camera.name + ".frames.csv", fmt::format("frame {}", r.index),
                        mapping ? "no host_ns or session_ns to place it in time" : "no session_ns (and no clock samples)");
-    const SessionTime first = SessionTime::FromNs(t) - camera.delay;
-    for (int f = 0; f < fields; ++f) out.push_back({r.index, f, first + half * f});
+    records.push_back(&r);
+    stamps.push_back({static_cast<std::int64_t>(r.sequence), t});
+  }
+  FrameClockFit local_fit;
+  FrameClockFit& f = fit ? *fit : local_fit;
+  f = FrameClockFit{};
+  double at_zero = 0, slope = 0;
+  if (options.fit_frame_clock && FitLowerEnvelope(stamps, camera.frame_period, at_zero, slope, f.why_not)) {
+    f.fitted = true;
+    f.period_ns = slope;
+    // The origin FitLowerEnvelope used: the first point in (sequence, time) order.
+    const Stamp origin = *std::min_element(stamps.begin(), stamps.end(), [](const Stamp& a, const Stamp& b) {
+      return a.sequence != b.sequence ? a.sequence < b.sequence : a.time < b.time;
+    });
+    const std::int64_t x0 = origin.sequence, y0 = origin.time;
+    double sum = 0;
+    std::int64_t worst = 0;
+    for (Stamp& s : stamps) {
+      const std::int64_t line = y0 + std::llround(at_zero + slope * static_cast<double>(s.sequence - x0));
+      const std::int64_t late = s.time - line;
+      sum += static_cast<double>(late);
+      worst = std::max(worst, late);
+      s.time = line;
+    }
+    f.late_mean = Duration(std::llround(sum / static_cast<double>(stamps.size())));
+    f.late_max = Duration(worst);
+  }
+  if (clock_description) {
+    *clock_description = mapping ? "refit: " + mapping->ToString() : std::string("as recorded");
+    if (f.fitted)
+      *clock_description += fmt::format("; frame clock {:.4f} ms", f.period_ns * 1e-6);
+    else if (options.fit_frame_clock)
+      *clock_description += "; no frame clock fit (" + f.why_not + ")";
+  }
+  const Duration shift = camera.delay + options.timestamp_delay;
+  std::vector<FieldTime> out;
+  out.reserve(records.size() * static_cast<std::size_t>(fields));
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    const SessionTime first = SessionTime::FromNs(stamps[i].time) - shift;
+    for (int k = 0; k < fields; ++k) out.push_back({records[i]->index, k, first + half * k});
   }
   return out;
 }
@@ -71,7 +164,11 @@ TimingResult BuildFrameSets(const std::vector<CameraTimeline>& cameras, const Ti
   for (const CameraTimeline& cam : cameras) {
     CameraTimingReport report;
     report.name = cam.name;
-    fields.push_back(FieldTimes(cam, options, &report.clock));
+    FrameClockFit fit;
+    fields.push_back(FieldTimes(cam, options, &report.clock, &fit));
+    report.frame_clock_fit = fit.fitted;
+    report.timestamp_late_mean = fit.late_mean;
+    report.timestamp_late_max = fit.late_max;
     std::vector<FieldTime>& f = fields.back();
     if (f.empty()) throw InputError(cam.name + ".frames.csv", "", "no frame in the media");
     std::stable_sort(f.begin(), f.end(), [](const FieldTime& a, const FieldTime& b) { return a.time < b.time; });
@@ -150,13 +247,15 @@ std::string FrameSetsCsv(const std::vector<CameraTimeline>& cameras, const Timin
 }
 
 std::string FormatReport(const TimingResult& result) {
-  std::string out = fmt::format("{} frame sets\n{:<12} {:>8} {:>8} {:>10} {:>10} {:>10} {:>8} {:>9}  clock\n",
-                                result.sets.size(), "camera", "fields", "dropped", "phase_ms", "mean_ms", "max_ms",
-                                "missing", "displaced");
+  std::string out =
+      fmt::format("{} frame sets\n{:<12} {:>8} {:>8} {:>10} {:>10} {:>10} {:>8} {:>9} {:>10} {:>10}  clock\n",
+                  result.sets.size(), "camera", "fields", "dropped", "phase_ms", "mean_ms", "max_ms", "missing",
+                  "displaced", "late_ms", "late_max");
   for (const CameraTimingReport& c : result.cameras)
-    out += fmt::format("{:<12} {:>8} {:>8} {:>10.3f} {:>10.3f} {:>10.3f} {:>8} {:>9}  {}\n", c.name, c.fields,
-                       c.dropped_frames, ToMilliseconds(c.phase), ToMilliseconds(c.mean_abs_residual),
-                       ToMilliseconds(c.max_abs_residual), c.missing_sets, c.displaced_sets, c.clock);
+    out += fmt::format("{:<12} {:>8} {:>8} {:>10.3f} {:>10.3f} {:>10.3f} {:>8} {:>9} {:>10.3f} {:>10.3f}  {}\n", c.name,
+                       c.fields, c.dropped_frames, ToMilliseconds(c.phase), ToMilliseconds(c.mean_abs_residual),
+                       ToMilliseconds(c.max_abs_residual), c.missing_sets, c.displaced_sets,
+                       ToMilliseconds(c.timestamp_late_mean), ToMilliseconds(c.timestamp_late_max), c.clock);
   return out;
 }
 

@@ -13,6 +13,15 @@
 // is. Free-running cameras have a constant phase against the grid plus slow drift; a
 // dropped frame shows as a residual of about one field interval.
 //
+// Frame clock: a free-running camera delivers frames at a constant period, but what the host
+// stamps on them is late by a varying amount (scheduling, USB/FireWire transfer, a sim
+// camera's wake-up) and never early. So each camera's frame times are fitted with a line
+// over the device sequence that lies below every timestamp and minimizes the total delay
+// above it (the lower convex hull's edge over the mean sequence: an exact linear program),
+// and every frame takes its time from the line. A constant latency that every timestamp
+// carries (the end-of-frame stamp of V4L2/DV, a converter's delay) stays: subtract it
+// with `timestamp_delay` (all cameras) or CameraTimeline::delay (one camera).
+//
 // Refinement: a constant per-camera delay the timestamps cannot see (e.g. a DV
 // converter's latency) is estimated by cross-correlating a motion signal (silhouette area
 // or frame-difference energy) against a reference camera, with parabolic interpolation of
@@ -39,6 +48,14 @@ struct TimingOptions {
   Duration max_residual = Milliseconds(20);
   /// Refit node clocks from clock-sync samples when a node has them.
   bool refit_clocks = true;
+  /// Fit each camera's frame times with its frame clock (the lower envelope above); off:
+  /// every frame keeps its own timestamp.
+  bool fit_frame_clock = true;
+  /// Time from the start of a frame (its first field) to its timestamp, subtracted from
+  /// every camera's times: 0 when the timestamp marks the frame's start; about one frame
+  /// period plus the transfer latency for timestamps taken when the frame has arrived
+  /// (DV over FireWire, V4L2 end-of-frame stamps, the sim camera: 40 + 2 ms).
+  Duration timestamp_delay{0};
   clock::EstimatorOptions estimator;
   /// Throws OptionsError naming the option.
   void Check() const;
@@ -81,6 +98,11 @@ struct CameraTimingReport {
   Duration max_abs_residual{0};
   std::int64_t missing_sets = 0;     ///< frame sets without a field of this camera
   std::int64_t displaced_sets = 0;   ///< sets where |residual| > field_interval/2 (drops)
+  /// Frame clock fit: how late the timestamps were above the fitted line (mean, max);
+  /// 0 and frame_clock_fit false when the fit was off or not possible.
+  bool frame_clock_fit = false;
+  Duration timestamp_late_mean{0};
+  Duration timestamp_late_max{0};
 };
 
 struct TimingResult {
@@ -96,8 +118,16 @@ struct FieldTime {
   int field = 0;
   SessionTime time;
 };
+/// The frame clock fit of one camera (see above).
+struct FrameClockFit {
+  bool fitted = false;
+  double period_ns = 0;        ///< the fitted line's slope: session ns per device sequence step
+  Duration late_mean{0};       ///< mean of timestamp - line over the frames
+  Duration late_max{0};
+  std::string why_not;         ///< when not fitted and the option was on
+};
 std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOptions& options,
-                                  std::string* clock_description = nullptr);
+                                  std::string* clock_description = nullptr, FrameClockFit* fit = nullptr);
 
 /// Every camera of a take: `folder` is a node folder (manifest.json) or a take folder whose
 /// subfolders are node folders (sorted by name). Frames from each camera's frames.csv,

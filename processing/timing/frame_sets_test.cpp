@@ -162,7 +162,7 @@ TEST(TimingTest, WithoutSamplesTheRecordedSessionTimesAreUsed) {
   std::vector<CameraTimeline> cams;
   for (const auto& m : models) cams.push_back(Synthesize(m, false));
   const TimingResult result = BuildFrameSets(cams, TimingOptions{});
-  EXPECT_EQ(result.cameras[1].clock, "as recorded");
+  EXPECT_EQ(result.cameras[1].clock.rfind("as recorded", 0), 0u) << result.cameras[1].clock;
   // lat-2's session_ns are 2.5 ms late: its residuals carry that error.
   int checked = 0;
   for (const FrameSet& set : result.sets) {
@@ -172,6 +172,53 @@ TEST(TimingTest, WithoutSamplesTheRecordedSessionTimesAreUsed) {
     EXPECT_NEAR(static_cast<double>(set.cameras[1].residual.count()), truth.residual + 2.5e6, 1e5);
   }
   EXPECT_GT(checked, 100);
+}
+
+TEST(TimingTest, FrameClockFitRemovesLateTimestamps) {
+  // Host timestamps late by a one-sided random delay (scheduling, transfer: exponential,
+  // mean 1.5 ms, capped at 15 ms), a 30 ppm node clock drift and a dropped frame; the
+  // fitted frame clock must put every frame back on its true instant.
+  CameraModelT m = Models()[1];
+  m.drops = {40};
+  CameraTimeline cam = Synthesize(m, true);
+  std::mt19937_64 rng(11);
+  std::exponential_distribution<double> late(1.0 / 1.5e6);
+  for (rec::FrameRecord& r : cam.frames)
+    if (r.index >= 0) r.host_ns += std::llround(std::min(late(rng), 15e6));
+  TimingOptions options;
+  FrameClockFit fit;
+  std::string clock;
+  const std::vector<FieldTime> fitted = FieldTimes(cam, options, &clock, &fit);
+  options.fit_frame_clock = false;
+  const std::vector<FieldTime> raw = FieldTimes(cam, options);
+  ASSERT_TRUE(fit.fitted) << fit.why_not;
+  ASSERT_EQ(fitted.size(), raw.size());
+  std::int64_t worst_fit = 0, worst_raw = 0;
+  for (std::size_t i = 0; i < fitted.size(); ++i) {
+    std::int64_t k = 0;  // frame number of media index fitted[i].frame
+    while (MediaIndex(m, k) != fitted[i].frame || std::find(m.drops.begin(), m.drops.end(), k) != m.drops.end()) ++k;
+    const std::int64_t truth = m.True(k) + fitted[i].field * Milliseconds(20).count();
+    worst_fit = std::max(worst_fit, std::abs(fitted[i].time.ns() - truth));
+    worst_raw = std::max(worst_raw, std::abs(raw[i].time.ns() - truth));
+  }
+  std::printf("frame clock fit: worst error %.1f us (raw timestamps %.1f us), late by %.3f ms mean, %.3f ms max; %s\n",
+              worst_fit * 1e-3, worst_raw * 1e-3, ToMilliseconds(fit.late_mean), ToMilliseconds(fit.late_max),
+              clock.c_str());
+  EXPECT_LT(worst_fit, 20000);  // the fit's own error: the earliest frames' lateness (~us)
+  EXPECT_GT(worst_raw, 5000000);
+  EXPECT_NEAR(ToMilliseconds(fit.late_mean), 1.5, 0.3);
+  EXPECT_NEAR(fit.period_ns, 40e6 * (1 + 40e-6), 20.0);  // the camera's rate error, in session time
+  // A timestamp delay moves every field by it.
+  options.fit_frame_clock = true;
+  options.timestamp_delay = Milliseconds(42);
+  EXPECT_EQ((fitted[5].time - FieldTimes(cam, options)[5].time), Milliseconds(42));
+  // Too few frames: no fit, said so.
+  CameraTimeline two = cam;
+  two.frames.resize(2);
+  FrameClockFit none;
+  FieldTimes(two, TimingOptions{}, nullptr, &none);
+  EXPECT_FALSE(none.fitted);
+  EXPECT_EQ(none.why_not, "fewer than 3 frames");
 }
 
 TEST(TimingTest, BadInputIsNamed) {

@@ -28,8 +28,8 @@ namespace fs = std::filesystem;
 
 struct TimingCli {
   std::string take, output, out_dir;
-  double field_interval_ms = 20, max_residual_ms = 20;
-  bool no_refit = false;
+  double field_interval_ms = 20, max_residual_ms = 20, timestamp_delay_ms = 0;
+  bool no_refit = false, no_frame_clock_fit = false;
   std::vector<std::string> cameras, delays;
 };
 
@@ -43,6 +43,8 @@ void Run(const TimingCli& cli) {
   o.timing.field_interval = FromMs(cli.field_interval_ms);
   o.timing.max_residual = FromMs(cli.max_residual_ms);
   o.timing.refit_clocks = !cli.no_refit;
+  o.timing.fit_frame_clock = !cli.no_frame_clock_fit;
+  o.timing.timestamp_delay = FromMs(cli.timestamp_delay_ms);
   for (const std::string& d : cli.delays) {
     const auto eq = d.find('=');
     double ms = 0;
@@ -84,6 +86,11 @@ void RegisterTimingCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--max-residual-ms", cli->max_residual_ms, "Farther fields count as missing")->capture_default_str();
   cmd->add_flag("--no-refit", cli->no_refit, "Use the recorded session times even with clock samples");
+  cmd->add_flag("--no-frame-clock-fit", cli->no_frame_clock_fit,
+                "Keep every frame's own timestamp (no lower-envelope fit over the device sequence)");
+  cmd->add_option("--timestamp-delay-ms", cli->timestamp_delay_ms,
+                  "Time from a frame's start to its timestamp, all cameras (sim and DV: 42 = period + latency)")
+      ->capture_default_str();
   cmd->callback([cli] { timing::Run(*cli); });
 }
 

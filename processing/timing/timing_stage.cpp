@@ -66,12 +66,13 @@ TimingStageSummary RunTimingStage(const TimingStageOptions& options, std::FILE* 
     WriteText(dir / "report.txt", summary.report);
     std::string cams =
         "camera,fields,dropped_frames,phase_ns,mean_abs_residual_ns,max_abs_residual_ns,missing_sets,displaced_sets,"
-        "delay_ns,clock\n";
+        "delay_ns,timestamp_late_mean_ns,timestamp_late_max_ns,clock\n";
     for (std::size_t i = 0; i < summary.result.cameras.size(); ++i) {
       const CameraTimingReport& r = summary.result.cameras[i];
-      cams += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", r.name, r.fields, r.dropped_frames, r.phase.count(),
+      cams += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", r.name, r.fields, r.dropped_frames, r.phase.count(),
                           r.mean_abs_residual.count(), r.max_abs_residual.count(), r.missing_sets, r.displaced_sets,
-                          summary.cameras[i].delay.count(), CsvText(r.clock));
+                          summary.cameras[i].delay.count(), r.timestamp_late_mean.count(),
+                          r.timestamp_late_max.count(), CsvText(r.clock));
     }
     WriteText(dir / "cameras.csv", cams);
     std::string fields = "camera,frame,field,session_ns\n";

@@ -4,7 +4,8 @@
 // Output in <out_dir>/ (when out_dir is set):
 //   frame_sets.csv   set,instant_ns,<cam>_frame,<cam>_field,<cam>_residual_ns,... (FrameSetsCsv)
 //   cameras.csv      camera,fields,dropped_frames,phase_ns,mean_abs_residual_ns,
-//                    max_abs_residual_ns,missing_sets,displaced_sets,delay_ns,clock
+//                    max_abs_residual_ns,missing_sets,displaced_sets,delay_ns,
+//                    timestamp_late_mean_ns,timestamp_late_max_ns,clock
 //   field_times.csv  camera,frame,field,session_ns   every field's time after the refit
 //   report.txt       FormatReport (what `swimcap-process timing` prints)
 #pragma once
