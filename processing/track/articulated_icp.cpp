@@ -280,6 +280,12 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
       p.insert(p.end(), subtree_[*it].begin(), subtree_[*it].end());
     }
   }
+  outside_.assign(n, {});
+  for (int s = 0; s < n; ++s) {
+    for (int k = 0; k < n; ++k) {
+      if (std::find(subtree_[s].begin(), subtree_[s].end(), k) == subtree_[s].end()) outside_[s].push_back(k);
+    }
+  }
   unknown_of_.assign(n, -1);
   int unknowns = 0;
   for (int s : order_) {
@@ -376,7 +382,20 @@ void ArticulatedIcp::Clip(BodyPose& pose) const {
       updated.translation -= slip * (1.0 - slip_limit_[s] / norm);
       changed = true;
     }
-    if (changed) MoveSegments(pose, subtree_[s], updated * child.Inverse());
+    if (!changed) continue;
+    // The correction moves the anatomically distal side of the joint: the tree subtree
+    // for a link pointing down the anatomy; for a reversed link (on the path from a
+    // distal root such as the hand) everything else, by the inverse motion. Turning the
+    // subtree there would swing the forearm, upper arm and torso about the wrist to fix a
+    // wrist angle, throwing the whole chain off its data (the divergence seen on the
+    // crawl when limits were first switched on).
+    const Rigid3 motion = updated * child.Inverse();
+    if (!reversed_[s]) {
+      MoveSegments(pose, subtree_[s], motion);
+    } else {
+      const Rigid3 inverse = motion.Inverse();
+      for (int k : outside_[s]) pose.world_from_segment[k] = inverse * pose.world_from_segment[k];
+    }
   }
 }
 

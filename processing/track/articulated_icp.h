@@ -164,6 +164,7 @@ class ArticulatedIcp {
   std::vector<int> tree_parent_;
   std::vector<int> order_;  ///< root first, parents before children
   std::vector<std::vector<int>> subtree_;  ///< segment -> itself and all tree descendants
+  std::vector<std::vector<int>> outside_;  ///< segment -> every segment not in subtree_
   std::vector<int> unknown_of_;            ///< segment -> index of its 6 unknowns, -1
   std::vector<std::vector<int>> active_ancestors_;  ///< segment -> active links moving it
   // Joint geometry per segment (link to its tree parent).
