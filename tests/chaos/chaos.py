@@ -689,8 +689,12 @@ def main():
                  "accounts": [a.to_json() for a in sc.accounts]} for sc in results]}, f, indent=2)
     bad = [sc for sc in results if sc.error or sc.failed_checks()]
     for sc in results:
+        grouped = {}
         for name, why in sc.xfailed():
-            print("XFAIL %s: %s (%s)" % (sc.name, name, why))
+            grouped.setdefault(why, []).append(name)
+        for why, names in grouped.items():
+            more = " (and %d more like it)" % (len(names) - 1) if len(names) > 1 else ""
+            print("XFAIL %s: %s%s\n      why: %s" % (sc.name, names[0], more, why))
     if bad:
         print("chaos: %d scenario(s) failed: %s" % (len(bad), ", ".join(sc.name for sc in bad)))
         return 1
