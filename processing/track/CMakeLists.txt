@@ -5,10 +5,12 @@ swimcap_add_library(process_track
   PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io Eigen3::Eigen
   PRIVATE_LIBS Threads::Threads fmt::fmt CLI11::CLI11)
 
-# Labelled `slow`: its threaded normal-equation accumulation takes minutes unoptimized,
-# so the sanitizer presets leave it out (see CMakePresets.json).
 swimcap_add_test(processing/track_icp SOURCES articulated_icp_test.cpp
-  LIBS swimcap::process_track LABELS threads slow TIMEOUT 120)
+  LIBS swimcap::process_track LABELS threads TIMEOUT 120)
+# The basin table: 16 fits, minutes under unoptimized ASan, so labelled `slow` (the
+# sanitizer presets leave it out, see CMakePresets.json).
+swimcap_add_test(processing/track_icp_basin SOURCES articulated_icp_basin_test.cpp
+  LIBS swimcap::process_track LABELS slow TIMEOUT 120)
 swimcap_add_test(processing/track_tracker SOURCES tracker_test.cpp
   LIBS swimcap::process_track TIMEOUT 120)
 # GCC 12 reports a false -Wnull-dereference inside std::vector construction once the

@@ -11,55 +11,17 @@
 #include "common/body/rotation.h"
 #include "common/body/surface.h"
 #include "processing/io/input_error.h"
+#include "processing/track/icp_test_support.h"
 
 namespace swimcap::track {
 namespace {
 
 using body::BodyPose;
 using body::Posture;
-
-PointSet SampleData(const body::BodyModel& model, const BodyPose& pose, const std::vector<bool>& keep,
-                    std::uint64_t seed, double density = 6000) {
-  body::SurfaceSamplingOptions options;
-  options.points_per_square_metre = density;
-  options.seed = seed;
-  PointSet data;
-  for (const auto& s : body::SampleSurface(body::Pose(model, pose), options)) {
-    if (!keep[s.segment]) continue;
-    data.points_in_world.push_back(s.point_in_world);
-    data.normals_in_world.push_back(s.normal_in_world);
-  }
-  return data;
-}
-
-double MaxJointError(const body::BodyModel& model, const BodyPose& a, const BodyPose& b,
-                     const std::vector<std::string>& joints) {
-  const auto ca = body::JointCentresInWorld(model, a), cb = body::JointCentresInWorld(model, b);
-  double worst = 0;
-  for (std::size_t i = 0; i < ca.size(); ++i) {
-    if (!joints.empty() && std::find(joints.begin(), joints.end(), ca[i].joint) == joints.end()) continue;
-    worst = std::max(worst, (ca[i].point_in_world - cb[i].point_in_world).norm());
-  }
-  return worst;
-}
-
-// Rotates each listed joint by `degrees` about a random axis and shifts the root.
-Posture Perturb(const Posture& truth, const std::vector<int>& joints, double degrees, double root_mm,
-                std::mt19937& rng) {
-  std::normal_distribution<double> normal;
-  Posture p = truth;
-  for (int s : joints) {
-    Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
-    p.joint_rotations[s] = p.joint_rotations[s] * body::ExpSO3(axis.normalized() * degrees * M_PI / 180);
-  }
-  Eigen::Vector3d dir(normal(rng), normal(rng), normal(rng));
-  p.world_from_root.translation += dir.normalized() * root_mm * 1e-3;
-  Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
-  p.world_from_root.rotation = body::ExpSO3(axis.normalized() * 0.3 * degrees * M_PI / 180) * p.world_from_root.rotation;
-  return p;
-}
-
-const std::vector<std::string> kArmJoints = {"right_shoulder", "right_elbow", "right_wrist"};
+using testing::kArmJoints;
+using testing::MaxJointError;
+using testing::Perturb;
+using testing::SampleData;
 
 TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
   body::GaitMotion gait;
@@ -82,6 +44,8 @@ TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
   for (int s = 0; s < body::kHumanoidSegmentCount; ++s) EXPECT_FALSE(fit.segments[s].lost) << s;
 }
 
+// Small basin check (the full table is processing/track_icp_basin, labelled slow): the
+// hand-rooted chain recovers the arm from 5 deg per joint and from 10 deg + 30 mm.
 TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
@@ -93,30 +57,13 @@ TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
   EXPECT_EQ(icp.tree_parent()[body::kTorso], body::kRightUpperArm);
   std::mt19937 rng(5);
   const std::vector<int> arm = {body::kRightUpperArm, body::kRightForearm, body::kRightHand, body::kTorso};
-  // Basin: every arm joint and the torso joint turned by `deg` about a random axis, the
-  // pelvis shifted by `mm` (and turned by 0.3 deg): the hand-rooted chain starts this far
-  // off. Cells: max shoulder/elbow/wrist error before -> after the fit (2 poses each).
-  std::printf("swim arm basin: start -> final max joint-centre error (mm)\n");
-  std::printf("  deg\\mm            0                30\n");
-  for (double degrees : {0.0, 5.0, 10.0, 20.0}) {
-    std::printf("  %5.0f", degrees);
-    for (double mm : {0.0, 30.0}) {
-      double worst = 0, start_worst = 0;
-      for (int k = 0; k < 2; ++k) {
-        const Posture truth = swim.PostureAt(Milliseconds(200 + 550 * k));
-        const BodyPose truth_pose = body::ForwardKinematics(model, truth);
-        const PointSet data = SampleData(model, truth_pose, chain.matched, 10 + k);
-        const BodyPose start = body::ForwardKinematics(model, Perturb(truth, arm, degrees, mm, rng));
-        const FitResult fit = icp.Fit(data, start);
-        worst = std::max(worst, MaxJointError(model, fit.pose, truth_pose, kArmJoints));
-        start_worst = std::max(start_worst, MaxJointError(model, start, truth_pose, kArmJoints));
-      }
-      std::printf("  %6.1f -> %6.1f", 1e3 * start_worst, 1e3 * worst);
-      if ((degrees <= 10 && mm == 0) || degrees <= 5) {
-        EXPECT_LT(worst, 0.002) << degrees << " deg " << mm << " mm";
-      }
-    }
-    std::printf("\n");
+  for (const auto& [degrees, mm] : {std::pair{5.0, 0.0}, std::pair{10.0, 30.0}}) {
+    const Posture truth = swim.PostureAt(Milliseconds(200));
+    const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+    const PointSet data = SampleData(model, truth_pose, chain.matched, 10, 3000);
+    const BodyPose start = body::ForwardKinematics(model, Perturb(truth, arm, degrees, mm, rng));
+    const FitResult fit = icp.Fit(data, start);
+    EXPECT_LT(MaxJointError(model, fit.pose, truth_pose, kArmJoints), 0.002) << degrees << " deg " << mm << " mm";
   }
 }
 
