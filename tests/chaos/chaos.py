@@ -506,8 +506,11 @@ def sc_clock(args, rng):
                      kept_after(sc, "n2", rejoin_from, lab, folder) > 0)
             sc.runs += 1
         t = common_checks(sc)
-        sc.check("kept frames' session time within 2 ms of the truth (drift 200 ppm, step 1 s)",
-                 t["ts_error_max_us"] <= 2000, "max |error| %.0f us" % t["ts_error_max_us"])
+        # The promise: within the node's stated uncertainty; 2 ms is the floor on a loaded box.
+        bound_us = max(2000.0, max((a.max_uncertainty_ns for a in sc.accounts), default=0) / 1000)
+        sc.check("kept frames' session time within max(2 ms, stated uncertainty) of the truth (drift 200 ppm, "
+                 "step 1 s)", t["ts_error_max_us"] <= bound_us,
+                 "max |error| %.0f us, bound %.0f us" % (t["ts_error_max_us"], bound_us))
     finally:
         close_lab(lab)
     return sc

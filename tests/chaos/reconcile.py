@@ -102,6 +102,7 @@ class CameraAccount:
         self.media_frames = 0
         self.media_extra = 0  # frames in the media beyond the last frames.csv line (after kill -9)
         self.ts_errors = []
+        self.max_uncertainty_ns = 0  # largest +- bound the node stated for a kept frame
         self.notes = []
 
     def add(self, bucket, reason, n=1):
@@ -193,6 +194,7 @@ def account_camera(node_id, camera, incarnation, take_dir, truth_dir, window, ki
 
     last_seq = max(list(kept) + list(dropped_seq) + [-1])
     unc = max([r["uncertainty_ns"] or 0 for r in kept.values()] + [0])
+    acc.max_uncertainty_ns = unc
     margin = max(unc, edge_floor_ns)
     last_commit_ns = max((truth[s][1] for s in list(kept) + list(dropped_seq) if s in truth), default=None)
     reasons = stop_reasons([json.dumps(cam_m) if cam_m else ""] + list(extra_reason_texts))

@@ -133,7 +133,12 @@ def camera_status(st):
     for n in (st or {}).get("nodes", []):
         for c in n.get("cameras", []) or []:
             drops = c.get("drops") or {}
-            total = sum(v for v in drops.values() if isinstance(v, (int, float))) if isinstance(drops, dict) else 0
+            if not isinstance(drops, dict):
+                total = 0
+            elif "total" in drops:
+                total = drops["total"]
+            else:
+                total = sum(v for v in drops.values() if isinstance(v, (int, float)))
             out["%s/%s" % (n.get("node"), c.get("camera_id") or c.get("camera") or c.get("id"))] = (
                 c.get("queue_depth"), total)
     return out
