@@ -23,14 +23,18 @@ using testing::MaxJointError;
 using testing::Perturb;
 using testing::SampleData;
 
+// A sparser model surface (2000 points/m^2, ~2.2 cm spacing) than the default keeps these
+// tests within seconds under unoptimized ASan.
+const TrackModelOptions kSparse{.points_per_square_metre = 2000, .seed = 7};
+
 TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
   body::GaitMotion gait;
   const auto& model = gait.model();
-  const TrackModel track_model = BuildTrackModel(model);
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
   const Posture truth = gait.PostureAt(Milliseconds(300));
   const BodyPose truth_pose = body::ForwardKinematics(model, truth);
   const Chain chain = Chain::FullBody(model);
-  const PointSet data = SampleData(model, truth_pose, chain.matched, 99);
+  const PointSet data = SampleData(model, truth_pose, chain.matched, 99, 3000);
   ArticulatedIcp icp(track_model, chain);
   std::mt19937 rng(3);
   std::vector<int> all;
@@ -49,7 +53,7 @@ TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
 TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
   const Chain chain = Chain::SwimArm(model);
   EXPECT_EQ(chain.root, body::kRightHand);
   ArticulatedIcp icp(track_model, chain);
@@ -70,7 +74,7 @@ TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
 TEST(ArticulatedIcp, MatchingDirectionsAllRecoverASmallPerturbation) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
   const Chain chain = Chain::SwimArm(model);
   const Posture truth = swim.PostureAt(Milliseconds(500));
   const BodyPose truth_pose = body::ForwardKinematics(model, truth);
@@ -90,7 +94,7 @@ TEST(ArticulatedIcp, MatchingDirectionsAllRecoverASmallPerturbation) {
 TEST(ArticulatedIcp, FlagsASegmentWithoutDataAsLost) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
   const Chain chain = Chain::SwimArm(model);
   const BodyPose truth_pose = swim.PoseAt(Milliseconds(500));
   std::vector<bool> keep = chain.matched;
@@ -104,7 +108,7 @@ TEST(ArticulatedIcp, FlagsASegmentWithoutDataAsLost) {
 TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
   IcpOptions limited;
   limited.joint_angle_limits = true;
   limited.shoulder_angle_limits = true;
@@ -132,7 +136,7 @@ TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
 
 TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   body::FrontCrawlMotion swim;
-  const TrackModel track_model = BuildTrackModel(swim.model());
+  const TrackModel track_model = BuildTrackModel(swim.model(), kSparse);
   IcpOptions bad;
   bad.max_distance = 0;
   EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad), processing::OptionsError);
