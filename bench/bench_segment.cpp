@@ -3,6 +3,7 @@
 // learning rate 0 + foam rule + closing + blob filter + rim refinement) vs OpenCV's MOG2
 // with its defaults (learning on, shadow detection on) on the same frames, printed as a
 // ratio measured in the same run.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <vector>
@@ -33,13 +34,17 @@ std::vector<cv::Mat> Render(const sim::World& world, const CameraModel& camera, 
   return out;
 }
 
+/// Frames per second of the fastest of `rounds` passes over the frames: on a shared,
+/// loaded machine the fastest pass is the one least disturbed by other work.
 template <typename F>
 double FramesPerSecond(const std::vector<cv::Mat>& frames, int rounds, F&& apply) {
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int r = 0; r < rounds; ++r)
+  double best = 1e30;
+  for (int r = 0; r < rounds; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
     for (const cv::Mat& f : frames) apply(f);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return rounds * static_cast<double>(frames.size()) / s;
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return static_cast<double>(frames.size()) / best;
 }
 
 }  // namespace
@@ -65,11 +70,45 @@ int main() {
       mog2->apply(f, m);
     }
     cv::Mat mask;
-    const int rounds = 4;
-    const double fps_mog2 = FramesPerSecond(frames, rounds, [&](const cv::Mat& f) { mog2->apply(f, mask); });
-    const double fps_ours = FramesPerSecond(frames, rounds, [&](const cv::Mat& f) { mask = ours.Apply(f); });
+    const int rounds = 10;
+    // Interleaved passes (ours, then OpenCV's, `rounds` times), the fastest of each: both
+    // see the same machine load.
+    double fps_mog2 = 0, fps_ours = 0;
+    for (int r = 0; r < rounds; ++r) {
+      fps_ours = std::max(fps_ours, FramesPerSecond(frames, 1, [&](const cv::Mat& f) { mask = ours.Apply(f); }));
+      fps_mog2 = std::max(fps_mog2, FramesPerSecond(frames, 1, [&](const cv::Mat& f) { mog2->apply(f, mask); }));
+    }
     std::printf("  %-9s swimcap %6.1f  mog2-defaults %6.1f  ratio %.2f\n", name, fps_ours, fps_mog2,
                 fps_ours / fps_mog2);
+    // Where the time goes: the same segmenter with one step switched off at a time, and
+    // with every extra step off (the frozen MOG2 alone); ms per frame.
+    struct Variant {
+      const char* what;
+      void (*edit)(processing::segment::SegmentOptions&);
+    };
+    const Variant variants[] = {
+        {"frozen MOG2 only", [](processing::segment::SegmentOptions& o) {
+           o.foam_tolerance = 0, o.closing_radius = 0, o.min_blob_area = 0, o.edge_refine = false;
+           o.bottom_brightness = 256;
+         }},
+        {"no foam/brightness rule", [](processing::segment::SegmentOptions& o) {
+           o.foam_tolerance = 0, o.bottom_brightness = 256;
+         }},
+        {"no closing", [](processing::segment::SegmentOptions& o) { o.closing_radius = 0; }},
+        {"no blob filter", [](processing::segment::SegmentOptions& o) { o.min_blob_area = 0; }},
+        {"no rim refinement", [](processing::segment::SegmentOptions& o) { o.edge_refine = false; }},
+    };
+    const double ms_ours = 1000.0 / fps_ours;
+    std::printf("  %-9s   all steps %.2f ms/frame; MOG2 defaults %.2f ms/frame\n", "", ms_ours, 1000.0 / fps_mog2);
+    for (const Variant& v : variants) {
+      processing::segment::SegmentOptions o = options;
+      v.edit(o);
+      processing::segment::Segmenter seg(o);
+      for (const cv::Mat& f : learn) seg.Learn(f);
+      seg.Freeze();
+      const double ms = 1000.0 / FramesPerSecond(frames, rounds, [&](const cv::Mat& f) { mask = seg.Apply(f); });
+      std::printf("  %-9s   %-24s %.2f ms/frame (the step costs %.2f)\n", "", v.what, ms, ms_ours - ms);
+    }
   }
   return 0;
 }

@@ -2,11 +2,13 @@
 # brightness rule, plain difference for IR), the take-level stage (segment_stage.h: PNG
 # masks and per-picture areas) and the `swimcap-process segment` CLI.
 swimcap_add_library(process_segment
-  SOURCES segmenter.cpp segment_stage.cpp segment_commands.cpp
+  SOURCES gaussian_mixture.cpp segmenter.cpp segment_stage.cpp segment_commands.cpp
   PUBLIC_LIBS swimcap::common swimcap::process_io opencv_core opencv_video CLI11::CLI11
   PRIVATE_LIBS swimcap::process_deinterlace opencv_imgproc opencv_imgcodecs fmt::fmt)
 
 swimcap_add_test(processing/segment_unit SOURCES segmenter_test.cpp LIBS swimcap::process_segment)
+swimcap_add_test(processing/segment_mixture SOURCES gaussian_mixture_test.cpp LIBS swimcap::process_segment opencv_video
+  opencv_imgproc)
 if(TARGET swimcap_sim)
   swimcap_add_test(processing/segment_sim SOURCES sim_segment_test.cpp
     LIBS swimcap::process_segment swimcap::sim opencv_imgproc opencv_imgcodecs fmt::fmt TIMEOUT 200)

@@ -62,8 +62,10 @@ void SegmentOptions::Check() const {
 Segmenter::Segmenter(const SegmentOptions& options) : options_(options) {
   options_.Check();
   if (options_.mode != CameraMode::kIr) {
-    mog2_ = cv::createBackgroundSubtractorMOG2(options_.history, options_.var_threshold, /*detectShadows=*/false);
-    mog2_->setNMixtures(options_.mixtures);
+    MixtureParams p;
+    p.max_modes = options_.mixtures;
+    p.var_threshold = static_cast<float>(options_.var_threshold);
+    mixtures_ = std::make_unique<PixelMixtures>(p);
   }
   if (options_.closing_radius > 0) {
     const int d = 2 * options_.closing_radius + 1;
@@ -102,11 +104,10 @@ void Segmenter::Learn(const cv::Mat& frame) {
   CheckFrame(frame);
   if (frames_learned_ == 0) size_ = frame.size();
   ++frames_learned_;
-  if (mog2_) {
-    cv::Mat ignored;
+  if (mixtures_) {
     // 1/n for the first `history` frames: every learned frame weighs the same.
     const double rate = 1.0 / std::min(frames_learned_, options_.history);
-    mog2_->apply(frame, ignored, rate);
+    mixtures_->Update(frame, static_cast<float>(rate));
   } else {
     if (mean_sum_.empty()) mean_sum_ = cv::Mat::zeros(size_, CV_64FC1);
     cv::accumulate(Luma(frame), mean_sum_);
@@ -115,8 +116,9 @@ void Segmenter::Learn(const cv::Mat& frame) {
 
 void Segmenter::Freeze() {
   if (frames_learned_ == 0) throw std::invalid_argument("segment: Freeze() with no learned frame");
-  if (mog2_) {
-    mog2_->getBackgroundImage(background_);
+  if (mixtures_) {
+    mixtures_->Freeze();
+    background_ = mixtures_->BackgroundImage();
   } else {
     mean_sum_.convertTo(background_, CV_8UC1, 1.0 / frames_learned_);
   }
@@ -132,53 +134,62 @@ cv::Mat Segmenter::Apply(const cv::Mat& frame) {
     cv::absdiff(Luma(frame), background_, diff);
     cv::threshold(diff, mask, options_.ir_threshold, 255, cv::THRESH_BINARY);
   } else {
-    mog2_->apply(frame, mask, 0.0);  // frozen: learning rate 0
+    mixtures_->Classify(frame, mask);
     const bool foam = options_.foam_tolerance > 0;
     const bool bright = options_.mode == CameraMode::kBottom;
     if (foam || bright) {
-      const cv::Vec3d foam_bgr(options_.foam_rgb[2], options_.foam_rgb[1], options_.foam_rgb[0]);
-      const double tol2 = options_.foam_tolerance * options_.foam_tolerance;
-      const double luma_limit = options_.bottom_brightness;
+      const float foam_b = static_cast<float>(options_.foam_rgb[2]), foam_g = static_cast<float>(options_.foam_rgb[1]),
+                  foam_r = static_cast<float>(options_.foam_rgb[0]);
+      const float tol2 = static_cast<float>(options_.foam_tolerance * options_.foam_tolerance);
+      const float luma_limit = static_cast<float>(options_.bottom_brightness);
       for (int r = 0; r < frame.rows; ++r) {
         std::uint8_t* m = mask.ptr<std::uint8_t>(r);
-        const cv::Vec3b* px = frame.ptr<cv::Vec3b>(r);
-        const cv::Vec3b* bg = background_.ptr<cv::Vec3b>(r);
+        const std::uint8_t* px = frame.ptr<std::uint8_t>(r);
+        const std::uint8_t* bg = background_.ptr<std::uint8_t>(r);
         for (int c = 0; c < frame.cols; ++c) {
           if (m[c] == 0) continue;
-          const cv::Vec3d p(px[c][0], px[c][1], px[c][2]);
-          if (bright && 0.114 * p[0] + 0.587 * p[1] + 0.299 * p[2] >= luma_limit) {
+          const float p0 = px[3 * c], p1 = px[3 * c + 1], p2 = px[3 * c + 2];
+          if (bright && 0.114f * p0 + 0.587f * p1 + 0.299f * p2 >= luma_limit) {
             m[c] = 0;
             continue;
           }
           if (!foam) continue;
           // Translucent foam: p = (1 - a) * bg + a * foam. Project onto that segment.
-          const cv::Vec3d b(bg[c][0], bg[c][1], bg[c][2]);
-          const cv::Vec3d axis = foam_bgr - b;
-          const double len2 = axis.dot(axis);
+          const float b0 = bg[3 * c], b1 = bg[3 * c + 1], b2 = bg[3 * c + 2];
+          const float a0 = foam_b - b0, a1 = foam_g - b1, a2 = foam_r - b2;
+          const float len2 = a0 * a0 + a1 * a1 + a2 * a2;
           if (len2 < 1) continue;
-          const double a = std::clamp((p - b).dot(axis) / len2, 0.0, 1.0);
-          const cv::Vec3d off = p - (b + a * axis);
-          if (off.dot(off) <= tol2) m[c] = 0;
+          const float a = std::clamp(((p0 - b0) * a0 + (p1 - b1) * a1 + (p2 - b2) * a2) / len2, 0.f, 1.f);
+          const float o0 = p0 - b0 - a * a0, o1 = p1 - b1 - a * a1, o2 = p2 - b2 - a * a2;
+          if (o0 * o0 + o1 * o1 + o2 * o2 <= tol2) m[c] = 0;
         }
       }
     }
   }
   if (!closing_kernel_.empty()) cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, closing_kernel_);
   if (options_.min_blob_area > 0) {
-    cv::Mat labels, stats, centroids;
-    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
-    std::vector<std::uint8_t> keep(static_cast<std::size_t>(n), 0);
-    bool any_small = false;
-    for (int i = 1; i < n; ++i) {
-      keep[static_cast<std::size_t>(i)] = stats.at<int>(i, cv::CC_STAT_AREA) >= options_.min_blob_area ? 255 : 0;
-      any_small |= keep[static_cast<std::size_t>(i)] == 0;
-    }
-    if (any_small)
+    // Labels only (no per-blob statistics, no centroids), areas counted over the
+    // foreground, then small blobs cleared: cheaper than connectedComponentsWithStats.
+    cv::Mat labels;
+    const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
+    if (n > 1) {
+      std::vector<int> area(static_cast<std::size_t>(n), 0);
       for (int r = 0; r < mask.rows; ++r) {
-        std::uint8_t* m = mask.ptr<std::uint8_t>(r);
+        const std::uint8_t* m = mask.ptr<std::uint8_t>(r);
         const int* l = labels.ptr<int>(r);
-        for (int c = 0; c < mask.cols; ++c) m[c] = keep[static_cast<std::size_t>(l[c])];
+        for (int c = 0; c < mask.cols; ++c)
+          if (m[c]) ++area[static_cast<std::size_t>(l[c])];
       }
+      bool any_small = false;
+      for (int i = 1; i < n; ++i) any_small |= area[static_cast<std::size_t>(i)] < options_.min_blob_area;
+      if (any_small)
+        for (int r = 0; r < mask.rows; ++r) {
+          std::uint8_t* m = mask.ptr<std::uint8_t>(r);
+          const int* l = labels.ptr<int>(r);
+          for (int c = 0; c < mask.cols; ++c)
+            if (m[c] && area[static_cast<std::size_t>(l[c])] < options_.min_blob_area) m[c] = 0;
+        }
+    }
   }
   if (options_.edge_refine && options_.mode != CameraMode::kIr) RefineEdges(frame, mask);
   return mask;

@@ -1,9 +1,11 @@
 // Silhouettes of one camera: a background model learned from an empty-pool (or empty-lab)
 // sequence, then frozen, applied to every frame of the take.
 //
-// Base model: OpenCV's per-pixel Gaussian mixture (cv::BackgroundSubtractorMOG2), learned
-// with learningRate > 0 on the empty sequence and applied with learningRate = 0, shadow
-// detection off (a shadow is background for us). On top of it, per camera mode:
+// Base model: the per-pixel Gaussian mixture of OpenCV's cv::BackgroundSubtractorMOG2
+// (Zivkovic 2004/2006, same rules and defaults; gaussian_mixture.h), learned on the empty
+// sequence and then frozen: applying it is a direct per-pixel test (OpenCV's apply() with
+// learning rate 0 costs as much as learning), shadow detection off (a shadow is background
+// for us). On top of it, per camera mode:
 //   lateral  MOG2 foreground minus "foam": a pixel whose colour lies on the segment between
 //            its learned background colour and the (sampled) foam colour, within
 //            foam_tolerance levels, is translucent foam over background -> background.
@@ -21,7 +23,8 @@
 #include <string>
 
 #include <opencv2/core.hpp>
-#include <opencv2/video/background_segm.hpp>
+
+#include "processing/segment/gaussian_mixture.h"
 
 namespace swimcap::processing::segment {
 
@@ -90,7 +93,7 @@ class Segmenter {
   void RefineEdges(const cv::Mat& frame, cv::Mat& mask) const;
 
   SegmentOptions options_;
-  cv::Ptr<cv::BackgroundSubtractorMOG2> mog2_;
+  std::unique_ptr<PixelMixtures> mixtures_;  // colour modes
   cv::Mat mean_sum_;     // CV_64FC1 sum of learned luma (ir mode)
   cv::Mat background_;   // frozen background picture
   cv::Size size_;
