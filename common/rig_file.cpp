@@ -244,8 +244,30 @@ void WriteMatrix(cv::FileStorage& fs, const std::string& name, const double* val
 // that starts on the "---" line or indented, a flow-style root, or content after "...".
 // Rig files never need those, so they are rejected here, before OpenCV sees the text.
 // XML and JSON are not accepted either (rig files are YAML; less parser surface).
+//
+// Control characters are refused for the same reason: OpenCV skips a '\r' or a tab where
+// this check would see content (a line "\r--" is a root '-' to OpenCV; found by
+// fuzz_rig). Rig files are plain text: '\r' only ends a line (CRLF), no tabs (YAML forbids
+// them for indentation), no other control bytes.
 std::optional<Error> CheckYamlShape(const std::string& text, const Context& ctx) {
   if (text.find('\0') != std::string::npos) return ctx.Fail("", "contains NUL bytes (not a text file)");
+  {
+    int line_number = 1;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      const unsigned char c = static_cast<unsigned char>(text[i]);
+      if (c == '\n') {
+        ++line_number;
+        continue;
+      }
+      const bool crlf = c == '\r' && (i + 1 == text.size() || text[i + 1] == '\n');
+      if ((c < 0x20 && !crlf) || c == 0x7f) {
+        return Error{ErrorCode::kInvalidArgument,
+                     fmt::format("{}:{}: control character 0x{:02x} (rig files are plain text; "
+                                 "indent with spaces, no tabs)",
+                                 ctx.source(), line_number, static_cast<unsigned>(c))};
+      }
+    }
+  }
   enum class State { kBeforeContent, kContent, kAfterEnd } state = State::kBeforeContent;
   std::size_t begin = 0;
   for (int line_number = 1; begin < text.size(); ++line_number) {

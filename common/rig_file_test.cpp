@@ -326,6 +326,9 @@ TEST(RigFile, RejectsShapesThatHangOpenCvsParser) {
       {std::string("%YAML:1.0\n---\ncameras: []\n\0--", 29), "pool/rig.yaml: contains NUL bytes"},
       {"<?xml version=\"1.0\"?>\n<opencv_storage></opencv_storage>\n", "pool/rig.yaml:1: rig files are YAML"},
       {"{ \"cameras\": [] }", "pool/rig.yaml:1: rig files are YAML"},
+      // OpenCV skips the '\r' and sees a root "--" (found by fuzz_rig: hung for ever).
+      {"%YAML:1.0\n\r--\n  -\n    name: cam0\n", "pool/rig.yaml:2: control character 0x0d"},
+      {"%YAML:1.0\ncameras:\n\t- name: cam0\n", "pool/rig.yaml:3: control character 0x09"},
   };
   for (const auto& [text, message] : cases) {
     auto r = ReadRigFromString(text, "pool/rig.yaml");
