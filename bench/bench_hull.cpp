@@ -1,11 +1,18 @@
 // bench_hull: visual hull carving speed against the straightforward carver measured in
 // the same run (every voxel centre projected into every camera with the full distortion
 // model, single thread, stopping at the first camera that rejects it; NaiveCarve).
-// Scenes: the sim's front-crawl swimmer in pool6 (6 PAL cameras) at 1 cm and 5 mm, and
-// the walker in gaitlab8 (8 cameras) at 1 cm. Meshing is timed separately.
+// Scenes: the sim's front-crawl swimmer in pool6 (6 PAL cameras) at 1 cm (centre and
+// footprint rules) and 5 mm, and the walker in gaitlab8 (8 cameras) at 1 cm. Meshing
+// (marching cubes, raw and with the default smoothing) is timed separately. Wall times
+// are printed with the process CPU time they took: the machine is shared, and CPU time
+// over wall time shows how much of the 2 cores the run actually had.
+//   bench_hull [--quick] [--scene NAME]   NAME: pool6-1cm pool6-1cm-footprint pool6-5mm gaitlab8-1cm
+//   bench_hull --ply DIR                  three swimmer meshes and a picture of them
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
+#include <string>
 #include <vector>
 
 #include "capture/sim/rigs.h"
@@ -27,61 +34,111 @@ using swimcap::ToMilliseconds;
 
 namespace {
 
-void Run(const char* label, const swimcap::Rig& rig, const char* motion_name, double voxel, int frames) {
-  auto motion = swimcap::sim::MakeMotion(motion_name, *rig.volume);
+double CpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// Wall and CPU milliseconds per call of `body`, over `runs` calls.
+struct Timing {
+  double wall_ms = 0, cpu_ms = 0;
+};
+template <typename F>
+Timing Time(int runs, F&& body) {
+  const auto t0 = NowMonotonic();
+  const double c0 = CpuMs();
+  for (int i = 0; i < runs; ++i) body(i);
+  return {ToMilliseconds(NowMonotonic() - t0) / runs, (CpuMs() - c0) / runs};
+}
+
+struct Scene {
+  const char* name;
+  swimcap::Rig rig;
+  const char* motion;
+  double voxel;
+  hull::OccupancyRule rule;
+  int frames, quick_frames;
+};
+
+void Run(const Scene& scene, bool quick) {
+  const swimcap::Rig& rig = scene.rig;
+  auto motion = swimcap::sim::MakeMotion(scene.motion, *rig.volume);
   if (!motion) return;
+  const int frames = quick ? scene.quick_frames : scene.frames;
   std::vector<std::vector<cv::Mat>> sils;
   for (int f = 0; f < 4; ++f)
     sils.push_back(hull::testing::RenderSilhouettes(rig.cameras, (*motion)->Pose(Milliseconds(200 + 300 * f))));
   hull::HullOptions options;
-  options.voxel_size = voxel;
+  options.voxel_size = scene.voxel;
   options.threads = 2;
+  options.rule = scene.rule;
   auto t0 = NowMonotonic();
   const hull::Carver carver(rig, options);
   const double build_ms = ToMilliseconds(NowMonotonic() - t0);
   const hull::VoxelGrid& grid = carver.grid();
   hull::Occupancy occ;
+  hull::CarveStats carved;
   const hull::VoxelRange all = hull::VoxelRange::All(grid);
   carver.CarveInto(sils[0], all, occ);  // warm-up
-  t0 = NowMonotonic();
-  for (int i = 0; i < frames; ++i) carver.CarveInto(sils[i % 4], all, occ);
-  const double fast_ms = ToMilliseconds(NowMonotonic() - t0) / frames;
+  const Timing fast = Time(frames, [&](int i) { carver.CarveInto(sils[i % 4], all, occ, &carved); });
   // Tracked region of interest (previous hull's box + 10 cm), as the CLI does.
-  const hull::HullReport report = hull::AnalyzeHull(occ, grid, carver.views(), 0);
+  const hull::HullReport report = hull::AnalyzeHull(occ, grid, carver.views(), 0, nullptr, carved.kept);
   Eigen::AlignedBox3d box = report.bounds;
   box.min().array() -= 0.10;
   box.max().array() += 0.10;
   const hull::VoxelRange roi = hull::VoxelRange::FromBox(grid, box);
-  t0 = NowMonotonic();
-  for (int i = 0; i < frames; ++i) carver.CarveInto(sils[(frames - 1) % 4], roi, occ);
-  const double roi_ms = ToMilliseconds(NowMonotonic() - t0) / frames;
-  // Meshing (4 Taubin iterations, the default) of the last hull.
-  const int mesh_runs = std::max(3, frames / 10);
-  std::size_t vertices = 0;
-  t0 = NowMonotonic();
-  for (int i = 0; i < mesh_runs; ++i) vertices = hull::SurfaceMesh(occ, grid).vertices.size();
-  const double mesh_ms = ToMilliseconds(NowMonotonic() - t0) / mesh_runs;
+  const Timing tracked = Time(frames, [&](int) { carver.CarveInto(sils[(frames - 1) % 4], roi, occ, &carved); });
+  // Phantom report and meshing of the last hull within the kept range, as the stage does:
+  // raw marching cubes, and with the default 4 Taubin iterations.
+  const int mesh_runs = std::max(5, frames / 4);
+  const Timing analyze =
+      Time(mesh_runs, [&](int) { (void)hull::AnalyzeHull(occ, grid, carver.views(), 0, nullptr, carved.kept); });
+  hull::SurfaceOptions raw;
+  raw.smoothing_iterations = 0;
+  std::size_t vertices = 0, triangles = 0;
+  const Timing mesh_raw =
+      Time(mesh_runs, [&](int) { vertices = hull::SurfaceMesh(occ, grid, raw, carved.kept).vertices.size(); });
+  const Timing mesh =
+      Time(mesh_runs, [&](int) { triangles = hull::SurfaceMesh(occ, grid, {}, carved.kept).triangles.size(); });
+  const Timing mesh_whole =
+      Time(mesh_runs, [&](int) { triangles = hull::SurfaceMesh(occ, grid).triangles.size(); });
   // Baseline: one frame, whole volume.
-  t0 = NowMonotonic();
-  const hull::Occupancy naive =
-      hull::NaiveCarve(carver.cameras(), grid, sils[0], carver.allowed_rejections(), options.min_views, all);
-  const double naive_ms = ToMilliseconds(NowMonotonic() - t0);
+  hull::Occupancy naive;
+  const Timing straight = Time(1, [&](int) {
+    naive = hull::NaiveCarve(carver.cameras(), grid, sils[0], carver.allowed_rejections(), options.min_views, all,
+                             options.rule);
+  });
   hull::Occupancy check;
-  carver.CarveInto(sils[0], all, check);
+  hull::CarveStats stats;
+  carver.CarveInto(sils[0], all, check, &stats);
   const bool identical = naive == check;
 
-  std::printf("%s: %zu cameras, %dx%dx%d voxels of %.0f mm (%.1f M), hull %zu voxels, mesh %zu vertices\n", label,
-              carver.cameras().size(), grid.nx, grid.ny, grid.nz, voxel * 1e3, grid.size() / 1e6, report.voxels,
-              vertices);
+  std::printf("%s (%s rule): %zu cameras, %dx%dx%d voxels of %.0f mm (%.1f M), hull %zu voxels, mesh %zu vertices, "
+              "%zu triangles\n",
+              scene.name, hull::OccupancyRuleName(scene.rule), carver.cameras().size(), grid.nx, grid.ny, grid.nz,
+              scene.voxel * 1e3, grid.size() / 1e6, report.voxels, vertices, triangles);
   std::printf("  lookup tables: %.1f MiB, built in %.0f ms (2 threads)\n", carver.table_bytes() / 1048576.0, build_ms);
-  std::printf("  straightforward carver (1 thread, every voxel): %.1f ms/hull = %.2f hulls/s\n", naive_ms,
-              1000.0 / naive_ms);
-  std::printf("  fast carver, whole volume, 2 threads:          %.2f ms/hull = %.0f hulls/s  ratio %.0fx\n", fast_ms,
-              1000.0 / fast_ms, naive_ms / fast_ms);
-  std::printf("  fast carver, tracked ROI (+10 cm), 2 threads:  %.2f ms/hull = %.0f hulls/s  ratio %.0fx\n", roi_ms,
-              1000.0 / roi_ms, naive_ms / roi_ms);
-  std::printf("  meshing (marching cubes + 4 Taubin iterations): %.2f ms/frame\n", mesh_ms);
+  std::printf("  per hull: %llu blocks, %llu rectangle sums, %llu voxel look-ups, %llu footprint sums\n",
+              static_cast<unsigned long long>(stats.blocks_visited), static_cast<unsigned long long>(stats.rect_tests),
+              static_cast<unsigned long long>(stats.voxel_tests), static_cast<unsigned long long>(stats.footprint_sums));
+  std::printf("  straightforward carver (1 thread, every voxel): %8.2f ms/hull (cpu %8.2f) = %7.2f hulls/s\n",
+              straight.wall_ms, straight.cpu_ms, 1000.0 / straight.wall_ms);
+  std::printf("  fast carver, whole volume, 2 threads:           %8.3f ms/hull (cpu %8.3f) = %7.0f hulls/s  ratio %.0fx\n",
+              fast.wall_ms, fast.cpu_ms, 1000.0 / fast.wall_ms, straight.wall_ms / fast.wall_ms);
+  std::printf("  fast carver, tracked ROI (+10 cm), 2 threads:   %8.3f ms/hull (cpu %8.3f) = %7.0f hulls/s  ratio %.0fx\n",
+              tracked.wall_ms, tracked.cpu_ms, 1000.0 / tracked.wall_ms, straight.wall_ms / tracked.wall_ms);
+  std::printf("  meshing, marching cubes only:                   %8.3f ms/frame (cpu %8.3f)  %.0fx faster than carving "
+              "naively\n",
+              mesh_raw.wall_ms, mesh_raw.cpu_ms, straight.wall_ms / mesh_raw.wall_ms);
+  std::printf("  meshing, marching cubes + 4 Taubin iterations:  %8.3f ms/frame (cpu %8.3f)\n", mesh.wall_ms,
+              mesh.cpu_ms);
+  std::printf("  the same, scanning the whole grid:              %8.3f ms/frame (cpu %8.3f)\n", mesh_whole.wall_ms,
+              mesh_whole.cpu_ms);
+  std::printf("  phantom report (components, low-view voxels):   %8.3f ms/frame (cpu %8.3f)\n", analyze.wall_ms,
+              analyze.cpu_ms);
   std::printf("  fast == straightforward occupancy: %s\n", identical ? "identical" : "DIFFERENT");
+  std::fflush(stdout);
 }
 
 }  // namespace
@@ -161,13 +218,38 @@ void WriteMeshes(const std::string& dir) {
 }
 
 int main(int argc, char** argv) {
-  if (argc > 2 && std::string(argv[1]) == "--ply") {
-    WriteMeshes(argv[2]);
-    return 0;
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  bool quick = false;
+  std::string only;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--ply" && a + 1 < argc) {
+      WriteMeshes(argv[a + 1]);
+      return 0;
+    }
+    if (arg == "--quick") quick = true;
+    else if (arg == "--scene" && a + 1 < argc) only = argv[++a];
+    else {
+      std::fprintf(stderr, "usage: bench_hull [--quick] [--scene NAME] | --ply DIR\n");
+      return 2;
+    }
   }
-  const bool quick = argc > 1 && std::string(argv[1]) == "--quick";
-  Run("pool6 1 cm", swimcap::sim::Pool6Rig(), "crawl", 0.01, quick ? 20 : 200);
-  Run("pool6 5 mm", swimcap::sim::Pool6Rig(), "crawl", 0.005, quick ? 4 : 20);
-  Run("gaitlab8 1 cm", swimcap::sim::GaitLab8Rig(), "gait", 0.01, quick ? 8 : 50);
+  using hull::OccupancyRule;
+  const Scene scenes[] = {
+      {"pool6-1cm", swimcap::sim::Pool6Rig(), "crawl", 0.01, OccupancyRule::kCentre, 400, 40},
+      {"pool6-1cm-footprint", swimcap::sim::Pool6Rig(), "crawl", 0.01, OccupancyRule::kFootprint, 200, 20},
+      {"pool6-5mm", swimcap::sim::Pool6Rig(), "crawl", 0.005, OccupancyRule::kCentre, 40, 4},
+      {"gaitlab8-1cm", swimcap::sim::GaitLab8Rig(), "gait", 0.01, OccupancyRule::kCentre, 100, 10},
+  };
+  bool ran = false;
+  for (const Scene& scene : scenes)
+    if (only.empty() || only == scene.name) {
+      Run(scene, quick);
+      ran = true;
+    }
+  if (!ran) {
+    std::fprintf(stderr, "bench_hull: no scene '%s'\n", only.c_str());
+    return 2;
+  }
   return 0;
 }

@@ -7,7 +7,7 @@ swimcap_add_library(process_hull
 
 if(TARGET swimcap_sim)
   swimcap_add_test(processing/hull_carver SOURCES carver_test.cpp hull_test_scenes.cpp
-    LIBS swimcap::process_hull swimcap::sim LABELS threads slow TIMEOUT 120)  # slow: see CMakePresets.json
+    LIBS swimcap::process_hull swimcap::sim LABELS threads TIMEOUT 120)
 endif()
 if(TARGET swimcap_sim)
   swimcap_add_test(processing/hull_surface SOURCES surface_test.cpp hull_test_scenes.cpp

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
+#include <latch>
 #include <mutex>
 #include <thread>
 
@@ -18,6 +20,8 @@ namespace {
 constexpr int kLevels = 3;    // block sides 4, 8, 16 voxels
 constexpr int kLeafSide = 4;  // leaves: 4^3 = 64 voxels, contiguous in the tables
 constexpr int kTopSide = kLeafSide << (kLevels - 1);
+constexpr int kMaxExtent = 254;  // footprint sides farther from the centre pixel go to the border
+constexpr std::uint8_t kToBorder = 255;
 
 enum Visibility : std::uint8_t { kNone = 0, kAll = 1, kPartial = 2 };
 
@@ -37,7 +41,58 @@ void ParallelFor(int threads, int count, F&& body) {
   for (std::thread& t : pool) t.join();
 }
 
+// Bit 7 of any of the n bytes (some byte >= 128), 8 bytes at a time.
+bool AnyHighBit(const std::uint8_t* p, int n) {
+  std::uint64_t acc = 0;
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    acc |= w;
+  }
+  for (; i < n; ++i) acc |= p[i];
+  return (acc & 0x8080808080808080ull) != 0;
+}
+
+// dst[i] |= src[i], 8 bytes at a time.
+void OrInto(std::uint8_t* dst, const std::uint8_t* src, int n) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t a, b;
+    std::memcpy(&a, dst + i, 8);
+    std::memcpy(&b, src + i, 8);
+    a |= b;
+    std::memcpy(dst + i, &a, 8);
+  }
+  for (; i < n; ++i) dst[i] |= src[i];
+}
+
+// Nearest pixel coordinate (pixel centres at integers), kept in int range.
+int NearestPixel(double v) { return static_cast<int>(std::floor(std::clamp(v, -1e6, 1e6) + 0.5)); }
+
+// Footprint rule rectangle from the centre pixel and the 8 corner projections.
+PixelRect FootprintFrom(const CameraModel& camera, int cx, int cy, const std::optional<Eigen::Vector2d>* const* corners) {
+  const int w = camera.intrinsics.width, h = camera.intrinsics.height;
+  PixelRect r{cx, cy, cx, cy};
+  for (int n = 0; n < 8; ++n) {
+    const std::optional<Eigen::Vector2d>& p = *corners[n];
+    if (!p || !p->allFinite()) return {0, 0, w - 1, h - 1};  // a corner behind the camera
+    const int x = NearestPixel(p->x()), y = NearestPixel(p->y());
+    r.x0 = std::min(r.x0, x), r.x1 = std::max(r.x1, x), r.y0 = std::min(r.y0, y), r.y1 = std::max(r.y1, y);
+  }
+  r.x0 = std::max(r.x0, 0), r.y0 = std::max(r.y0, 0), r.x1 = std::min(r.x1, w - 1), r.y1 = std::min(r.y1, h - 1);
+  if (cx - r.x0 > kMaxExtent) r.x0 = 0;
+  if (cy - r.y0 > kMaxExtent) r.y0 = 0;
+  if (r.x1 - cx > kMaxExtent) r.x1 = w - 1;
+  if (r.y1 - cy > kMaxExtent) r.y1 = h - 1;
+  return r;
+}
+
 }  // namespace
+
+const char* OccupancyRuleName(OccupancyRule rule) {
+  return rule == OccupancyRule::kFootprint ? "footprint" : "centre";
+}
 
 Eigen::AlignedBox3d ReferenceVolume() {
   return {Eigen::Vector3d(-1.035, -0.535, -1.40), Eigen::Vector3d(1.035, 0.535, 0.0)};
@@ -95,6 +150,19 @@ std::int32_t PixelIndexOf(const CameraModel& camera, const Eigen::Vector3d& poin
   return row * w + col;
 }
 
+std::optional<PixelRect> FootprintOf(const CameraModel& camera, const VoxelGrid& grid, int i, int j, int k) {
+  const std::int32_t p = PixelIndexOf(camera, grid.Centre(i, j, k));
+  if (p < 0) return std::nullopt;
+  std::optional<Eigen::Vector2d> corners[8];
+  const std::optional<Eigen::Vector2d>* refs[8];
+  for (int n = 0; n < 8; ++n) {
+    corners[n] = camera.Project(grid.Corner(i + (n & 1), j + ((n >> 1) & 1), k + (n >> 2)));
+    refs[n] = &corners[n];
+  }
+  const int w = camera.intrinsics.width;
+  return FootprintFrom(camera, p % w, p / w, refs);
+}
+
 cv::Mat FieldRows(const cv::Mat& frame, Field field) {
   if (field == Field::kFrame) return frame;
   const int offset = field == Field::kTop ? 0 : 1;
@@ -104,10 +172,28 @@ cv::Mat FieldRows(const cv::Mat& frame, Field field) {
   return out;
 }
 
+// One camera's silhouette prepared for a frame: the mask as bits (read per voxel) and an
+// integral image of its inside pixels over their bounding box only (zero outside it).
+struct Carver::CameraFrame {
+  const std::uint8_t* bits = nullptr;  // inside pixels, bit p % 8 of byte p / 8 for pixel index p
+  int width = 0, height = 0;
+  const std::int32_t* sum = nullptr;   // (box width + 1) x (box height + 1)
+  std::size_t stride = 0;
+  PixelRect box;                       // inside pixels' bounding box; empty: none
+
+  // Inside pixels in [x0, x1] x [y0, y1].
+  std::int64_t Sum(int x0, int y0, int x1, int y1) const {
+    x0 = std::max(x0, box.x0), y0 = std::max(y0, box.y0), x1 = std::min(x1, box.x1), y1 = std::min(y1, box.y1);
+    if (x1 < x0 || y1 < y0) return 0;
+    const std::int32_t* top = sum + static_cast<std::size_t>(y0 - box.y0) * stride;
+    const std::int32_t* bottom = sum + static_cast<std::size_t>(y1 - box.y0 + 1) * stride;
+    const int a = x0 - box.x0, b = x1 - box.x0 + 1;
+    return static_cast<std::int64_t>(bottom[b]) - bottom[a] - top[b] + top[a];
+  }
+};
+
 struct Carver::Frame {
-  std::vector<const std::uint8_t*> masks;   // 0/1, continuous
-  std::vector<const std::int32_t*> sums;    // integral images (w + 1) x (h + 1)
-  std::vector<int> sum_stride;
+  std::vector<CameraFrame> cams;
   VoxelRange roi;
 };
 
@@ -134,6 +220,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   if (options_.min_views > n_cams)
     throw OptionsError("min_views", fmt::format("{} is more than the {} cameras used", options_.min_views, n_cams));
   allowed_rejections_ = n_cams - min_agree;
+  const bool footprint = options_.rule == OccupancyRule::kFootprint;
 
   grid_ = VoxelGrid::Covering(options_.volume ? *options_.volume : rig.volume ? *rig.volume : ReferenceVolume(),
                               options_.voxel_size);
@@ -150,6 +237,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   const int n_leaves = d0[0] * d0[1] * d0[2];
   const std::size_t n_padded = static_cast<std::size_t>(n_leaves) * 64;
   lut_.assign(n_cams, std::vector<std::int32_t>(n_padded, -1));
+  if (footprint) footprint_.assign(n_cams, std::vector<std::array<std::uint8_t, 4>>(n_padded));
   eligible_.assign(n_padded, 0);
   views_.assign(grid_.size(), 0);
   nodes_.resize(kLevels);
@@ -179,22 +267,43 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
       }
     }
     node_eligibility_[0][leaf] = n_eligible == 0 ? 0 : n_eligible == 64 ? 1 : 2;
+    // Footprints: the leaf's 5^3 grid points projected once per camera (the same Project
+    // calls FootprintOf makes, so the tables equal it exactly).
+    std::optional<Eigen::Vector2d> corners[125];
     for (int c = 0; c < n_cams; ++c) {
       Node& node = nodes_[0][static_cast<std::size_t>(leaf) * n_cams + c];
       const int w = cameras_[c].intrinsics.width;
+      if (footprint && n_eligible > 0)
+        for (int n = 0; n < 125; ++n)
+          corners[n] = cameras_[c].Project(grid_.Corner(bx * 4 + n % 5, by * 4 + (n / 5) % 5, bz * 4 + n / 25));
       int visible = 0;
       int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
+      int fx0 = 1 << 30, fy0 = 1 << 30, fx1 = -1, fy1 = -1;
       for (int l = 0; l < 64; ++l) {
         const std::int32_t p = lut_[c][base + l];
         if (!eligible_[base + l] || p < 0) continue;
         ++visible;
         const int x = p % w, y = p / w;
         x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+        if (!footprint) continue;
+        const int li = l & 3, lj = (l >> 2) & 3, lk = l >> 4;
+        const std::optional<Eigen::Vector2d>* refs[8];
+        for (int n = 0; n < 8; ++n)
+          refs[n] = &corners[(lk + (n >> 2)) * 25 + (lj + ((n >> 1) & 1)) * 5 + li + (n & 1)];
+        const PixelRect r = FootprintFrom(cameras_[c], x, y, refs);
+        footprint_[c][base + l] = {static_cast<std::uint8_t>(std::min(x - r.x0, 255)),
+                                   static_cast<std::uint8_t>(std::min(y - r.y0, 255)),
+                                   static_cast<std::uint8_t>(std::min(r.x1 - x, 255)),
+                                   static_cast<std::uint8_t>(std::min(r.y1 - y, 255))};
+        fx0 = std::min(fx0, r.x0), fx1 = std::max(fx1, r.x1), fy0 = std::min(fy0, r.y0), fy1 = std::max(fy1, r.y1);
       }
       if (visible == 0) continue;
+      if (!footprint) fx0 = x0, fy0 = y0, fx1 = x1, fy1 = y1;
       node.vis = visible == n_eligible ? kAll : kPartial;
       node.x0 = static_cast<std::int16_t>(x0), node.y0 = static_cast<std::int16_t>(y0);
       node.x1 = static_cast<std::int16_t>(x1), node.y1 = static_cast<std::int16_t>(y1);
+      node.fx0 = static_cast<std::int16_t>(fx0), node.fy0 = static_cast<std::int16_t>(fy0);
+      node.fx1 = static_cast<std::int16_t>(fx1), node.fy1 = static_cast<std::int16_t>(fy1);
     }
   });
 
@@ -219,10 +328,12 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
           Node& node = nodes_[lev][static_cast<std::size_t>(b) * n_cams + c];
           if (child.vis == kNone) continue;
           if (node.x1 < node.x0) {  // first visible child
-            node.x0 = child.x0, node.y0 = child.y0, node.x1 = child.x1, node.y1 = child.y1;
+            node = child;
           } else {
             node.x0 = std::min(node.x0, child.x0), node.y0 = std::min(node.y0, child.y0);
             node.x1 = std::max(node.x1, child.x1), node.y1 = std::max(node.y1, child.y1);
+            node.fx0 = std::min(node.fx0, child.fx0), node.fy0 = std::min(node.fy0, child.fy0);
+            node.fx1 = std::max(node.fx1, child.fx1), node.fy1 = std::max(node.fy1, child.fy1);
           }
           node.vis = kPartial;  // kAll or kPartial: decided below
         }
@@ -247,6 +358,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
 std::size_t Carver::table_bytes() const {
   std::size_t bytes = eligible_.size() + views_.size();
   for (const auto& t : lut_) bytes += t.size() * sizeof(std::int32_t);
+  for (const auto& t : footprint_) bytes += t.size() * sizeof(t[0]);
   for (const auto& n : nodes_) bytes += n.size() * sizeof(Node);
   for (const auto& n : node_eligibility_) bytes += n.size();
   return bytes;
@@ -265,6 +377,7 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
   if (eligibility == 0) return;
   ++stats.blocks_visited;
 
+  const bool footprint = options_.rule == OccupancyRule::kFootprint;
   const int n_cams = static_cast<int>(cameras_.size());
   int still[256];
   int n_still = 0;
@@ -272,23 +385,26 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
     const int c = active[a];
     const Node& node = nodes_[level][static_cast<std::size_t>(block) * n_cams + c];
     if (node.vis == kNone) continue;
-    const std::int32_t* s = frame.sums[c];
-    const int st = frame.sum_stride[c];
+    const CameraFrame& cam = frame.cams[c];
     ++stats.rect_tests;
-    const std::int64_t sum = static_cast<std::int64_t>(s[(node.y1 + 1) * st + node.x1 + 1]) -
-                             s[node.y0 * st + node.x1 + 1] - s[(node.y1 + 1) * st + node.x0] +
-                             s[node.y0 * st + node.x0];
-    const std::int64_t area = static_cast<std::int64_t>(node.x1 - node.x0 + 1) * (node.y1 - node.y0 + 1);
-    if (sum == area) continue;  // every voxel here lands inside: accepted by this camera
-    if (sum == 0 && node.vis == kAll) {
-      if (++rejections > allowed_rejections_) return;
+    // Every pixel the block's voxels read is outside: each seen voxel rejected.
+    const std::int64_t read = cam.Sum(node.fx0, node.fy0, node.fx1, node.fy1);
+    if (read == 0) {
+      if (node.vis == kAll && ++rejections > allowed_rejections_) return;
+      if (node.vis != kAll) still[n_still++] = c;
       continue;
     }
+    // Every centre pixel inside: each seen voxel accepted.
+    const std::int64_t area = static_cast<std::int64_t>(node.x1 - node.x0 + 1) * (node.y1 - node.y0 + 1);
+    if (footprint) ++stats.rect_tests;
+    const std::int64_t centres = footprint ? cam.Sum(node.x0, node.y0, node.x1, node.y1) : read;
+    if (centres == area) continue;
     still[n_still++] = c;
   }
 
   const int* d0 = level_dims_[0];
   if (n_still == 0) {  // decided: keep every eligible voxel of the block within the ROI
+    stats.kept = stats.kept.Union(VoxelRange{clo, chi});
     for (int k = clo.z(); k < chi.z(); ++k)
       for (int j = clo.y(); j < chi.y(); ++j) {
         std::uint8_t* row = out + grid_.Index(0, j, k);
@@ -311,23 +427,49 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
   }
   // Leaf: per voxel, early exit at the rejection that makes it fail.
   const std::size_t base = static_cast<std::size_t>(block) * 64;
+  const bool whole = clo == lo && chi == hi;
+  std::uint64_t voxel_tests = 0, footprint_sums = 0;
+  bool any_kept = false;
+  const std::int32_t* pixels[256];
+  const CameraFrame* cams[256];
+  for (int a = 0; a < n_still; ++a) {
+    pixels[a] = lut_[still[a]].data() + base;
+    cams[a] = &frame.cams[still[a]];
+  }
+  const std::uint8_t* eligible = eligible_.data() + base;
   for (int l = 0; l < 64; ++l) {
+    if (!eligible[l]) continue;
     const int i = lo.x() + (l & 3), j = lo.y() + ((l >> 2) & 3), k = lo.z() + (l >> 4);
-    if (i < clo.x() || i >= chi.x() || j < clo.y() || j >= chi.y() || k < clo.z() || k >= chi.z()) continue;
-    if (!eligible_[base + l]) continue;
+    if (!whole && (i < clo.x() || i >= chi.x() || j < clo.y() || j >= chi.y() || k < clo.z() || k >= chi.z()))
+      continue;
     int r = rejections;
     bool keep = true;
     for (int a = 0; a < n_still; ++a) {
-      const int c = still[a];
-      const std::int32_t p = lut_[c][base + l];
-      ++stats.voxel_tests;
-      if (p >= 0 && frame.masks[c][p] == 0 && ++r > allowed_rejections_) {
+      const std::int32_t p = pixels[a][l];
+      ++voxel_tests;
+      const CameraFrame& cam = *cams[a];
+      if (p < 0 || ((cam.bits[p >> 3] >> (p & 7)) & 1)) continue;
+      if (footprint) {
+        ++footprint_sums;
+        const std::array<std::uint8_t, 4>& e = footprint_[still[a]][base + l];
+        const int y = p / cam.width, x = p - y * cam.width;
+        if (cam.Sum(e[0] == kToBorder ? 0 : x - e[0], e[1] == kToBorder ? 0 : y - e[1],
+                    e[2] == kToBorder ? cam.width - 1 : x + e[2], e[3] == kToBorder ? cam.height - 1 : y + e[3]) > 0)
+          continue;
+      }
+      if (++r > allowed_rejections_) {
         keep = false;
         break;
       }
     }
-    if (keep) out[grid_.Index(i, j, k)] = 1;
+    if (keep) {
+      out[grid_.Index(i, j, k)] = 1;
+      any_kept = true;
+    }
   }
+  if (any_kept) stats.kept = stats.kept.Union(VoxelRange{clo, chi});
+  stats.voxel_tests += voxel_tests;
+  stats.footprint_sums += footprint_sums;
 }
 
 Occupancy Carver::Carve(const std::vector<cv::Mat>& silhouettes, const VoxelRange& roi, CarveStats* stats) const {
@@ -355,50 +497,94 @@ void Carver::CarveInto(const std::vector<cv::Mat>& silhouettes, const VoxelRange
   std::lock_guard<std::mutex> lock(scratch_mutex_);
   binary_.resize(n_cams);
   integral_.resize(n_cams);
+  continuous_.resize(n_cams);
+  column_or_.resize(n_cams);
+  bits_.resize(n_cams);
   Frame frame;
   frame.roi = roi;
-  frame.masks.resize(n_cams);
-  frame.sums.resize(n_cams);
-  frame.sum_stride.resize(n_cams);
-  out.assign(grid_.size(), 0);
-  ParallelFor(options_.threads, n_cams, [&](int c) {
-    cv::threshold(silhouettes[c], binary_[c], 127, 1, cv::THRESH_BINARY);
+  frame.cams.resize(n_cams);
+  out.resize(grid_.size());
+
+  // Per camera: the inside pixels' bounding box (rows OR-ed: any byte >= 128 sets bit 7),
+  // the mask packed to one bit per pixel (8x less memory for the per-voxel reads to
+  // miss in), and a 0/1 integral image over the box only.
+  auto prepare = [&](int c) {
+    const cv::Mat& sil = silhouettes[c].isContinuous() ? silhouettes[c] : (continuous_[c] = silhouettes[c].clone());
+    CameraFrame& cam = frame.cams[c];
+    const std::size_t n_pixels = sil.total();
+    std::vector<std::uint8_t>& bits = bits_[c];
+    bits.assign((n_pixels + 7) / 8, 0);
+    cam.bits = bits.data();
+    cam.width = sil.cols;
+    cam.height = sil.rows;
+    std::vector<std::uint8_t>& column = column_or_[c];
+    column.assign(sil.cols, 0);
+    int y0 = -1, y1 = -1;
+    for (int y = 0; y < sil.rows; ++y) {
+      const std::uint8_t* row = sil.ptr<std::uint8_t>(y);
+      if (!AnyHighBit(row, sil.cols)) continue;
+      if (y0 < 0) y0 = y;
+      y1 = y;
+      OrInto(column.data(), row, sil.cols);
+    }
+    cam.box = PixelRect{};
+    if (y0 < 0) return;
+    int x0 = 0, x1 = sil.cols - 1;
+    while (!(column[x0] & 0x80)) ++x0;
+    while (!(column[x1] & 0x80)) --x1;
+    cam.box = PixelRect{x0, y0, x1, y1};
+    const std::uint8_t* mask = sil.ptr<std::uint8_t>();
+    const std::size_t end = static_cast<std::size_t>(y1 + 1) * sil.cols;
+    std::size_t byte = static_cast<std::size_t>(y0) * sil.cols / 8;
+    for (; byte * 8 + 8 <= end; ++byte) {  // bit 7 of each of 8 pixels gathered into one byte
+      std::uint64_t w;
+      std::memcpy(&w, mask + byte * 8, 8);
+      bits[byte] = static_cast<std::uint8_t>(((w & 0x8080808080808080ull) * 0x0002040810204081ull) >> 56);
+    }
+    for (std::size_t p = byte * 8; p < end; ++p) bits[p / 8] |= static_cast<std::uint8_t>((mask[p] >> 7) << (p % 8));
+    cv::threshold(sil(cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1)), binary_[c], 127, 1, cv::THRESH_BINARY);
     cv::integral(binary_[c], integral_[c], CV_32S);
-  });
-  for (int c = 0; c < n_cams; ++c) {
-    frame.masks[c] = binary_[c].ptr<std::uint8_t>();
-    frame.sums[c] = integral_[c].ptr<std::int32_t>();
-    frame.sum_stride[c] = integral_[c].cols;
-  }
-  if (roi.Empty()) return;
+    cam.sum = integral_[c].ptr<std::int32_t>();
+    cam.stride = integral_[c].step1();
+  };
+
   const int* d = level_dims_[kLevels - 1];
-  const int n_top = d[0] * d[1] * d[2];
+  const int n_top = roi.Empty() ? 0 : d[0] * d[1] * d[2];
   int all[256];
   for (int c = 0; c < n_cams; ++c) all[c] = c;
+  const int n_threads = std::max(1, std::min(options_.threads, std::max(n_cams, n_top)));
   std::mutex stats_mutex;
   CarveStats total;
-  std::atomic<int> next{0};
-  auto worker = [&] {
+  std::atomic<int> next_camera{0}, next_block{0};
+  std::latch prepared(n_threads);
+  // Phase 1: clear this thread's slice of the output, prepare cameras; phase 2: blocks.
+  auto worker = [&](int t) {
+    const std::size_t n = out.size();
+    std::memset(out.data() + n * t / n_threads, 0, n * (t + 1) / n_threads - n * t / n_threads);
+    for (int c = next_camera.fetch_add(1); c < n_cams; c = next_camera.fetch_add(1)) prepare(c);
+    prepared.arrive_and_wait();
     CarveStats local;
-    for (int b = next.fetch_add(1); b < n_top; b = next.fetch_add(1))
+    for (int b = next_block.fetch_add(1); b < n_top; b = next_block.fetch_add(1))
       CarveNode(frame, kLevels - 1, b % d[0], (b / d[0]) % d[1], b / (d[0] * d[1]), 0, all, n_cams, out.data(),
                 local);
     std::lock_guard<std::mutex> l(stats_mutex);
     total.blocks_visited += local.blocks_visited;
     total.rect_tests += local.rect_tests;
     total.voxel_tests += local.voxel_tests;
+    total.footprint_sums += local.footprint_sums;
+    total.kept = total.kept.Union(local.kept);
   };
-  const int n_threads = std::min(options_.threads, n_top);
   std::vector<std::thread> pool;
-  for (int t = 1; t < n_threads; ++t) pool.emplace_back(worker);
-  worker();
+  pool.reserve(n_threads - 1);
+  for (int t = 1; t < n_threads; ++t) pool.emplace_back(worker, t);
+  worker(0);
   for (std::thread& t : pool) t.join();
   if (stats) *stats = total;
 }
 
 Occupancy NaiveCarve(const std::vector<CameraModel>& cameras, const VoxelGrid& grid,
                      const std::vector<cv::Mat>& silhouettes, int allowed_rejections, int min_views,
-                     const VoxelRange& roi) {
+                     const VoxelRange& roi, OccupancyRule rule) {
   Occupancy out(grid.size(), 0);
   const int n_cams = static_cast<int>(cameras.size());
   for (int k = roi.lo.z(); k < roi.hi.z(); ++k)
@@ -411,7 +597,15 @@ Occupancy NaiveCarve(const std::vector<CameraModel>& cameras, const VoxelGrid& g
           if (p < 0) continue;
           ++seen;
           const int w = cameras[c].intrinsics.width;
-          if (silhouettes[c].ptr<std::uint8_t>(p / w)[p % w] < 128 && ++rejections > allowed_rejections) break;
+          if (silhouettes[c].ptr<std::uint8_t>(p / w)[p % w] >= 128) continue;
+          if (rule == OccupancyRule::kFootprint) {
+            const PixelRect r = *FootprintOf(cameras[c], grid, i, j, k);
+            bool inside = false;
+            for (int y = r.y0; y <= r.y1 && !inside; ++y)
+              for (int x = r.x0; x <= r.x1 && !inside; ++x) inside = silhouettes[c].ptr<std::uint8_t>(y)[x] >= 128;
+            if (inside) continue;
+          }
+          if (++rejections > allowed_rejections) break;
         }
         if (rejections <= allowed_rejections && seen >= min_views) out[grid.Index(i, j, k)] = 1;
       }

@@ -1,33 +1,44 @@
-// Visual hull carving: voxels of a volume of interest kept when their centres project
-// inside the cameras' silhouettes (the "centre rule", below).
+// Visual hull carving: voxels of a volume of interest kept when the cameras' silhouettes
+// accept them under one of two stated occupancy rules (below).
 //
 // Fast path (Carver): cameras are static within a take, so the pixel every voxel centre
-// lands on is computed once per rig + grid (CameraModel::Project, full distortion model)
-// into per-camera lookup tables. Per frame, each silhouette gets an integral image and
-// the grid is visited as a hierarchy of blocks (16^3 -> 8^3 -> 4^3 voxels): for every
-// camera still undecided for a block, the bounding rectangle of the pixels its voxels
-// land on is summed -- all zero: every voxel of the block is rejected by that camera;
+// lands on (and, for the footprint rule, the rectangle of pixels its cube covers) is
+// computed once per rig + grid (CameraModel::Project, full distortion model) into
+// per-camera lookup tables. Per frame, each silhouette's bounding box of inside pixels is
+// found and an integral image is built over that box only (outside it the mask is zero).
+// The grid is visited as a hierarchy of blocks (16^3 -> 8^3 -> 4^3 voxels): for every
+// camera still undecided for a block, rectangles precomputed for the block are summed --
+// the rectangle bounding every pixel its voxels can read all zero: every voxel of the block
+// is rejected by that camera; the rectangle bounding the pixels its voxel centres land on
 // all one: every voxel is accepted (the camera drops out for the block's children); else
 // the camera stays undecided and the block descends. In the 4^3 leaves each voxel reads
-// its pixel from the tables, stopping at the first rejection that makes it fail. Because
-// the rectangles bound exactly the pixels the voxels read, the result is bit-identical to
-// projecting every voxel centre into every camera (NaiveCarve). Top-level blocks are
-// shared out to `threads` worker threads.
+// its pixel from the tables, stopping at the rejection that makes it fail. Because the
+// rectangles bound exactly the pixels the voxels read, the result is bit-identical to
+// projecting every voxel into every camera (NaiveCarve) under the same rule. Top-level
+// blocks are shared out to `threads` worker threads.
 //
-// Occupancy rule (centre rule): a camera *sees* a voxel when its centre projects in front
-// of the camera and inside the image (CameraModel::InImage); the pixel it lands on is the
-// nearest pixel centre; the camera *rejects* the voxel when that silhouette pixel is
-// outside (value < 128). A voxel is kept iff
+// Visibility (both rules): a camera *sees* a voxel when its centre projects in front of
+// the camera and inside the image (CameraModel::InImage). A voxel is kept iff
 //   (a) at least `min_views` cameras see it (a voxel seen by fewer is unconstrained and
 //       carved), and
 //   (b) at most n_cams - min_agree of the cameras that see it reject it, n_cams being the
 //       number of cameras used (rig cameras minus excluded ones); min_agree = n_cams (the
 //       default, 0 means "all") keeps only voxels every seeing camera agrees on.
-// The centre rule samples each camera once per voxel, so a voxel whose centre lies within
-// about half a pixel footprint inside the true shape can be carved; the hull otherwise
-// contains the shape (see carver_test.cpp). No footprint (conservative) rule is offered.
+// Rejection:
+//   kCentre (default): the camera rejects the voxel when the pixel nearest to the
+//     projected centre is outside the silhouette (value < 128). One sample per camera, so
+//     a voxel whose centre lies within about half a pixel footprint inside the true shape
+//     can be carved; deeper voxels never are (carver_test.cpp).
+//   kFootprint (conservative): the camera rejects the voxel only when no pixel of its
+//     footprint rectangle is inside the silhouette. The footprint rectangle (FootprintOf)
+//     bounds the pixels nearest to the projected centre and the 8 projected cube corners,
+//     clipped to the image; a corner behind the camera, or a side more than 254 pixels
+//     from the centre pixel, extends it to the image border. Every voxel that overlaps the
+//     shape by more than a pixel's footprint is kept (tested); the hull is fatter by about
+//     half a voxel plus half a pixel footprint.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <mutex>
 #include <optional>
@@ -45,6 +56,12 @@ namespace swimcap::processing::hull {
 /// The reference study's volume of interest (pool6): 2.07 x 1.07 x 1.40 m below the
 /// surface, centred on the lane.
 Eigen::AlignedBox3d ReferenceVolume();
+
+/// Which voxels a camera rejects (see the top of this file).
+enum class OccupancyRule { kCentre, kFootprint };
+
+/// "centre" / "footprint".
+const char* OccupancyRuleName(OccupancyRule rule);
 
 struct HullOptions {
   /// Edge of a voxel, metres; (0.001, 0.2].
@@ -71,6 +88,9 @@ struct HullOptions {
   /// Hull voxels seen by fewer than this many cameras are counted as low-view voxels in
   /// the phantom report; 0 = every used camera.
   int report_min_views = 0;
+  /// Occupancy rule: kCentre (one pixel per camera) or kFootprint (conservative; the
+  /// tables then also hold 4 bytes of footprint extents per voxel per camera).
+  OccupancyRule rule = OccupancyRule::kCentre;
 
   /// Throws processing::OptionsError naming the option.
   void Check() const;
@@ -92,6 +112,8 @@ struct VoxelGrid {
   Eigen::Vector3d Centre(int i, int j, int k) const {
     return origin + voxel_size * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
   }
+  /// Grid point (i, j, k): the min corner of voxel (i, j, k).
+  Eigen::Vector3d Corner(int i, int j, int k) const { return origin + voxel_size * Eigen::Vector3d(i, j, k); }
   Eigen::AlignedBox3d Bounds() const {
     return {origin, origin + voxel_size * Eigen::Vector3d(nx, ny, nz)};
   }
@@ -105,6 +127,12 @@ struct VoxelRange {
   /// Voxels whose centres lie in `box`, clipped to the grid (possibly empty).
   static VoxelRange FromBox(const VoxelGrid& grid, const Eigen::AlignedBox3d& box);
   bool Empty() const { return (hi.array() <= lo.array()).any(); }
+  /// The smallest range holding both (an empty range adds nothing).
+  VoxelRange Union(const VoxelRange& other) const {
+    if (other.Empty()) return *this;
+    if (Empty()) return other;
+    return {lo.cwiseMin(other.lo), hi.cwiseMax(other.hi)};
+  }
 };
 
 /// Dense occupancy (1 = kept), VoxelGrid::Index order.
@@ -115,10 +143,26 @@ using Occupancy = std::vector<std::uint8_t>;
 /// NaiveCarve so that both use the identical rule.
 std::int32_t PixelIndexOf(const CameraModel& camera, const Eigen::Vector3d& point_in_world);
 
+/// Inclusive pixel rectangle [x0, x1] x [y0, y1].
+struct PixelRect {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+  bool Empty() const { return x1 < x0 || y1 < y0; }
+};
+
+/// Footprint rectangle of voxel (i, j, k) in `camera` under OccupancyRule::kFootprint, or
+/// nullopt when the camera does not see the voxel (its centre, PixelIndexOf). Shared by
+/// the tables and NaiveCarve. The rectangle always contains the centre pixel.
+std::optional<PixelRect> FootprintOf(const CameraModel& camera, const VoxelGrid& grid, int i, int j, int k);
+
 struct CarveStats {
   std::uint64_t blocks_visited = 0;    ///< hierarchy nodes classified
   std::uint64_t rect_tests = 0;        ///< integral-image rectangle sums
   std::uint64_t voxel_tests = 0;       ///< per-voxel table look-ups
+  std::uint64_t footprint_sums = 0;    ///< per-voxel footprint rectangle sums (kFootprint)
+  /// Holds every kept voxel: the union of the blocks that kept any (so up to a leaf wider
+  /// than the hull); empty when nothing was kept. Lets AnalyzeHull and SurfaceMesh skip
+  /// the empty grid.
+  VoxelRange kept;
 };
 
 class Carver {
@@ -135,6 +179,7 @@ class Carver {
   const std::vector<int>& rig_indices() const { return rig_indices_; }
   /// Rejections a voxel may have and still be kept (n_cams - min_agree).
   int allowed_rejections() const { return allowed_rejections_; }
+  const HullOptions& options() const { return options_; }
   /// Bytes of the lookup tables and block rectangles.
   std::size_t table_bytes() const;
   /// Cameras seeing each voxel (dense order), static for the rig and grid.
@@ -150,15 +195,18 @@ class Carver {
   }
   /// As Carve, into `out` (resized to grid().size(); reuse it across frames to save the
   /// allocation). Calls on one Carver are serialized (the binarized masks and integral
-  /// images are kept between calls).
+  /// images are kept between calls). Masks need not be continuous.
   void CarveInto(const std::vector<cv::Mat>& silhouettes, const VoxelRange& roi, Occupancy& out,
                  CarveStats* stats = nullptr) const;
 
  private:
   struct Node {  // one block of the hierarchy seen by one camera
-    std::int16_t x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // inclusive rectangle of the pixels its voxels read
-    std::uint8_t vis = 0;                           // 0 sees none, 1 sees every eligible voxel, 2 some
+    std::int16_t x0 = 0, y0 = 0, x1 = -1, y1 = -1;      // inclusive rectangle of its voxels' centre pixels
+    std::int16_t fx0 = 0, fy0 = 0, fx1 = -1, fy1 = -1;  // ... of every pixel they read (= centre rectangle
+                                                        // under kCentre; footprints' union under kFootprint)
+    std::uint8_t vis = 0;                               // 0 sees none, 1 sees every eligible voxel, 2 some
   };
+  struct CameraFrame;
   struct Frame;
   void CarveNode(const Frame& frame, int level, int bx, int by, int bz, int rejections,
                  const int* active, int n_active, std::uint8_t* out, CarveStats& stats) const;
@@ -171,6 +219,9 @@ class Carver {
   int pnx_ = 0, pny_ = 0, pnz_ = 0;  // grid padded to multiples of the top block
   // lut_[c][leaf * 64 + local]: pixel index or -1; leaves in level-0 block order.
   std::vector<std::vector<std::int32_t>> lut_;
+  // kFootprint only, same order: footprint extents left, up, right, down from the centre
+  // pixel (one byte each, 255 = to the image border).
+  std::vector<std::vector<std::array<std::uint8_t, 4>>> footprint_;
   std::vector<std::uint8_t> eligible_;  // leaf order: seen by >= min_views cameras
   std::vector<std::uint8_t> views_;     // dense order
   // nodes_[level][block * n_cams + c]
@@ -178,15 +229,18 @@ class Carver {
   std::vector<std::vector<std::uint8_t>> node_eligibility_;  // [level][block]: 0 none, 1 all, 2 some
   int level_dims_[3][3] = {};
   mutable std::mutex scratch_mutex_;
-  mutable std::vector<cv::Mat> binary_, integral_;
+  mutable std::vector<cv::Mat> binary_, integral_, continuous_;
+  mutable std::vector<std::vector<std::uint8_t>> column_or_, bits_;
 };
 
-/// Reference implementation of the same rule: every voxel centre of `roi` projected into
+/// Reference implementation of the same rules: every voxel centre of `roi` projected into
 /// every camera (Project, full distortion), single thread, stopping at the rejection
-/// that makes the voxel fail. `cameras` as Carver::cameras().
+/// that makes the voxel fail; under kFootprint a camera whose centre pixel is outside
+/// projects the voxel's corners (FootprintOf) and scans the rectangle's pixels. `cameras`
+/// as Carver::cameras().
 Occupancy NaiveCarve(const std::vector<CameraModel>& cameras, const VoxelGrid& grid,
                      const std::vector<cv::Mat>& silhouettes, int allowed_rejections, int min_views,
-                     const VoxelRange& roi);
+                     const VoxelRange& roi, OccupancyRule rule = OccupancyRule::kCentre);
 
 /// Field rows (frame row 2r + offset) of a full-frame silhouette, for field-native
 /// carving with CameraModel::ForField; kFrame returns the image.

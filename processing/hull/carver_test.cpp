@@ -1,7 +1,12 @@
-// Carver: fast path == naive projection (bit-identical), analytic shapes are contained,
-// bad input is refused with the camera named.
+// Carver: fast path == naive projection (bit-identical) under both occupancy rules,
+// analytic shapes are contained (centre rule: every voxel centre deeper than half a pixel
+// footprint; footprint rule: every voxel the shape enters deeper than a pixel footprint),
+// bad input is refused with the camera named. Grids are kept coarse and the swimmer's
+// masks are splatted (cheap approximate silhouettes: the fast and naive carvers only need
+// the same masks) so that the test also runs under ASan and TSan in seconds.
 #include "processing/hull/carver.h"
 
+#include <cmath>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -24,99 +29,212 @@ std::size_t Count(const Occupancy& occ) {
 struct SwimmerScene {
   Rig rig = sim::Pool6Rig();
   body::PosedPrimitives solid = testing::SwimmerAt(Milliseconds(300));
+  std::vector<cv::Mat> silhouettes = testing::SplatSilhouettes(rig.cameras, solid);  // rig order, full frames
 };
+
+// Around the swimmer (and well beyond it): the smaller grid most tests carve.
+Eigen::AlignedBox3d SwimmerBox() {
+  return Eigen::AlignedBox3d(Eigen::Vector3d(-1.035, -0.40, -1.05), Eigen::Vector3d(0.90, 0.40, -0.05));
+}
 
 const SwimmerScene& Swimmer() {
   static const SwimmerScene scene;
   return scene;
 }
 
-void ExpectIdentical(const HullOptions& options, const body::PosedPrimitives& solid, const Rig& rig,
-                     bool use_roi = false) {
-  const Carver carver(rig, options);
+bool Within(const VoxelRange& range, int i, int j, int k) {
+  return i >= range.lo.x() && i < range.hi.x() && j >= range.lo.y() && j < range.hi.y() && k >= range.lo.z() &&
+         k < range.hi.z();
+}
+
+void ExpectIdentical(const HullOptions& options, bool use_roi = false) {
+  const SwimmerScene& scene = Swimmer();
+  const Carver carver(scene.rig, options);
   std::vector<cv::Mat> sils;
-  for (int idx : carver.rig_indices()) {
-    cv::Mat full = testing::RenderSilhouette(rig.cameras[idx], solid);
-    sils.push_back(FieldRows(full, options.field));
-  }
+  for (int idx : carver.rig_indices()) sils.push_back(FieldRows(scene.silhouettes[idx], options.field));
   VoxelRange roi = VoxelRange::All(carver.grid());
   if (use_roi) roi = VoxelRange::FromBox(carver.grid(), Eigen::AlignedBox3d(Eigen::Vector3d(-0.5, -0.3, -0.6),
                                                                            Eigen::Vector3d(0.31, 0.2, -0.05)));
   CarveStats stats;
   const Occupancy fast = carver.Carve(sils, roi, &stats);
   const Occupancy naive = NaiveCarve(carver.cameras(), carver.grid(), sils, carver.allowed_rejections(),
-                                     options.min_views, roi);
+                                     options.min_views, roi, options.rule);
   ASSERT_EQ(fast.size(), naive.size());
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < fast.size(); ++i) differ += fast[i] != naive[i];
+  std::size_t differ = 0, outside_kept = 0;
+  const VoxelGrid& g = carver.grid();
+  for (int k = 0; k < g.nz; ++k)
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        const std::size_t v = g.Index(i, j, k);
+        differ += fast[v] != naive[v];
+        outside_kept += fast[v] && !Within(stats.kept, i, j, k);
+      }
   EXPECT_EQ(differ, 0u);
-  EXPECT_GT(Count(fast), 1000u) << "the swimmer's hull must not be empty";
-  std::printf("fast == naive: %zu voxels kept of %zu, %llu blocks, %llu rectangle sums, %llu voxel look-ups\n",
-              Count(fast), fast.size(), static_cast<unsigned long long>(stats.blocks_visited),
-              static_cast<unsigned long long>(stats.rect_tests), static_cast<unsigned long long>(stats.voxel_tests));
+  EXPECT_EQ(outside_kept, 0u) << "CarveStats::kept must hold every kept voxel";
+  EXPECT_GT(Count(fast), 500u) << "the swimmer's hull must not be empty";
+  std::printf("fast == naive (%s rule): %zu voxels kept of %zu, %llu blocks, %llu rectangle sums, %llu voxel "
+              "look-ups, %llu footprint sums\n",
+              OccupancyRuleName(options.rule), Count(fast), fast.size(),
+              static_cast<unsigned long long>(stats.blocks_visited), static_cast<unsigned long long>(stats.rect_tests),
+              static_cast<unsigned long long>(stats.voxel_tests), static_cast<unsigned long long>(stats.footprint_sums));
 }
 
 TEST(HullCarver, FastPathEqualsNaiveOnSwimmer) {
-  HullOptions options;
-  options.voxel_size = 0.02;
-  ExpectIdentical(options, Swimmer().solid, Swimmer().rig);
+  HullOptions options;  // the whole pool volume
+  options.voxel_size = 0.03;
+  ExpectIdentical(options);
 }
 
 TEST(HullCarver, FastPathEqualsNaiveWithOneRejectionAllowedAndRoi) {
   HullOptions options;
-  options.voxel_size = 0.02;
+  options.voxel_size = 0.03;
+  options.volume = SwimmerBox();
   options.min_agree = 5;
   options.min_views = 3;
   options.threads = 3;
-  ExpectIdentical(options, Swimmer().solid, Swimmer().rig, /*use_roi=*/true);
+  ExpectIdentical(options, /*use_roi=*/true);
 }
 
 TEST(HullCarver, FastPathEqualsNaiveFieldNativeAndExcluded) {
   HullOptions options;
-  options.voxel_size = 0.025;
+  options.voxel_size = 0.035;
+  options.volume = SwimmerBox();
   options.field = Field::kBottom;
   options.exclude_cameras = {"lat-3"};
-  ExpectIdentical(options, Swimmer().solid, Swimmer().rig);
+  ExpectIdentical(options);
 }
 
-// Shapes at the volume centre seen by all six pool cameras: every voxel whose centre lies
-// inside the shape deeper than half a pixel footprint is kept; the excess is printed.
+TEST(HullCarver, FastPathEqualsNaiveUnderTheFootprintRule) {
+  HullOptions options;
+  options.voxel_size = 0.035;
+  options.volume = SwimmerBox();
+  options.rule = OccupancyRule::kFootprint;
+  ExpectIdentical(options);
+  options.min_agree = 5;
+  options.threads = 3;
+  ExpectIdentical(options, /*use_roi=*/true);
+}
+
+TEST(HullCarver, FootprintOfContainsTheCentrePixelAndTheCorners) {
+  const Rig rig = sim::Pool6Rig();
+  const VoxelGrid grid = VoxelGrid::Covering(ReferenceVolume(), 0.05);
+  for (const CameraModel& cam : rig.cameras)
+    for (int k = 0; k < grid.nz; k += 3)
+      for (int j = 0; j < grid.ny; j += 3)
+        for (int i = 0; i < grid.nx; i += 3) {
+          const std::int32_t p = PixelIndexOf(cam, grid.Centre(i, j, k));
+          const std::optional<PixelRect> r = FootprintOf(cam, grid, i, j, k);
+          ASSERT_EQ(p >= 0, r.has_value());
+          if (!r) continue;
+          const int w = cam.intrinsics.width, x = p % w, y = p / w;
+          EXPECT_TRUE(x >= r->x0 && x <= r->x1 && y >= r->y0 && y <= r->y1);
+          EXPECT_GE(r->x0, 0);
+          EXPECT_LE(r->x1, w - 1);
+          // Every corner landing in the image lies in the rectangle (nearest pixel).
+          for (int n = 0; n < 8; ++n) {
+            const auto q = cam.Project(grid.Corner(i + (n & 1), j + ((n >> 1) & 1), k + (n >> 2)));
+            if (!q || !cam.InImage(*q)) continue;
+            const int cx = static_cast<int>(std::floor(q->x() + 0.5)), cy = static_cast<int>(std::floor(q->y() + 0.5));
+            EXPECT_TRUE(cx >= r->x0 && cx <= r->x1 && cy >= r->y0 && cy <= r->y1) << cam.name;
+          }
+        }
+}
+
+TEST(HullCarver, NonContinuousSilhouettesAreAccepted) {
+  const SwimmerScene& scene = Swimmer();
+  HullOptions options;
+  options.voxel_size = 0.05;
+  const Carver carver(scene.rig, options);
+  std::vector<cv::Mat> views;
+  for (const cv::Mat& s : scene.silhouettes) {
+    cv::Mat big(s.rows, s.cols + 16, CV_8UC1, cv::Scalar(0));
+    s.copyTo(big(cv::Rect(8, 0, s.cols, s.rows)));
+    views.push_back(big(cv::Rect(8, 0, s.cols, s.rows)));  // a view: rows 16 bytes apart
+    ASSERT_FALSE(views.back().isContinuous());
+  }
+  EXPECT_TRUE(carver.Carve(views) == carver.Carve(scene.silhouettes));
+}
+
+// Shapes at the volume centre seen by all six pool cameras. Centre rule: every voxel
+// whose centre lies inside the shape deeper than half a pixel footprint is kept.
+// Footprint rule: a superset of the centre rule's hull, and every voxel holding a point
+// of the shape deeper than one pixel footprint (sampled on a half-voxel lattice) is kept.
+// The excess over the true shape is printed for both.
 void CheckContains(const char* name, const body::PosedPrimitives& solid) {
   const Rig rig = sim::Pool6Rig();
   HullOptions options;
-  options.voxel_size = 0.01;
+  options.voxel_size = 0.02;
   options.volume = Eigen::AlignedBox3d(Eigen::Vector3d(-0.3, -0.3, -1.0), Eigen::Vector3d(0.3, 0.3, -0.4));
   const Carver carver(rig, options);
-  const Occupancy occ = carver.Carve(RenderSilhouettes(carver.cameras(), solid));
-  // Half a pixel at the farthest camera, in metres at the shape.
-  double footprint = 0;
+  const std::vector<cv::Mat> sils = RenderSilhouettes(carver.cameras(), solid);
+  const Occupancy occ = carver.Carve(sils);
+  HullOptions fp_options = options;
+  fp_options.rule = OccupancyRule::kFootprint;
+  const Occupancy fp = Carver(rig, fp_options).Carve(sils);
+  // A pixel at the farthest camera, in metres at the shape.
+  double pixel = 0;
   for (const CameraModel& cam : carver.cameras())
-    footprint = std::max(footprint, 0.5 * ((cam.CentreInWorld() - Eigen::Vector3d(0, 0, -0.7)).norm() + 0.3) /
-                                        std::min(cam.intrinsics.fx, cam.intrinsics.fy));
+    pixel = std::max(pixel, ((cam.CentreInWorld() - Eigen::Vector3d(0, 0, -0.7)).norm() + 0.3) /
+                                std::min(cam.intrinsics.fx, cam.intrinsics.fy));
+  const double half_pixel = 0.5 * pixel;
   const VoxelGrid& g = carver.grid();
-  std::size_t truth = 0, lost_deep = 0, lost_band = 0, kept = 0;
+  std::size_t truth = 0, lost_deep = 0, lost_band = 0, kept = 0, fp_kept = 0, fp_not_superset = 0;
   for (int k = 0; k < g.nz; ++k)
     for (int j = 0; j < g.ny; ++j)
       for (int i = 0; i < g.nx; ++i) {
+        const std::size_t v = g.Index(i, j, k);
         const Eigen::Vector3d c = g.Centre(i, j, k);
         const bool in = solid.Contains(c);
-        const bool occupied = occ[g.Index(i, j, k)] != 0;
+        const bool occupied = occ[v] != 0;
         kept += occupied;
+        fp_kept += fp[v] != 0;
+        fp_not_superset += occupied && !fp[v];
         if (!in) continue;
         ++truth;
         if (occupied) continue;
-        // Depth test: all 6 axis neighbours at the footprint distance inside too.
+        // Depth test: all 6 axis neighbours at half a pixel inside too.
         bool deep = true;
         for (int a = 0; a < 3 && deep; ++a)
-          for (double s : {-1.0, 1.0}) deep = deep && solid.Contains(c + s * footprint * Eigen::Vector3d::Unit(a));
+          for (double s : {-1.0, 1.0}) deep = deep && solid.Contains(c + s * half_pixel * Eigen::Vector3d::Unit(a));
         (deep ? lost_deep : lost_band)++;
+      }
+  // Footprint rule: lattice points at half-voxel spacing; a point is deep when the cube of
+  // half side one pixel around it (which holds the ball of that radius) is inside (the
+  // shapes are convex).
+  const int lx = 2 * g.nx + 1, ly = 2 * g.ny + 1, lz = 2 * g.nz + 1;
+  std::vector<std::uint8_t> deep_point(static_cast<std::size_t>(lx) * ly * lz, 0);
+  for (int k = 0; k < lz; ++k)
+    for (int j = 0; j < ly; ++j)
+      for (int i = 0; i < lx; ++i) {
+        const Eigen::Vector3d q = g.origin + 0.5 * g.voxel_size * Eigen::Vector3d(i, j, k);
+        bool deep = solid.Contains(q);
+        for (int n = 0; n < 8 && deep; ++n)
+          deep = solid.Contains(q + pixel * Eigen::Vector3d(n & 1 ? 1 : -1, n & 2 ? 1 : -1, n & 4 ? 1 : -1));
+        deep_point[(static_cast<std::size_t>(k) * ly + j) * lx + i] = deep;
+      }
+  std::size_t entered = 0, fp_lost = 0;
+  for (int k = 0; k < g.nz; ++k)
+    for (int j = 0; j < g.ny; ++j)
+      for (int i = 0; i < g.nx; ++i) {
+        bool any = false;
+        for (int n = 0; n < 27 && !any; ++n)
+          any = deep_point[(static_cast<std::size_t>(2 * k + n / 9) * ly + 2 * j + (n / 3) % 3) * lx + 2 * i + n % 3];
+        if (!any) continue;
+        ++entered;
+        fp_lost += !fp[g.Index(i, j, k)];
       }
   EXPECT_EQ(lost_deep, 0u) << name;
   EXPECT_LE(lost_band, truth / 100) << name;
   EXPECT_GE(kept, truth);
-  std::printf("%s: true voxels %zu, hull voxels %zu, excess over the true shape %.1f %% (the visual hull's "
-              "over-approximation), true voxels carved within %.1f mm of the surface: %zu\n",
-              name, truth, kept, 100.0 * (double(kept) - double(truth)) / double(truth), footprint * 1e3, lost_band);
+  EXPECT_EQ(fp_not_superset, 0u) << name;
+  EXPECT_EQ(fp_lost, 0u) << name << ": footprint rule lost voxels the shape enters";
+  EXPECT_GT(entered, truth) << name;
+  std::printf("%s at 2 cm: true voxels %zu; centre rule: hull %zu voxels, excess over the true shape %.1f %% (the "
+              "visual hull's over-approximation), true voxels carved within %.1f mm of the surface: %zu; footprint "
+              "rule: hull %zu voxels (+%.1f %%), voxels the shape enters deeper than %.1f mm: %zu, all kept: %s\n",
+              name, truth, kept, 100.0 * (double(kept) - double(truth)) / double(truth), half_pixel * 1e3, lost_band,
+              fp_kept, 100.0 * (double(fp_kept) - double(truth)) / double(truth), pixel * 1e3, entered,
+              fp_lost == 0 ? "yes" : "NO");
 }
 
 TEST(HullCarver, AnalyticShapesAreContained) {
@@ -163,8 +281,9 @@ TEST(HullCarver, BadInputNamesTheCamera) {
 TEST(HullCarver, EmptySilhouetteEmptiesTheHullUnlessOneRejectionIsAllowed) {
   const SwimmerScene& scene = Swimmer();
   HullOptions options;
-  options.voxel_size = 0.03;
-  auto sils = RenderSilhouettes(scene.rig.cameras, scene.solid);
+  options.voxel_size = 0.04;
+  std::vector<cv::Mat> sils;
+  for (const cv::Mat& s : scene.silhouettes) sils.push_back(s.clone());
   sils[1].setTo(0);
   EXPECT_EQ(Count(Carver(scene.rig, options).Carve(sils)), 0u);
   options.min_agree = 5;

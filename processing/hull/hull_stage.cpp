@@ -142,16 +142,20 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
       roi = VoxelRange::FromBox(grid, box);
       used_roi = true;
     }
-    carver.CarveInto(sils, roi, occ);
-    HullReport report = AnalyzeHull(occ, grid, carver.views(), low_view, &largest);
+    // CarveStats::kept bounds the hull: the report and the mesh skip the empty grid.
+    Occupancy* largest_out = options.keep_largest_component ? &largest : nullptr;
+    CarveStats stats;
+    carver.CarveInto(sils, roi, occ, &stats);
+    HullReport report = AnalyzeHull(occ, grid, carver.views(), low_view, largest_out, stats.kept);
     if (used_roi && TouchesRoi(report, grid, roi)) {  // the subject left the ROI: carve everything
       roi = VoxelRange::All(grid);
       used_roi = false;
-      carver.CarveInto(sils, roi, occ);
-      report = AnalyzeHull(occ, grid, carver.views(), low_view, &largest);
+      carver.CarveInto(sils, roi, occ, &stats);
+      report = AnalyzeHull(occ, grid, carver.views(), low_view, largest_out, stats.kept);
     }
     const MonotonicTime t1 = NowMonotonic();
-    const body::Mesh mesh = SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface);
+    const body::Mesh mesh =
+        SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface, stats.kept);
     const MonotonicTime t2 = NowMonotonic();
     const std::string stem = (fs::path(options.out_dir) / fmt::format("frame_{:06}", f)).string();
     if (Status s = body::WritePlyFile(mesh, stem + ".ply"); !s) throw InputError(stem + ".ply", "", s.error().message);

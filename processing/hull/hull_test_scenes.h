@@ -17,6 +17,13 @@ namespace swimcap::processing::hull::testing {
 cv::Mat RenderSilhouette(const CameraModel& camera, const body::PosedPrimitives& solid);
 std::vector<cv::Mat> RenderSilhouettes(const std::vector<CameraModel>& cameras, const body::PosedPrimitives& solid);
 
+/// Cheap approximate silhouettes (0/255): capsules and ellipsoids drawn as discs swept
+/// along their longest axis, boxes as the convex hull of their projected corners. Not the
+/// exact silhouette: for tests that compare two carvers on the same masks (a handful of
+/// projections instead of a ray per pixel, so they stay fast under sanitizers).
+cv::Mat SplatSilhouette(const CameraModel& camera, const body::PosedPrimitives& solid);
+std::vector<cv::Mat> SplatSilhouettes(const std::vector<CameraModel>& cameras, const body::PosedPrimitives& solid);
+
 /// The sim's front-crawl swimmer (capture/sim "crawl" motion over the pool6 volume) at
 /// scene time t.
 body::PosedPrimitives SwimmerAt(Duration t);

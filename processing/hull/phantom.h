@@ -30,5 +30,9 @@ struct HullReport {
 /// the largest component alone.
 HullReport AnalyzeHull(const Occupancy& occupancy, const VoxelGrid& grid, const std::vector<std::uint8_t>& views,
                        int low_view_threshold, Occupancy* largest_only = nullptr);
+/// As above, with voxels outside `within` taken as empty (pass CarveStats::kept: only that
+/// box is labelled).
+HullReport AnalyzeHull(const Occupancy& occupancy, const VoxelGrid& grid, const std::vector<std::uint8_t>& views,
+                       int low_view_threshold, Occupancy* largest_only, const VoxelRange& within);
 
 }  // namespace swimcap::processing::hull

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include <fmt/format.h>
 
@@ -71,6 +73,58 @@ const std::array<std::vector<Eigen::Vector3i>, 256>& Cases() {
   return cases;
 }
 
+// The cases flattened for the hot loop, with each edge's lower corner offset and axis.
+struct FlatCases {
+  std::uint16_t offset[257] = {};   // triangles of case c: edges[offset[c] .. offset[c + 1])
+  std::vector<std::uint8_t> edges;  // 3 per triangle
+  int corner[12][4] = {};           // dx, dy, dz, axis of each edge
+};
+
+const FlatCases& Flat() {
+  static const FlatCases flat = [] {
+    FlatCases f;
+    for (int config = 0; config < 256; ++config) {
+      f.offset[config] = static_cast<std::uint16_t>(f.edges.size());
+      for (const Eigen::Vector3i& t : Cases()[config])
+        for (int n = 0; n < 3; ++n) f.edges.push_back(static_cast<std::uint8_t>(t[n]));
+    }
+    f.offset[256] = static_cast<std::uint16_t>(f.edges.size());
+    for (int e = 0; e < 12; ++e) {
+      const int c = kEdgeCorners[e][0];
+      f.corner[e][0] = c & 1, f.corner[e][1] = (c >> 1) & 1, f.corner[e][2] = c >> 2, f.corner[e][3] = e / 4;
+    }
+    return f;
+  }();
+  return flat;
+}
+
+// Cube configuration from the 4-voxel columns at i (bits 0-3) and i + 1 (bits 4-7):
+// column bit dy + 2 dz goes to corner bit dx + 2 dy + 4 dz.
+struct ConfigTable {
+  std::uint8_t config[256];
+  constexpr ConfigTable() : config() {
+    for (int v = 0; v < 256; ++v) {
+      int c = 0;
+      for (int b = 0; b < 4; ++b) c |= ((v >> b) & 1) << (2 * b) | ((v >> (b + 4)) & 1) << (2 * b + 1);
+      config[v] = static_cast<std::uint8_t>(c);
+    }
+  }
+};
+constexpr ConfigTable kConfigs;
+
+// Any non-zero byte among n, 8 at a time.
+bool AnyNonZero(const std::uint8_t* p, int n) {
+  std::uint64_t acc = 0;
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    acc |= w;
+  }
+  for (; i < n; ++i) acc |= p[i];
+  return acc != 0;
+}
+
 }  // namespace
 
 const std::vector<Eigen::Vector3i>& CubeCase(int config) { return Cases().at(config); }
@@ -83,84 +137,146 @@ void SurfaceOptions::Check() const {
 }
 
 body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options) {
+  return SurfaceMesh(occupancy, grid, options, VoxelRange::All(grid));
+}
+
+body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options,
+                       const VoxelRange& within) {
   options.Check();
   body::Mesh mesh;
   if (occupancy.size() != grid.size()) throw OptionsError("occupancy", "size does not match the grid");
-  // Bounding box of the occupied voxels.
-  Eigen::Vector3i lo(grid.nx, grid.ny, grid.nz), hi(-1, -1, -1);
-  for (int k = 0; k < grid.nz; ++k)
-    for (int j = 0; j < grid.ny; ++j) {
+  const int nx = grid.nx, ny = grid.ny, nz = grid.nz;
+  const VoxelRange w{within.lo.cwiseMax(Eigen::Vector3i::Zero()), within.hi.cwiseMin(Eigen::Vector3i(nx, ny, nz))};
+  if (w.Empty()) return mesh;
+  // Occupied extent [first, last] of every voxel row (j, k) (first > last: empty) and the
+  // bounding box of the occupied voxels.
+  const std::size_t n_rows = static_cast<std::size_t>(ny) * nz;
+  std::vector<std::int32_t> first(n_rows, nx), last(n_rows, -1);
+  Eigen::Vector3i lo(nx, ny, nz), hi(-1, -1, -1);
+  for (int k = w.lo.z(); k < w.hi.z(); ++k)
+    for (int j = w.lo.y(); j < w.hi.y(); ++j) {
       const std::uint8_t* row = occupancy.data() + grid.Index(0, j, k);
-      const std::uint8_t* first = std::find(row, row + grid.nx, std::uint8_t{1});
-      if (first == row + grid.nx) continue;
-      const std::uint8_t* last = std::find(std::make_reverse_iterator(row + grid.nx), std::make_reverse_iterator(row),
-                                           std::uint8_t{1}).base() - 1;
-      lo = lo.cwiseMin(Eigen::Vector3i(static_cast<int>(first - row), j, k));
-      hi = hi.cwiseMax(Eigen::Vector3i(static_cast<int>(last - row), j, k));
+      if (!AnyNonZero(row + w.lo.x(), w.hi.x() - w.lo.x())) continue;
+      int a = w.lo.x(), b = w.hi.x() - 1;
+      while (!row[a]) ++a;
+      while (!row[b]) --b;
+      first[static_cast<std::size_t>(k) * ny + j] = a;
+      last[static_cast<std::size_t>(k) * ny + j] = b;
+      lo = lo.cwiseMin(Eigen::Vector3i(a, j, k));
+      hi = hi.cwiseMax(Eigen::Vector3i(b, j, k));
     }
   if (hi.x() < 0) return mesh;
-  // Cube corners run over lo-1 .. hi+1 (empty padding); cubes over lo-1 .. hi.
-  const Eigen::Vector3i p0 = lo.array() - 1;
-  const Eigen::Vector3i np = (hi - lo).array() + 3;
-  auto value = [&](int i, int j, int k) -> int {
-    if (i < 0 || j < 0 || k < 0 || i >= grid.nx || j >= grid.ny || k >= grid.nz) return 0;
-    return occupancy[grid.Index(i, j, k)];
+
+  // Cubes join 2x2x2 voxel centres; cube (i, j, k) has corner voxel (i, j, k) lowest and
+  // runs over lo-1 .. hi (voxels outside the grid are empty, so the mesh is closed).
+  // A vertex sits on the edge from a corner voxel along an axis; ids are kept for two
+  // layers of corners (k and k + 1). An id in a layer's slot is current iff it was made
+  // since that layer was first reached (slot_first), so the slots are never cleared.
+  const FlatCases& flat = Flat();
+  const int i0 = lo.x() - 1, j0 = lo.y() - 1, k0 = lo.z() - 1;
+  const int sx = hi.x() - lo.x() + 3, sy = hi.y() - lo.y() + 3;
+  std::vector<std::int32_t> slots[2] = {std::vector<std::int32_t>(static_cast<std::size_t>(sx) * sy * 3, -1),
+                                        std::vector<std::int32_t>(static_cast<std::size_t>(sx) * sy * 3, -1)};
+  std::int32_t slot_first[2] = {0, 0};
+  std::vector<std::uint8_t> column(static_cast<std::size_t>(nx) + 2);  // 4 voxel bits per i + 1
+  const std::vector<std::uint8_t> zeros(nx, 0);
+  const double half = 0.5 * grid.voxel_size;
+  auto row_of = [&](int j, int k) -> const std::uint8_t* {
+    if (j < 0 || j >= ny || k < 0 || k >= nz) return nullptr;
+    const std::size_t r = static_cast<std::size_t>(k) * ny + j;
+    return first[r] <= last[r] ? occupancy.data() + grid.Index(0, j, k) : nullptr;
   };
-  std::vector<std::int32_t> edge_vertex(static_cast<std::size_t>(np.prod()) * 3, -1);
-  auto vertex_of = [&](int i, int j, int k, int edge) -> std::int32_t {
-    const int c = kEdgeCorners[edge][0];
-    const int ci = i + (c & 1), cj = j + ((c >> 1) & 1), ck = k + ((c >> 2) & 1);
-    const int axis = edge / 4;
-    const std::size_t key =
-        ((static_cast<std::size_t>(ck - p0.z()) * np.y() + (cj - p0.y())) * np.x() + (ci - p0.x())) * 3 + axis;
-    std::int32_t& id = edge_vertex[key];
-    if (id < 0) {
-      id = static_cast<std::int32_t>(mesh.vertices.size());
-      Eigen::Vector3d p = grid.Centre(ci, cj, ck);
-      p[axis] += 0.5 * grid.voxel_size;
-      mesh.vertices.push_back(p);
-    }
-    return id;
-  };
-  for (int k = p0.z(); k <= hi.z(); ++k)
-    for (int j = p0.y(); j <= hi.y(); ++j)
-      for (int i = p0.x(); i <= hi.x(); ++i) {
-        int config = 0;
-        for (int c = 0; c < 8; ++c) config |= value(i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1)) << c;
-        if (config == 0 || config == 255) continue;
-        for (const Eigen::Vector3i& t : Cases()[config])
-          mesh.triangles.emplace_back(vertex_of(i, j, k, t[0]), vertex_of(i, j, k, t[1]), vertex_of(i, j, k, t[2]));
+  for (int k = k0; k <= hi.z(); ++k) {
+    slot_first[(k - k0 + 1) & 1] = static_cast<std::int32_t>(mesh.vertices.size());
+    for (int j = j0; j <= hi.y(); ++j) {
+      const std::uint8_t* rows[4] = {row_of(j, k), row_of(j + 1, k), row_of(j, k + 1), row_of(j + 1, k + 1)};
+      int a = nx, b = -1;
+      for (int r = 0; r < 4; ++r) {
+        if (!rows[r]) continue;
+        const std::size_t index = static_cast<std::size_t>(k + (r >> 1)) * ny + j + (r & 1);
+        a = std::min(a, first[index]);
+        b = std::max(b, last[index]);
       }
+      if (b < 0) continue;
+      // column[i + 1]: the 4 voxels (i, j..j+1, k..k+1) as bits (dy + 2 dz), for i in a-1 .. b+1.
+      for (int r = 0; r < 4; ++r)
+        if (!rows[r]) rows[r] = zeros.data();
+      column[a] = 0;      // voxel a - 1: before every row's first
+      column[b + 2] = 0;  // voxel b + 1: after every row's last
+      for (int i = a; i <= b; ++i)
+        column[i + 1] = static_cast<std::uint8_t>((rows[0][i] != 0) | (rows[1][i] != 0) << 1 |
+                                                  (rows[2][i] != 0) << 2 | (rows[3][i] != 0) << 3);
+      for (int i = a - 1; i <= b; ++i) {
+        const int config = kConfigs.config[column[i + 1] | column[i + 2] << 4];
+        if (config == 0 || config == 255) continue;
+        std::int32_t ids[3];
+        for (int t = flat.offset[config], n = 0; t < flat.offset[config + 1]; ++t) {
+          const int* e = flat.corner[flat.edges[t]];
+          const int ci = i + e[0], cj = j + e[1], ck = k + e[2], axis = e[3];
+          const int slot = (ck - k0) & 1;
+          std::int32_t& id = slots[slot][(static_cast<std::size_t>(cj - j0) * sx + (ci - i0)) * 3 + axis];
+          if (id < slot_first[slot]) {
+            id = static_cast<std::int32_t>(mesh.vertices.size());
+            Eigen::Vector3d p = grid.Centre(ci, cj, ck);
+            p[axis] += half;
+            mesh.vertices.push_back(p);
+          }
+          ids[n++] = id;
+          if (n == 3) {
+            mesh.triangles.emplace_back(ids[0], ids[1], ids[2]);
+            n = 0;
+          }
+        }
+      }
+    }
+  }
 
   const std::size_t nv = mesh.vertices.size();
   if (options.smoothing_iterations > 0) {
-    // Vertex neighbours (CSR) from the triangle edges.
-    std::vector<std::pair<std::int32_t, std::int32_t>> edges;
-    edges.reserve(mesh.triangles.size() * 6);
-    for (const Eigen::Vector3i& t : mesh.triangles)
-      for (int e = 0; e < 3; ++e) {
-        edges.emplace_back(t[e], t[(e + 1) % 3]);
-        edges.emplace_back(t[(e + 1) % 3], t[e]);
-      }
-    std::sort(edges.begin(), edges.end());
-    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    // Neighbours: in a closed, consistently oriented mesh every edge a-b is used once as
+    // a->b, so each vertex's neighbours are the vertices following it in its triangles
+    // (duplicates from ambiguous faces removed).
     std::vector<std::int32_t> start(nv + 1, 0);
-    for (const auto& e : edges) ++start[e.first + 1];
+    for (const Eigen::Vector3i& t : mesh.triangles)
+      for (int e = 0; e < 3; ++e) ++start[t[e] + 1];
     for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<Eigen::Vector3d> moved(nv);
-    auto step = [&](double factor) {
+    std::vector<std::int32_t> neighbours(start[nv]), fill(start.begin(), start.end() - 1);
+    for (const Eigen::Vector3i& t : mesh.triangles)
+      for (int e = 0; e < 3; ++e) neighbours[fill[t[e]]++] = t[(e + 1) % 3];
+    // Compacted in place: neighbours of v at [begin[v], begin[v + 1]).
+    std::vector<std::int32_t> begin(nv + 1, 0);
+    std::int32_t used = 0;
+    for (std::size_t v = 0; v < nv; ++v) {
+      const std::int32_t from = start[v], to = start[v + 1];
+      begin[v] = used;
+      for (std::int32_t m = from; m < to; ++m)
+        if (std::find(neighbours.data() + begin[v], neighbours.data() + used, neighbours[m]) ==
+            neighbours.data() + used)
+          neighbours[used++] = neighbours[m];
+    }
+    begin[nv] = used;
+    // Single precision, 4 lanes (x y z 0): 0.1 um at pool scale, and one SIMD add per
+    // neighbour.
+    std::vector<Eigen::Array4f> position(nv), moved(nv);
+    std::vector<float> inverse_count(nv);
+    for (std::size_t v = 0; v < nv; ++v) {
+      position[v] << mesh.vertices[v].cast<float>().array(), 0.0f;
+      inverse_count[v] = begin[v + 1] > begin[v] ? 1.0f / static_cast<float>(begin[v + 1] - begin[v]) : 0.0f;
+    }
+    auto step = [&](float factor) {
       for (std::size_t v = 0; v < nv; ++v) {
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (std::int32_t n = start[v]; n < start[v + 1]; ++n) mean += mesh.vertices[edges[n].second];
-        const int count = start[v + 1] - start[v];
-        moved[v] = count ? mesh.vertices[v] + factor * (mean / count - mesh.vertices[v]) : mesh.vertices[v];
+        Eigen::Array4f sum = Eigen::Array4f::Zero();
+        for (std::int32_t n = begin[v]; n < begin[v + 1]; ++n) sum += position[neighbours[n]];
+        moved[v] = begin[v + 1] > begin[v] ? Eigen::Array4f(position[v] + factor * (sum * inverse_count[v] - position[v]))
+                                           : position[v];
       }
-      mesh.vertices.swap(moved);
+      position.swap(moved);
     };
     for (int it = 0; it < options.smoothing_iterations; ++it) {
-      step(options.lambda);
-      step(options.mu);
+      step(static_cast<float>(options.lambda));
+      step(static_cast<float>(options.mu));
     }
+    for (std::size_t v = 0; v < nv; ++v) mesh.vertices[v] = position[v].head<3>().cast<double>().matrix();
   }
   mesh.normals.assign(nv, Eigen::Vector3d::Zero());
   for (const Eigen::Vector3i& t : mesh.triangles) {

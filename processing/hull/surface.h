@@ -36,6 +36,10 @@ struct SurfaceOptions {
 /// Closed triangle mesh (outward, counter-clockwise seen from outside) with unit vertex
 /// normals (area-weighted face normals), world metres. Empty occupancy -> empty mesh.
 body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options = {});
+/// As above, with voxels outside `within` taken as empty: pass CarveStats::kept so that
+/// the empty rest of the grid is not scanned.
+body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options,
+                       const VoxelRange& within);
 
 /// Triangles of marching-cubes case `config` (bit c set = corner c occupied; corner c at
 /// offset (c & 1, c >> 1 & 1, c >> 2 & 1)) as edge indices (edge e joins corners

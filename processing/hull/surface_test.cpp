@@ -110,6 +110,27 @@ TEST(HullSurface, BoxVolumeAndPhantomReport) {
   EXPECT_EQ(report.low_view_voxels, 1u);
   EXPECT_NEAR(report.volume_m3, 2401e-6, 1e-12);
   EXPECT_EQ(largest[grid.Index(27, 2, 2)], 0);
+  // Restricted to a range holding every occupied voxel: the same report and mesh; a range
+  // leaving the phantom voxel out drops it.
+  const VoxelRange all_occupied{{3, 2, 2}, {28, 16, 15}};
+  Occupancy largest_within;
+  const HullReport within = AnalyzeHull(occ, grid, views, 6, &largest_within, all_occupied);
+  EXPECT_EQ(within.voxels, report.voxels);
+  EXPECT_EQ(within.components, report.components);
+  EXPECT_EQ(within.low_view_voxels, report.low_view_voxels);
+  EXPECT_TRUE(within.bounds.isApprox(report.bounds));
+  EXPECT_TRUE(largest_within == largest);
+  const HullReport cut = AnalyzeHull(occ, grid, views, 6, nullptr, VoxelRange{{0, 0, 0}, {24, 20, 20}});
+  EXPECT_EQ(cut.components, 1u);
+  EXPECT_EQ(cut.voxels, 2400u);
+  for (int smoothing : {0, 4}) {
+    SurfaceOptions o;
+    o.smoothing_iterations = smoothing;
+    const body::Mesh whole = SurfaceMesh(occ, grid, o), part = SurfaceMesh(occ, grid, o, all_occupied);
+    EXPECT_EQ(whole.vertices, part.vertices);
+    EXPECT_EQ(whole.triangles, part.triangles);
+  }
+  EXPECT_TRUE(SurfaceMesh(occ, grid, {}, VoxelRange{}).vertices.empty());
   SurfaceOptions raw;
   raw.smoothing_iterations = 0;
   const body::Mesh mesh = SurfaceMesh(largest, grid, raw);
