@@ -7,7 +7,8 @@
 #   2. The networked session: a server and three capture nodes with two simulated PAL pool
 #      cameras each (network namespaces as root, loopback ports otherwise — said plainly),
 #      each node's clock given an offset and a drift; one scheduled take of the crawling
-#      swimmer (tests/net/session_test.sh --mode pool), checked against the sim's truth.
+#      swimmer (deploy/demo/demo_session.sh), checked against the sim's truth
+#      (tests/net/analyze_take.py).
 #   3. `swimcap-process run` on the take: timing -> truth -> fields -> segment -> hull ->
 #      track -> kinematics -> evaluate -> report.
 #   4. The summary: per-node clock offset error, start skew, drops, silhouette IoU, hull
@@ -29,7 +30,7 @@ for exe in "$build/client/swimcap-client" "$build/server/swimcap-server" "$build
   [ -x "$exe" ] || { echo "demo: $exe is not built (make demo builds it)" >&2; exit 1; }
 done
 mkdir -p "$out"
-rm -rf "$out/empty" "$out/session" "$out/pipeline.toml" "$out/summary.json"
+rm -rf "$out/empty" "$out/session" "$out/session.log" "$out/pipeline.toml" "$out/summary.json"
 t_begin=$(date +%s.%N)
 banner() { printf '\n==================== %s\n' "$*"; }
 elapsed() { python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv[1]):.0f}')" "$1" "$(date +%s.%N)"; }
@@ -37,24 +38,20 @@ elapsed() { python3 -c "import sys; print(f'{float(sys.argv[2]) - float(sys.argv
 # ---------------------------------------------------------------- 1. empty pool
 banner "1/4 the empty pool: six simulated PAL cameras, 1 s, for the background models"
 t=$(date +%s.%N)
-"$here/record_sim_take.sh" "$build" "$out/empty" --only empty --empty-seconds 1.2
-ln -sfn ../sim-cache "$out/empty/sim-cache" 2>/dev/null || true
+SIM_TAKE_LEAD=3 SIM_TAKE_LATE=2 "$here/record_sim_take.sh" "$build" "$out/empty" --only empty --empty-seconds 0.8
 echo "  empty take: $out/empty/takes/empty/sim-node  ($(elapsed "$t") s)"
 
 # ---------------------------------------------------------------- 2. session
 banner "2/4 the networked session: 1 server + 3 nodes x 2 pool cameras, injected clock offsets/drifts, ${seconds} s take"
 t=$(date +%s.%N)
 session_log="$out/session.log"
-if ! "$repo/tests/net/session_test.sh" --mode pool --build "$build" --out "$out/session" --seconds "$seconds" \
-    --cache "$out/sim-cache" 2>&1 | tee "$session_log"; then
-  echo "demo: the session take failed (see $session_log)" >&2
+if ! "$here/demo_session.sh" "$build" "$out/session" --seconds "$seconds" --cache "$out/sim-cache" 2>&1 |
+    tee "$session_log"; then
+  echo "demo: the session take failed (see $session_log and $out/session/*.log)" >&2
   exit 1
 fi
 take=$(sed -n 's/^take folder: //p' "$session_log" | tail -n 1)
-manifest=$(sed -n 's/^session manifest: //p' "$session_log" | tail -n 1)
 [ -d "$take" ] || { echo "demo: no take folder in the session output" >&2; exit 1; }
-python3 "$repo/tests/net/analyze_take.py" --take-dir "$take" --truth-dir "$out/session/truth" \
-  --server-manifest "$manifest" --json "$out/session_analysis.json" >/dev/null
 echo "  take: $take  ($(elapsed "$t") s)"
 
 # ---------------------------------------------------------------- 3. processing
@@ -67,6 +64,7 @@ rig = "$repo/deploy/rigs/pool6.yaml"
 empty = "$out/empty/takes/empty"
 [timing]
 field_interval = "40ms"
+duration = "${seconds}s"
 [truth]
 dir = "$out/session/truth"
 motion = "crawl"
@@ -79,7 +77,7 @@ echo "  processed in $(elapsed "$t") s"
 
 # ---------------------------------------------------------------- 4. summary
 banner "4/4 summary (against the simulator's ground truth)"
-python3 "$here/demo_summary.py" --take "$take" --session "$out/session_analysis.json" --json "$out/summary.json"
+python3 "$here/demo_summary.py" --take "$take" --session "$out/session/analysis.json" --json "$out/summary.json"
 echo
 echo "  report:        $take/processed/report/report.html"
 echo "  take folder:   $take"

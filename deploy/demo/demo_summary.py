@@ -21,7 +21,8 @@ def record(take, stage):
     if not os.path.exists(path):
         return None
     with open(path) as f:
-        return json.load(f)
+        r = json.load(f)
+    return r if r.get("status") == "done" else None
 
 
 def rows(path):
@@ -86,9 +87,11 @@ def main():
                      f"(sd {s['volume_error_pct_sd']:.1f} %, {s['volume_samples']} sets; a 6-view hull over-approximates)")
     kin = record(take, "kinematics")
     track = record(take, "track")
-    if kin:
-        s = kin["summary"]
+    if kin or track:
+        s = kin["summary"] if kin else {}
         lines.append("tracking and kinematics")
+        if not kin:
+            lines.append("  kinematics did not finish (see the run's error)")
         if track:
             t = track["summary"]
             lines.append(f"  tracked {t['frames']} frame sets, {t['diverged']} with a lost segment, "

@@ -169,12 +169,23 @@ RunResult RunPipeline(const RunRequest& request, ProgressReporter& progress) {
     WriteStageRecord(running, dir);
     const auto stage_start = std::chrono::steady_clock::now();
     nlohmann::json summary;
+    // A failed stage leaves no "done" record after it: later stages' records from an
+    // earlier run would describe outputs this run did not make.
+    const auto forget_later = [&] {
+      bool later = false;
+      for (const StageStep* other : plan) {
+        if (other == step) later = true;
+        if (later && other != step) fs::remove(fs::path(ctx.StageDir(other->stage)) / "stage.json", ec);
+      }
+    };
     try {
       summary = step->run(ctx);
     } catch (const StageFailure& e) {
+      forget_later();
       progress.StageFail(e.stage(), e.camera(), e.frame(), e.message());
       throw;
     } catch (const std::exception& e) {
+      forget_later();
       progress.StageFail(name, "", -1, e.what());
       throw StageFailure(name, "", -1, e.what());
     }
