@@ -23,8 +23,8 @@ using testing::MaxJointError;
 using testing::Perturb;
 using testing::SampleData;
 
-// A sparser model surface (2000 points/m^2, ~2.2 cm spacing) than the default keeps these
-// tests within seconds under unoptimized ASan.
+// A sparser model surface (2000 points/m^2, ~2.2 cm spacing) than the default: 1 s in
+// release (unoptimized ASan still takes minutes, hence the `slow` label).
 const TrackModelOptions kSparse{.points_per_square_metre = 2000, .seed = 7};
 
 TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
@@ -48,7 +48,7 @@ TEST(ArticulatedIcp, RecoversFullBodyPoseFromExactSurfaceSamples) {
   for (int s = 0; s < body::kHumanoidSegmentCount; ++s) EXPECT_FALSE(fit.segments[s].lost) << s;
 }
 
-// Small basin check (the full table is processing/track_icp_basin, labelled slow): the
+// Small basin check (the full table is processing/track_icp_basin): the
 // hand-rooted chain recovers the arm from 5 deg per joint and from 10 deg + 30 mm.
 TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
   body::FrontCrawlMotion swim;
