@@ -7,6 +7,8 @@ swimcap_add_library(process_segment
   PRIVATE_LIBS swimcap::process_deinterlace opencv_imgproc opencv_imgcodecs fmt::fmt)
 
 swimcap_add_test(processing/segment_unit SOURCES segmenter_test.cpp LIBS swimcap::process_segment)
+swimcap_add_test(processing/segment_stage SOURCES segment_stage_test.cpp
+  LIBS swimcap::process_segment swimcap::capture_sidecar opencv_imgcodecs opencv_imgproc fmt::fmt)
 swimcap_add_test(processing/segment_mixture SOURCES gaussian_mixture_test.cpp LIBS swimcap::process_segment opencv_video
   opencv_imgproc)
 if(TARGET swimcap_sim)
