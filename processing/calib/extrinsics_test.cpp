@@ -1,6 +1,7 @@
 #include "processing/calib/extrinsics.h"
 
 #include <cstdio>
+#include <map>
 
 #include <gtest/gtest.h>
 
@@ -19,13 +20,17 @@ Rig IntrinsicsOnly(Rig rig) {
   return rig;
 }
 
-// The reference study's pool: 6 cameras, 12 control points, 0.5 px image noise.
+// The sim's pool6 rig (the reference study's layout): 6 cameras, 12 control points, 0.5 px
+// image noise. Not every camera sees every point (the bottom cameras miss some corners).
 TEST(CalibExtrinsics, PoolRigFromTwelveControlPointsWithHalfPixelNoise) {
   const Rig truth = testing::PoolRig();
   const ControlPoints points = testing::PoolControlPoints();
   const Observations observations = testing::Observe(
       truth, points, [](const CameraModel& c, const Eigen::Vector3d& p) { return c.Project(p); }, 0.5);
-  ASSERT_EQ(observations.rows.size(), 72u) << "every camera should see all 12 points";
+  std::map<std::string, int> seen;
+  for (const Observation& o : observations.rows) ++seen[o.camera];
+  ASSERT_EQ(seen.size(), 6u);
+  for (const auto& [camera, n] : seen) ASSERT_GE(n, 9) << camera << " should see most of the 12 points";
 
   const Rig rig = SolveExtrinsics(IntrinsicsOnly(truth), points, observations, {});
   ASSERT_EQ(rig.cameras.size(), 6u);
@@ -49,8 +54,8 @@ TEST(CalibExtrinsics, PoolRigFromTwelveControlPointsWithHalfPixelNoise) {
               FormatCameraErrors(camera_errors).c_str(), FormatReconstructionErrors(reconstruction).c_str());
   ASSERT_EQ(camera_errors.size(), 6u);
   for (const CameraError& e : camera_errors) {
-    EXPECT_EQ(e.points, 12);
-    // 12 points, 6 pose parameters: the residual RMS is ~0.5 * sqrt(1 - 6/24) px per axis.
+    EXPECT_EQ(e.points, seen[e.camera]);
+    // n points, 6 pose parameters: the residual RMS is ~0.5 * sqrt(1 - 6/(2n)) px per axis.
     EXPECT_GT(e.rms_px, 0.2);
     EXPECT_LT(e.rms_px, 1.0);
     EXPECT_LT(e.max_px, 2.5);
@@ -110,16 +115,16 @@ std::string InputErrorOf(F&& f) {
 TEST(CalibExtrinsics, MismatchedCameraNamesAndUnknownPointsAreNamed) {
   const Rig truth = testing::PoolRig();
   const ControlPoints points = ParseControlPoints("name,x,y,z\nA,0,0,0\nB,1,0,0\n", "points.csv");
-  const Observations wrong_camera = ParseObservations("camera,point,u,v\nuw1,A,10,20\nleft,B,30,40\n", "obs.csv");
+  const Observations wrong_camera = ParseObservations("camera,point,u,v\nlat-1,A,10,20\nleft,B,30,40\n", "obs.csv");
   EXPECT_EQ(InputErrorOf([&] { CheckConsistent(wrong_camera, points, truth); }),
-            "obs.csv: line 3: column 'camera': camera 'left' is not in the intrinsics (cameras there: uw1, uw2, uw3, "
-            "uw4, uw5, uw6)");
-  const Observations wrong_point = ParseObservations("uw1,A,10,20\nuw2,C,30,40\n", "obs.csv");
+            "obs.csv: line 3: column 'camera': camera 'left' is not in the intrinsics (cameras there: bottom-1, "
+            "bottom-2, lat-1, lat-2, lat-3, lat-4)");
+  const Observations wrong_point = ParseObservations("lat-1,A,10,20\nlat-2,C,30,40\n", "obs.csv");
   EXPECT_EQ(InputErrorOf([&] { CheckConsistent(wrong_point, points, truth); }),
             "obs.csv: line 2: column 'point': point 'C' is not in points.csv");
   // Too few points for a pose.
-  const Observations few = ParseObservations("uw1,A,10,20\nuw1,B,30,40\n", "obs.csv");
-  EXPECT_NE(InputErrorOf([&] { SolveExtrinsics(truth, points, few, {}); }).find("camera uw1: sees 2 control point(s)"),
+  const Observations few = ParseObservations("lat-1,A,10,20\nlat-1,B,30,40\n", "obs.csv");
+  EXPECT_NE(InputErrorOf([&] { SolveExtrinsics(truth, points, few, {}); }).find("camera lat-1: sees 2 control point(s)"),
             std::string::npos);
 }
 
@@ -143,7 +148,7 @@ TEST(CalibExtrinsics, MalformedCsvLinesNameFileAndLine) {
   const ControlPoints points = testing::PoolControlPoints();
   const ControlPoints back = ParseControlPoints(FormatControlPoints(points), "round-trip");
   ASSERT_EQ(back.point_in_world.size(), 12u);
-  EXPECT_LT((back.point_in_world.at("P09") - points.point_in_world.at("P09")).norm(), 1e-9);
+  EXPECT_LT((back.point_in_world.at("CP09") - points.point_in_world.at("CP09")).norm(), 1e-9);
 }
 
 }  // namespace

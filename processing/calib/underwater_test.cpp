@@ -1,6 +1,8 @@
 #include "processing/calib/underwater.h"
 
 #include <cstdio>
+#include <map>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -21,8 +23,9 @@ TEST(CalibUnderwater, RayTracerRoundTripsAndObeysSnell) {
   FlatPort port;
   port.port_distance_m = 0.03;
   port.glass_thickness_m = 0.012;
-  const FlatPortCamera camera(testing::PalWideLens(), port,
-                              testing::LookAt({0.5, -2.5, -0.7}, testing::PoolVolume().center()));
+  const FlatPortCamera camera(
+      testing::PalWideLens(), port,
+      sim::LookAtCamera("uw", testing::PalWideLens(), {0.5, -2.5, -0.7}, testing::PoolVolume().center()).cam_from_world);
   for (double u = 0; u < 720; u += 89.5) {
     for (double v = 0; v < 576; v += 71.75) {
       const auto ray = camera.BackProject({u, v});
@@ -99,7 +102,7 @@ struct PoolComparison {
 };
 
 PoolComparison RunPool(double sigma_px) {
-  const Rig truth = testing::PoolRig();
+  const Rig truth = testing::PoolRigInAir();
   UnderwaterOptions options;
   options.port.port_distance_m = 0.03;
   options.port.glass_thickness_m = 0.012;
@@ -113,7 +116,10 @@ PoolComparison RunPool(double sigma_px) {
         return FlatPortCamera(c.intrinsics, options.port, c.cam_from_world).Project(p);
       },
       sigma_px, 17);
-  EXPECT_EQ(observations.rows.size(), 72u);
+  std::map<std::string, int> seen;  // behind the port the views narrow: not every corner is seen
+  for (const Observation& o : observations.rows) ++seen[o.camera];
+  EXPECT_EQ(seen.size(), 6u);
+  for (const auto& [camera, n] : seen) EXPECT_GE(n, 8) << camera;
   PoolComparison out;
   out.result = CalibrateUnderwater(truth, "pool", options, &points, &observations);
   out.reports = out.result.reports;
