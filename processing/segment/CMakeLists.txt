@@ -8,7 +8,7 @@ swimcap_add_library(process_segment
 
 swimcap_add_test(processing/segment_unit SOURCES segmenter_test.cpp LIBS swimcap::process_segment)
 swimcap_add_test(processing/segment_stage SOURCES segment_stage_test.cpp
-  LIBS swimcap::process_segment swimcap::capture_sidecar opencv_imgcodecs opencv_imgproc fmt::fmt)
+  LIBS swimcap::process_segment swimcap::capture_sidecar opencv_imgcodecs opencv_imgproc fmt::fmt LABELS parser)
 swimcap_add_test(processing/segment_mixture SOURCES gaussian_mixture_test.cpp LIBS swimcap::process_segment opencv_video
   opencv_imgproc)
 if(TARGET swimcap_sim)
