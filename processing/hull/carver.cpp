@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <latch>
@@ -238,7 +239,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   const std::size_t n_padded = static_cast<std::size_t>(n_leaves) * 64;
   lut_.assign(n_cams, std::vector<std::int32_t>(n_padded, -1));
   if (footprint) footprint_.assign(n_cams, std::vector<std::array<std::uint8_t, 4>>(n_padded));
-  eligible_.assign(n_padded, 0);
+  eligible_.assign(n_leaves, 0);
   views_.assign(grid_.size(), 0);
   nodes_.resize(kLevels);
   node_eligibility_.resize(kLevels);
@@ -262,7 +263,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
       }
       views_[grid_.Index(i, j, k)] = static_cast<std::uint8_t>(seen);
       if (seen >= options_.min_views) {
-        eligible_[base + l] = 1;
+        eligible_[leaf] |= std::uint64_t{1} << l;
         ++n_eligible;
       }
     }
@@ -281,7 +282,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
       int fx0 = 1 << 30, fy0 = 1 << 30, fx1 = -1, fy1 = -1;
       for (int l = 0; l < 64; ++l) {
         const std::int32_t p = lut_[c][base + l];
-        if (!eligible_[base + l] || p < 0) continue;
+        if (!((eligible_[leaf] >> l) & 1) || p < 0) continue;
         ++visible;
         const int x = p % w, y = p / w;
         x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
@@ -356,7 +357,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
 }
 
 std::size_t Carver::table_bytes() const {
-  std::size_t bytes = eligible_.size() + views_.size();
+  std::size_t bytes = eligible_.size() * sizeof(std::uint64_t) + views_.size();
   for (const auto& t : lut_) bytes += t.size() * sizeof(std::int32_t);
   for (const auto& t : footprint_) bytes += t.size() * sizeof(t[0]);
   for (const auto& n : nodes_) bytes += n.size() * sizeof(Node);
@@ -414,7 +415,7 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
         }
         for (int i = clo.x(); i < chi.x(); ++i) {
           const std::size_t leaf = (static_cast<std::size_t>(k >> 2) * d0[1] + (j >> 2)) * d0[0] + (i >> 2);
-          row[i] = eligible_[leaf * 64 + (i & 3) + 4 * (j & 3) + 16 * (k & 3)];
+          row[i] = (eligible_[leaf] >> ((i & 3) + 4 * (j & 3) + 16 * (k & 3))) & 1;
         }
       }
     return;
@@ -425,49 +426,46 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
                 still, n_still, out, stats);
     return;
   }
-  // Leaf: per voxel, early exit at the rejection that makes it fail.
+  // Leaf: the 64 voxels as bits (bit l = voxel l of the leaf), cameras outermost so that
+  // each reads one table column and one mask; a voxel's bit is cleared at the rejection
+  // that makes it fail, and later cameras only visit the voxels still alive.
   const std::size_t base = static_cast<std::size_t>(block) * 64;
-  const bool whole = clo == lo && chi == hi;
+  std::uint64_t alive = eligible_[block];
+  if (!(clo == lo && chi == hi))
+    for (int l = 0; l < 64; ++l) {
+      const int i = lo.x() + (l & 3), j = lo.y() + ((l >> 2) & 3), k = lo.z() + (l >> 4);
+      if (i < clo.x() || i >= chi.x() || j < clo.y() || j >= chi.y() || k < clo.z() || k >= chi.z())
+        alive &= ~(std::uint64_t{1} << l);
+    }
+  std::uint8_t rejected[64];  // rejections beyond the block's, used only when some are allowed
+  const bool counting = allowed_rejections_ > rejections;
+  if (counting) std::fill(rejected, rejected + 64, static_cast<std::uint8_t>(rejections));
   std::uint64_t voxel_tests = 0, footprint_sums = 0;
-  bool any_kept = false;
-  const std::int32_t* pixels[256];
-  const CameraFrame* cams[256];
-  for (int a = 0; a < n_still; ++a) {
-    pixels[a] = lut_[still[a]].data() + base;
-    cams[a] = &frame.cams[still[a]];
-  }
-  const std::uint8_t* eligible = eligible_.data() + base;
-  for (int l = 0; l < 64; ++l) {
-    if (!eligible[l]) continue;
-    const int i = lo.x() + (l & 3), j = lo.y() + ((l >> 2) & 3), k = lo.z() + (l >> 4);
-    if (!whole && (i < clo.x() || i >= chi.x() || j < clo.y() || j >= chi.y() || k < clo.z() || k >= chi.z()))
-      continue;
-    int r = rejections;
-    bool keep = true;
-    for (int a = 0; a < n_still; ++a) {
-      const std::int32_t p = pixels[a][l];
+  for (int a = 0; a < n_still && alive; ++a) {
+    const int c = still[a];
+    const std::int32_t* pixels = lut_[c].data() + base;
+    const CameraFrame& cam = frame.cams[c];
+    for (std::uint64_t todo = alive; todo; todo &= todo - 1) {
+      const int l = std::countr_zero(todo);
+      const std::int32_t p = pixels[l];
       ++voxel_tests;
-      const CameraFrame& cam = *cams[a];
       if (p < 0 || ((cam.bits[p >> 3] >> (p & 7)) & 1)) continue;
       if (footprint) {
         ++footprint_sums;
-        const std::array<std::uint8_t, 4>& e = footprint_[still[a]][base + l];
+        const std::array<std::uint8_t, 4>& e = footprint_[c][base + l];
         const int y = p / cam.width, x = p - y * cam.width;
         if (cam.Sum(e[0] == kToBorder ? 0 : x - e[0], e[1] == kToBorder ? 0 : y - e[1],
                     e[2] == kToBorder ? cam.width - 1 : x + e[2], e[3] == kToBorder ? cam.height - 1 : y + e[3]) > 0)
           continue;
       }
-      if (++r > allowed_rejections_) {
-        keep = false;
-        break;
-      }
-    }
-    if (keep) {
-      out[grid_.Index(i, j, k)] = 1;
-      any_kept = true;
+      if (!counting || ++rejected[l] > allowed_rejections_) alive &= ~(std::uint64_t{1} << l);
     }
   }
-  if (any_kept) stats.kept = stats.kept.Union(VoxelRange{clo, chi});
+  for (std::uint64_t todo = alive; todo; todo &= todo - 1) {
+    const int l = std::countr_zero(todo);
+    out[grid_.Index(lo.x() + (l & 3), lo.y() + ((l >> 2) & 3), lo.z() + (l >> 4))] = 1;
+  }
+  if (alive) stats.kept = stats.kept.Union(VoxelRange{clo, chi});
   stats.voxel_tests += voxel_tests;
   stats.footprint_sums += footprint_sums;
 }

@@ -222,7 +222,7 @@ class Carver {
   // kFootprint only, same order: footprint extents left, up, right, down from the centre
   // pixel (one byte each, 255 = to the image border).
   std::vector<std::vector<std::array<std::uint8_t, 4>>> footprint_;
-  std::vector<std::uint8_t> eligible_;  // leaf order: seen by >= min_views cameras
+  std::vector<std::uint64_t> eligible_;  // per leaf, bit l: voxel l seen by >= min_views cameras
   std::vector<std::uint8_t> views_;     // dense order
   // nodes_[level][block * n_cams + c]
   std::vector<std::vector<Node>> nodes_;

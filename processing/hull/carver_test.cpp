@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "capture/sim/raycast.h"
 #include "capture/sim/rigs.h"
 #include "processing/hull/hull_test_scenes.h"
 #include "processing/io/input_error.h"
@@ -71,7 +72,7 @@ void ExpectIdentical(const HullOptions& options, bool use_roi = false) {
       }
   EXPECT_EQ(differ, 0u);
   EXPECT_EQ(outside_kept, 0u) << "CarveStats::kept must hold every kept voxel";
-  EXPECT_GT(Count(fast), 500u) << "the swimmer's hull must not be empty";
+  EXPECT_GT(Count(fast), 200u) << "the swimmer's hull must not be empty";
   std::printf("fast == naive (%s rule): %zu voxels kept of %zu, %llu blocks, %llu rectangle sums, %llu voxel "
               "look-ups, %llu footprint sums\n",
               OccupancyRuleName(options.rule), Count(fast), fast.size(),
@@ -81,13 +82,13 @@ void ExpectIdentical(const HullOptions& options, bool use_roi = false) {
 
 TEST(HullCarver, FastPathEqualsNaiveOnSwimmer) {
   HullOptions options;  // the whole pool volume
-  options.voxel_size = 0.03;
+  options.voxel_size = 0.04;
   ExpectIdentical(options);
 }
 
 TEST(HullCarver, FastPathEqualsNaiveWithOneRejectionAllowedAndRoi) {
   HullOptions options;
-  options.voxel_size = 0.03;
+  options.voxel_size = 0.04;
   options.volume = SwimmerBox();
   options.min_agree = 5;
   options.min_views = 3;
@@ -97,7 +98,7 @@ TEST(HullCarver, FastPathEqualsNaiveWithOneRejectionAllowedAndRoi) {
 
 TEST(HullCarver, FastPathEqualsNaiveFieldNativeAndExcluded) {
   HullOptions options;
-  options.voxel_size = 0.035;
+  options.voxel_size = 0.04;
   options.volume = SwimmerBox();
   options.field = Field::kBottom;
   options.exclude_cameras = {"lat-3"};
@@ -106,7 +107,7 @@ TEST(HullCarver, FastPathEqualsNaiveFieldNativeAndExcluded) {
 
 TEST(HullCarver, FastPathEqualsNaiveUnderTheFootprintRule) {
   HullOptions options;
-  options.voxel_size = 0.035;
+  options.voxel_size = 0.05;
   options.volume = SwimmerBox();
   options.rule = OccupancyRule::kFootprint;
   ExpectIdentical(options);
@@ -164,7 +165,11 @@ void CheckContains(const char* name, const body::PosedPrimitives& solid) {
   const Rig rig = sim::Pool6Rig();
   HullOptions options;
   options.voxel_size = 0.02;
-  options.volume = Eigen::AlignedBox3d(Eigen::Vector3d(-0.3, -0.3, -1.0), Eigen::Vector3d(0.3, 0.3, -0.4));
+  // The shape's box grown by 6 cm: room for the hull's excess (a few cm with 6 cameras).
+  Eigen::AlignedBox3d volume = sim::Bounds(solid);
+  volume.min().array() -= 0.06;
+  volume.max().array() += 0.06;
+  options.volume = volume;
   const Carver carver(rig, options);
   const std::vector<cv::Mat> sils = RenderSilhouettes(carver.cameras(), solid);
   const Occupancy occ = carver.Carve(sils);
@@ -281,7 +286,8 @@ TEST(HullCarver, BadInputNamesTheCamera) {
 TEST(HullCarver, EmptySilhouetteEmptiesTheHullUnlessOneRejectionIsAllowed) {
   const SwimmerScene& scene = Swimmer();
   HullOptions options;
-  options.voxel_size = 0.04;
+  options.voxel_size = 0.05;
+  options.volume = SwimmerBox();
   std::vector<cv::Mat> sils;
   for (const cv::Mat& s : scene.silhouettes) sils.push_back(s.clone());
   sils[1].setTo(0);

@@ -17,6 +17,12 @@ head -c 40 "$dir/hulls/frame_000000.ply" | grep -q "format binary_little_endian"
 awk -F, 'NR > 1 && ($2 < 500 || $4 < 100) { bad = 1 } END { exit bad }' "$dir/hulls/hull.csv" ||
   { echo "FAIL: hull too small"; cat "$dir/hulls/hull.csv"; exit 1; }
 echo "hull.csv:"; cat "$dir/hulls/hull.csv"
+# The footprint rule keeps at least the centre rule's voxels; an unknown rule is refused.
+"$process" hull --take "$dir/take" --out "$dir/hulls-fp" --voxel 0.03 --rule footprint 2> "$dir/log"
+paste -d, "$dir/hulls/hull.csv" "$dir/hulls-fp/hull.csv" | awk -F, -v n="$(head -1 "$dir/hulls/hull.csv" | tr , '\n' | wc -l)" \
+  'NR > 1 && $(n + 2) < $2 { bad = 1 } END { exit bad }' || { echo "FAIL: footprint hull smaller"; exit 1; }
+if "$process" hull --take "$dir/take" --out "$dir/bad" --rule nearest 2> "$dir/err"; then echo "FAIL: bad rule accepted"; exit 1; fi
+grep -q -- "--rule" "$dir/err" || { echo "FAIL: rule message"; cat "$dir/err"; exit 1; }
 # Wrong size: a half-height silhouette for one camera.
 cam=$(ls "$dir/take/silhouettes" | head -1)
 python3 - "$dir/take/silhouettes/$cam/frame_000001.png" <<'PY'

@@ -16,7 +16,7 @@ namespace hull {
 namespace {
 
 struct HullCli {
-  std::string take, volume, field = "frame", frames;
+  std::string take, volume, field = "frame", frames, rule = "centre";
   double margin = 0.10;
   HullStageOptions options;
 };
@@ -52,6 +52,9 @@ void Run(HullCli& cli) {
   else if (cli.field == "top") o.hull.field = Field::kTop;
   else if (cli.field == "bottom") o.hull.field = Field::kBottom;
   else throw OptionsError("--field", "expected frame, top or bottom, got '" + cli.field + "'");
+  if (cli.rule == "centre") o.hull.rule = OccupancyRule::kCentre;
+  else if (cli.rule == "footprint") o.hull.rule = OccupancyRule::kFootprint;
+  else throw OptionsError("--rule", "expected centre or footprint, got '" + cli.rule + "'");
   if (!cli.frames.empty()) {
     int a = -1, b = -1;
     char colon = 0, extra = 0;
@@ -87,6 +90,10 @@ void RegisterHullCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--min-views", o.hull.min_views, "Cameras that must see a voxel at all")->capture_default_str();
   cmd->add_option("--exclude", o.hull.exclude_cameras, "Cameras to leave out")->delimiter(',');
+  cmd->add_option("--rule", cli->rule,
+                  "Occupancy rule: centre (the voxel centre's pixel) or footprint (conservative: any pixel of the "
+                  "voxel's projected footprint)")
+      ->capture_default_str();
   cmd->add_option("--roi-margin", cli->margin,
                   "Follow the subject: carve the previous hull's box grown by this margin (m); 0 = off")
       ->capture_default_str();

@@ -3,6 +3,7 @@
 #include "processing/hull/surface.h"
 
 #include <cstdio>
+#include <algorithm>
 #include <map>
 #include <random>
 
@@ -137,6 +138,67 @@ TEST(HullSurface, BoxVolumeAndPhantomReport) {
   // Faces half a voxel outside the boundary centres, bevelled edges: 20x12x10 box minus
   // half-voxel bevels = 2400 - (edges 2*(19+11+9)*... ) within 10 %.
   EXPECT_NEAR(mesh.SignedVolume(), 2400e-6, 240e-6);
+}
+
+// The run-based labelling against a plain 6-connected flood fill on random grids
+// (densities around the percolation threshold give many components of many shapes).
+TEST(HullSurface, PhantomReportMatchesAFloodFill) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 12; ++trial) {
+    VoxelGrid grid;
+    grid.nx = 9 + trial, grid.ny = 7 + trial % 5, grid.nz = 6 + trial % 4;
+    grid.voxel_size = 0.01;
+    const double density = 0.2 + 0.03 * trial;
+    Occupancy occ(grid.size());
+    for (auto& v : occ) v = std::uniform_real_distribution<double>(0, 1)(rng) < density;
+    std::vector<std::uint8_t> views(grid.size());
+    for (auto& v : views) v = static_cast<std::uint8_t>(rng() % 7);
+    // Reference: flood fill in raster order, labels 1, 2, ...
+    std::vector<int> label(grid.size(), 0);
+    std::vector<std::size_t> sizes{0};
+    std::size_t voxels = 0, low = 0;
+    for (int k = 0; k < grid.nz; ++k)
+      for (int j = 0; j < grid.ny; ++j)
+        for (int i = 0; i < grid.nx; ++i) {
+          const std::size_t v = grid.Index(i, j, k);
+          if (!occ[v]) continue;
+          ++voxels;
+          low += views[v] < 4;
+          if (label[v]) continue;
+          const int id = static_cast<int>(sizes.size());
+          std::vector<Eigen::Vector3i> stack{{i, j, k}};
+          label[v] = id;
+          std::size_t size = 0;
+          while (!stack.empty()) {
+            const Eigen::Vector3i p = stack.back();
+            stack.pop_back();
+            ++size;
+            for (int a = 0; a < 3; ++a)
+              for (int s : {-1, 1}) {
+                Eigen::Vector3i q = p;
+                q[a] += s;
+                if (q.minCoeff() < 0 || q.x() >= grid.nx || q.y() >= grid.ny || q.z() >= grid.nz) continue;
+                const std::size_t n = grid.Index(q.x(), q.y(), q.z());
+                if (occ[n] && !label[n]) {
+                  label[n] = id;
+                  stack.push_back(q);
+                }
+              }
+          }
+          sizes.push_back(size);
+        }
+    const auto largest = static_cast<int>(std::max_element(sizes.begin(), sizes.end()) - sizes.begin());
+    Occupancy only;
+    const HullReport report = AnalyzeHull(occ, grid, views, 4, &only);
+    EXPECT_EQ(report.voxels, voxels) << trial;
+    EXPECT_EQ(report.low_view_voxels, low) << trial;
+    EXPECT_EQ(report.components, sizes.size() - 1) << trial;
+    EXPECT_EQ(report.largest_component_voxels, sizes[largest]) << trial;
+    EXPECT_EQ(report.phantom_component_voxels, voxels - sizes[largest]) << trial;
+    std::size_t differ = 0;
+    for (std::size_t v = 0; v < occ.size(); ++v) differ += only[v] != (label[v] == largest && largest > 0);
+    EXPECT_EQ(differ, 0u) << trial;
+  }
 }
 
 struct Carved {
