@@ -17,4 +17,4 @@ swimcap_add_script_test(chaos/security
   LABELS chaos net TIMEOUT 300)
 set_tests_properties(chaos/short chaos/security chaos/reconcile PROPERTIES SKIP_RETURN_CODE 77)
 # One live session of ours at a time (each renders 3-6 sim cameras on the shared 2 cores).
-set_tests_properties(chaos/short chaos/security PROPERTIES RESOURCE_LOCK swimcap_chaos_session)
+set_tests_properties(chaos/short chaos/security PROPERTIES RESOURCE_LOCK "swimcap_chaos_session;fake_gige")
