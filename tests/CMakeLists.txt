@@ -16,3 +16,8 @@ foreach(chaos_dir chaos soak)
     add_subdirectory(${chaos_dir})
   endif()
 endforeach()
+
+# --- h-run: the whole pipeline end to end against the sim's ground truth (tests/e2e/) ---
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/CMakeLists.txt)
+  add_subdirectory(e2e)
+endif()

@@ -72,7 +72,9 @@ iou_every = 10
 [report]
 title = "swimcap demo: simulated pool take, 3 nodes x 2 cameras"
 TOML
-"$process" run "$take" --pipeline "$out/pipeline.toml"
+# --keep-going: a failing stage does not stop the others; the report lists it.
+run_status=0
+"$process" run "$take" --pipeline "$out/pipeline.toml" --keep-going || run_status=$?
 echo "  processed in $(elapsed "$t") s"
 
 # ---------------------------------------------------------------- 4. summary
@@ -83,3 +85,8 @@ echo "  report:        $take/processed/report/report.html"
 echo "  take folder:   $take"
 echo "  everything:    $out   (whole demo $(elapsed "$t_begin") s)"
 echo "  the operator console on a live session: make demo-console"
+if [ "$run_status" != 0 ]; then
+  echo
+  echo "demo: a processing stage failed (the error is printed above and in the report's summary)"
+  exit "$run_status"
+fi

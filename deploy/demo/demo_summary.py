@@ -84,7 +84,7 @@ def main():
         lines.append(f"  silhouette IoU vs truth: mean {s['iou_mean']:.3f}, min {s['iou_min']:.3f} "
                      f"({s['iou_samples']} camera pictures)")
         lines.append(f"  hull volume vs the true body in the volume: {s['volume_error_pct_mean']:+.1f} % "
-                     f"(sd {s['volume_error_pct_sd']:.1f} %, {s['volume_samples']} sets; a 6-view hull over-approximates)")
+                     f"(sd {s['volume_error_pct_sd']:.1f} %, {s['volume_samples']} sets; a hull from few views over-approximates)")
     kin = record(take, "kinematics")
     track = record(take, "track")
     if kin or track:

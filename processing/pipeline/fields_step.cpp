@@ -99,7 +99,9 @@ nlohmann::json RunFields(StageContext& ctx) {
       };
       cv::Mat bgr;
       std::int64_t index = -1;
-      while (index < last_needed && decoder.Next(bgr, index)) {
+      // One frame past the last one needed: the bob filter looks a frame ahead, so a part
+      // of a split run ends with the same pictures as the whole run.
+      while (index <= last_needed && decoder.Next(bgr, index)) {
         if (!bob) {
           emit(index, 0, bgr);
           if (!decoder.interlaced()) continue;

@@ -30,6 +30,12 @@ nlohmann::json RunHull(StageContext& ctx) {
   o.hull.threads = h.threads;
   o.surface.smoothing_iterations = h.smooth;
   o.keep_largest_component = h.keep_largest;
+  // Rig cameras the take does not have are left out of the carving.
+  for (const CameraModel& m : ctx.rig.cameras) {
+    bool in_take = false;
+    for (const TakeCamera& c : ctx.cameras) in_take = in_take || c.rig_name == m.name;
+    if (!in_take) o.hull.exclude_cameras.push_back(m.name);
+  }
   o.first_frame = static_cast<int>(ctx.first_set);
   o.last_frame = static_cast<int>(ctx.last_set);
   o.Check();

@@ -44,28 +44,33 @@ void AppendCsv(const fs::path& from, const fs::path& to) {
   if (!out.flush()) throw InputError(to.string(), "", "write failed");
 }
 
-/// Sorts the data rows of a CSV by their numeric column `key` (keeps the header).
-void SortCsvBy(const fs::path& path, int key) {
+/// Sorts the data rows of a CSV (keeps the header) the way a whole run writes them: by the
+/// numeric column `key`, within groups of column `group` (-1: none) kept in the order they
+/// first appear (fields.csv and areas.csv are written camera by camera).
+void SortCsvBy(const fs::path& path, int key, int group) {
   std::ifstream in(path);
   std::string header, line;
   std::getline(in, header);
-  std::vector<std::pair<std::pair<long long, long long>, std::string>> rows;
-  long long order = 0;
+  std::map<std::string, int> group_rank;
+  std::vector<std::pair<std::pair<int, long long>, std::string>> rows;
   while (std::getline(in, line)) {
+    std::vector<std::string> cells;
     std::stringstream ss(line);
     std::string cell;
-    for (int i = 0; i <= key && std::getline(ss, cell, ','); ++i) {
-    }
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (static_cast<int>(cells.size()) <= std::max(key, group))
+      throw InputError(path.string(), "", "short line '" + line + "'");
+    const int rank = group < 0 ? 0 : group_rank.emplace(cells[group], static_cast<int>(group_rank.size())).first->second;
     long long k = 0;
     try {
-      k = std::stoll(cell);
+      k = std::stoll(cells[key]);
     } catch (const std::exception&) {
-      throw InputError(path.string(), "", "cannot sort by column " + std::to_string(key));
+      throw InputError(path.string(), "", "cannot sort by column " + std::to_string(key) + " of '" + line + "'");
     }
-    rows.push_back({{k, order++}, line});
+    rows.push_back({{rank, k}, line});
   }
   in.close();
-  std::sort(rows.begin(), rows.end());
+  std::stable_sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::ofstream out(path, std::ios::trunc);
   out << header << '\n';
   for (const auto& r : rows) out << r.second << '\n';
@@ -169,7 +174,7 @@ std::vector<std::string> MergeParts(const std::string& take_dir_in) {
       out.last_set = expected - 1;
       for (const std::string& f : FilesUnder(target.string()))
         if (fs::path(f).extension() == ".csv" && fs::path(f).parent_path() == target)
-          SortCsvBy(f, fs::path(f).filename() == "hull.csv" ? 0 : 1);
+          fs::path(f).filename() == "hull.csv" ? SortCsvBy(f, 0, -1) : SortCsvBy(f, 1, 0);
       lines.push_back(fmt::format("{}: frame sets {}..{} from {} parts", name, out.first_set, out.last_set,
                                   parts.size()));
     }

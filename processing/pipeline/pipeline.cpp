@@ -34,7 +34,7 @@ const std::vector<StageStep>& Steps() {
       {Stage::kKinematics, false, &KinematicsOptionsJson, &KinematicsInputs,
        {Stage::kTiming, Stage::kTruth, Stage::kTrack}, &RunKinematics},
       {Stage::kEvaluate, false, &EvaluateOptionsJson, &EvaluateInputs,
-       {Stage::kTiming, Stage::kTruth, Stage::kSegment, Stage::kHull, Stage::kKinematics}, &RunEvaluate},
+       {Stage::kTiming, Stage::kTruth, Stage::kSegment, Stage::kHull}, &RunEvaluate},
       {Stage::kReport, false, &ReportOptionsJson, &ReportInputs,
        {Stage::kTiming, Stage::kTruth, Stage::kSegment, Stage::kHull, Stage::kTrack, Stage::kKinematics,
         Stage::kEvaluate},
@@ -100,8 +100,20 @@ RunResult RunPipeline(const RunRequest& request, ProgressReporter& progress) {
   progress.Plan(names);
 
   std::map<Stage, StageRecord> records;  // of this run (done or skipped)
+  std::map<Stage, std::string> failed;   // keep_going: stage -> why it has no outputs
   for (const StageStep* step : plan) {
     const std::string name = StageName(step->stage);
+    if (request.keep_going && step->stage != Stage::kReport) {
+      std::string missing;
+      for (Stage up : step->upstream)
+        if (failed.count(up)) missing = StageName(up);
+      if (!missing.empty()) {
+        failed[step->stage] = "needs " + missing;
+        progress.StageSkip(name, "not run: stage " + missing + " failed");
+        result.stages.push_back({name, true, "not run: stage " + missing + " failed", 0});
+        continue;
+      }
+    }
     // The range: clamp to the frame sets once timing has run.
     if (step->stage != Stage::kTiming && ctx.last_set < ctx.first_set) {
       const FrameSetTable sets = ReadFrameSets((fs::path(ctx.StageDir(Stage::kTiming)) / "frame_sets.csv").string());
@@ -179,15 +191,24 @@ RunResult RunPipeline(const RunRequest& request, ProgressReporter& progress) {
       }
     };
     try {
-      summary = step->run(ctx);
+      try {
+        summary = step->run(ctx);
+      } catch (const StageFailure& e) {
+        forget_later();
+        progress.StageFail(e.stage(), e.camera(), e.frame(), e.message());
+        throw;
+      } catch (const std::exception& e) {
+        forget_later();
+        progress.StageFail(name, "", -1, e.what());
+        throw StageFailure(name, "", -1, e.what());
+      }
     } catch (const StageFailure& e) {
-      forget_later();
-      progress.StageFail(e.stage(), e.camera(), e.frame(), e.message());
-      throw;
-    } catch (const std::exception& e) {
-      forget_later();
-      progress.StageFail(name, "", -1, e.what());
-      throw StageFailure(name, "", -1, e.what());
+      if (!request.keep_going || step->stage == Stage::kReport) throw;
+      failed[step->stage] = e.what();
+      ctx.failures.push_back(e.what());
+      result.failures.push_back(e.what());
+      result.stages.push_back({name, false, std::string("FAILED: ") + e.what(), SecondsSince(stage_start)});
+      continue;
     }
     wanted.wall_seconds = SecondsSince(stage_start);
     wanted.summary = summary;

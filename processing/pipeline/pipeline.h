@@ -51,6 +51,9 @@ struct RunRequest {
   /// `swimcap-process report`: run only the report stage, from the records and outputs of
   /// the stages before it (each must have finished; else StageFailure names it).
   bool report_only = false;
+  /// On a failure, go on with the stages that do not need the failed one (the report
+  /// always runs and lists the failures); RunResult::failures holds them.
+  bool keep_going = false;
 };
 
 struct StageRun {
@@ -65,6 +68,7 @@ struct RunResult {
   std::vector<StageRun> stages;
   std::string report_html;       ///< empty when the report stage did not run
   double wall_seconds = 0;
+  std::vector<std::string> failures;  ///< with keep_going: StageFailure::what() of each failure
 };
 
 RunResult RunPipeline(const RunRequest& request, ProgressReporter& progress);

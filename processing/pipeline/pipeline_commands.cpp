@@ -17,7 +17,7 @@ namespace {
 
 struct RunCli {
   std::string take, config, frames, until, progress = "text";
-  bool quiet = false, force = false;
+  bool quiet = false, force = false, keep_going = false;
   int workers = 0;
 };
 
@@ -56,6 +56,7 @@ int Run(const RunCli& cli, bool report_only) {
     request.options.hull.threads = request.options.track.threads = cli.workers;
   }
   request.force = cli.force;
+  request.keep_going = cli.keep_going;
   request.report_only = report_only;
   // JSON lines go to stdout (for the console and scripts); text progress to stderr.
   const ProgressMode mode = Mode(cli);
@@ -69,6 +70,8 @@ int Run(const RunCli& cli, bool report_only) {
                   s.wall_seconds);
     if (!result.report_html.empty()) std::printf("report: %s\n", result.report_html.c_str());
   }
+  for (const std::string& f : result.failures) std::fprintf(stderr, "swimcap-process: error: %s\n", f.c_str());
+  if (!result.failures.empty()) throw CLI::RuntimeError(1);
   return 0;
 }
 
@@ -85,6 +88,9 @@ void AddRunOptions(CLI::App* cmd, RunCli& cli, bool with_range) {
                                         "kinematics, evaluate, report)");
   cmd->add_option("--workers,-j", cli.workers, "Workers of every stage (overrides the config's per-stage counts)");
   cmd->add_flag("--force", cli.force, "Rerun every stage even when its record says it is up to date");
+  cmd->add_flag("--keep-going,-k", cli.keep_going,
+                "After a failure go on with the stages that do not need the failed one; the report lists it "
+                "(exit code 1)");
 }
 
 }  // namespace

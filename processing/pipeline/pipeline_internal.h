@@ -53,6 +53,7 @@ struct StageContext {
   Rig rig;
   std::vector<TakeCamera> cameras;  ///< in rig order
   bool has_truth = false;
+  std::vector<std::string> failures;  ///< stages that failed in this run (keep_going)
 
   std::string StageDir(Stage stage) const;
 };

@@ -206,6 +206,7 @@ nlohmann::json RunReport(StageContext& ctx) {
     std::string s = "<table class=summary>";
     const auto row = [&](const std::string& k, const std::string& v) { s += "<tr><th>" + Esc(k) + "</th><td>" + v + "</td></tr>"; };
     row("take", Esc(ctx.take_dir));
+    for (const std::string& f : ctx.failures) row("FAILED", "<span class=missing>" + Esc(f) + "</span>");
     std::string cams;
     for (const TakeCamera& c : ctx.cameras) cams += (cams.empty() ? "" : ", ") + c.rig_name + " (" + c.node + ")";
     row("cameras", Esc(cams));

@@ -126,9 +126,15 @@ bool StampMatches(const FileStamp& stamp, const std::string& root) {
 }
 
 std::string StageRecord::OutputsDigest() const {
+  // Paths relative to the stage's own folder, so a part's outputs and the merged ones
+  // (processed/parts/A-B/<stage>/x vs processed/<stage>/x) have the same digest.
+  const std::string marker = "/" + stage + "/";
   Sha256 sha;
   for (const FileStamp& s : outputs) {
-    const std::string line = fmt::format("{}\t{}\t{}\n", s.path, s.size, s.sha256);
+    std::string path = s.path;
+    if (path.rfind(stage + "/", 0) == 0) path = path.substr(stage.size() + 1);
+    else if (auto at = path.find(marker); at != std::string::npos) path = path.substr(at + marker.size());
+    const std::string line = fmt::format("{}\t{}\t{}\n", path, s.size, s.sha256);
     sha.Update(line.data(), line.size());
   }
   return sha.Final();

@@ -48,7 +48,8 @@ struct StageRecord {
   double wall_seconds = 0;
   nlohmann::json summary;        ///< stage figures for the report (free-form)
 
-  /// SHA-256 over the outputs' paths, sizes and hashes (what downstream records hold).
+  /// SHA-256 over the outputs' paths (relative to the stage folder), sizes and hashes: what
+  /// downstream records hold.
   std::string OutputsDigest() const;
   nlohmann::json ToJson() const;
   /// Throws InputError naming `source` and the field.

@@ -57,6 +57,22 @@ nlohmann::json RunTrack(StageContext& ctx) {
   ctx.progress->StageStart("track", ctx.last_set - ctx.first_set + 1, "frames");
   const track::TrackStageSummary s =
       WithCapturedLog(ctx.progress, true, [&](std::FILE* log) { return track::RunTrackStage(o, log); });
+  // Non-finite poses would only fail later stages with a parse error; name them here.
+  {
+    const fs::path poses = fs::path(o.out_dir) / "poses.csv";
+    std::ifstream in(poses);
+    std::string line;
+    int line_no = 0;
+    while (std::getline(in, line)) {
+      ++line_no;
+      if (line.find("nan") == std::string::npos && line.find("inf") == std::string::npos) continue;
+      const std::string frame = line.substr(0, line.find(','));
+      const std::string rest = line.substr(line.find(',') + 1);
+      throw StageFailure("track", "", std::stoll(frame),
+                         fmt::format("the tracker gave a non-finite pose of segment {} ({}: line {})",
+                                     rest.substr(0, rest.find(',')), poses.string(), line_no));
+    }
+  }
   return {{"frames", s.frames},
           {"diverged", s.diverged},
           {"mean_rms_mm", s.mean_rms_mm},

@@ -93,8 +93,7 @@ std::vector<std::string> TruthInputs(const StageContext& ctx) {
     in.push_back(base + ".faults.json");
     in.push_back(c.frames_csv);
   }
-  in.push_back((fs::path(ctx.StageDir(Stage::kTiming)) / "frame_sets.csv").string());
-  in.push_back(ctx.options->take.rig);
+  in.push_back(ctx.options->take.rig);  // (timing's outputs come in through its digest)
   return in;
 }
 

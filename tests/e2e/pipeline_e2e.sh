@@ -1,0 +1,115 @@
+#!/usr/bin/env bash
+# End-to-end test of `swimcap-process run` (CTest e2e/pipeline): a 1 s simulated pool take
+# (4 of the 6 pool6 cameras, one node, plus an empty-pool take), processed in two parts
+# (--frames) that are merged, then the whole pipeline; the summary figures must stay inside
+# the tolerances of tests/e2e/tolerances.json against the simulator's ground truth
+# (measured over runs: sync < 0.03 ms, IoU 0.96 mean / 0.90 worst, hull volume +49..+51 %
+# with 4 views, joint-centre RMSE 13..170 mm: the tracker's path is sensitive to small
+# changes of the hull, so its bound only catches a lost track). Also:
+# a second run skips every stage (stage records), the JSON progress lines parse, and a
+# truncated media file fails naming the stage, the camera and the frame set.
+#
+#   pipeline_e2e.sh SWIMCAP_PROCESS BUILD_DIR
+set -euo pipefail
+process=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
+build=$(cd "$2" && pwd)
+here=$(cd "$(dirname "$0")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+work=$(mktemp -d /tmp/swimcap-e2e.XXXXXX)
+cleanup() { local rc=$?; if [ "$rc" -ne 0 ]; then echo "(kept $work)"; else rm -rf "$work"; fi; exit "$rc"; }
+trap cleanup EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+# 1. Record (pre-rendered into a cache that outlives the run: $build/e2e-sim-cache).
+mkdir -p "$build/e2e-sim-cache" "$work/sim"
+ln -s "$build/e2e-sim-cache" "$work/sim/sim-cache"
+SIM_TAKE_LEAD=4 SIM_TAKE_LATE=2 "$repo/deploy/demo/record_sim_take.sh" "$build" "$work/sim" \
+  --seconds 1 --empty-seconds 0.6 --cameras lat-1,lat-3,bottom-1,bottom-2
+take=$work/sim/takes/swim
+cat >"$work/pipeline.toml" <<TOML
+[take]
+rig = "$work/sim/rig.yaml"
+empty = "$work/sim/takes/empty"
+[timing]
+duration = "1s"
+[track]
+init = "truth"
+threads = 1     # reproducible figures (a 2-thread reduction order changes the ICP path)
+[truth]
+dir = "$work/sim/truth"
+iou_every = 5
+TOML
+
+# 2. Two parts, merged; then the whole run must skip fields, segment and hull.
+"$process" run "$take" --pipeline "$work/pipeline.toml" --frames 0:11 --quiet
+"$process" run "$take" --pipeline "$work/pipeline.toml" --frames 12: --quiet
+"$process" merge "$take"
+[ ! -d "$take/processed/parts" ] || fail "merge left the parts"
+"$process" run "$take" --pipeline "$work/pipeline.toml" --progress json >"$work/run1.jsonl"
+python3 - "$work/run1.jsonl" <<'PY' || fail "first full run: progress lines"
+import json, sys
+events = [json.loads(l) for l in open(sys.argv[1])]
+skipped = {e["stage"] for e in events if e["event"] == "stage_skip"}
+done = {e["stage"] for e in events if e["event"] == "stage_done"}
+assert {"timing", "truth", "fields", "segment", "hull"} <= skipped, ("merged stages not skipped", skipped)
+assert {"track", "kinematics", "evaluate", "report"} <= done, done
+assert events[0]["event"] == "plan" and events[-1]["event"] == "done", (events[0], events[-1])
+assert any(e["event"] == "progress" and 0 <= e["overall"] <= 1 for e in events)
+print("ok: merged parts skipped, later stages ran, JSON lines parse")
+PY
+
+# 3. A second run skips everything.
+"$process" run "$take" --pipeline "$work/pipeline.toml" --progress json >"$work/run2.jsonl"
+python3 - "$work/run2.jsonl" <<'PY' || fail "second run"
+import json, sys
+events = [json.loads(l) for l in open(sys.argv[1])]
+assert not [e for e in events if e["event"] == "stage_done"], "a stage ran again"
+assert len([e for e in events if e["event"] == "stage_skip"]) == 9
+print("ok: an unchanged take is not processed again")
+PY
+
+# 4. The figures against the ground truth. A whole run of the same take must give the
+#    same fields as the merged parts (the bob filter sees the same neighbours).
+"$process" run "$take" --pipeline "$work/pipeline.toml" --force --until fields --progress json >"$work/run3.jsonl"
+python3 - "$work/run3.jsonl" <<'PY' || fail "whole run vs merged parts"
+import json, sys
+events = [json.loads(l) for l in open(sys.argv[1])]
+done = [e["stage"] for e in events if e["event"] == "stage_done"]
+assert done == ["timing", "truth", "fields"], done
+PY
+"$process" run "$take" --pipeline "$work/pipeline.toml" --progress json >"$work/run4.jsonl"
+python3 - "$work/run4.jsonl" <<'PY' || fail "fields of the whole run differ from the merged parts'"
+import json, sys
+events = [json.loads(l) for l in open(sys.argv[1])]
+assert "segment" in {e["stage"] for e in events if e["event"] == "stage_skip"}, "segment reran: fields changed"
+print("ok: a whole run gives the same fields as the merged parts")
+PY
+
+python3 "$repo/deploy/demo/demo_summary.py" --take "$take" --json "$work/summary.json" \
+  --check "$here/tolerances.json" || fail "figures out of tolerance"
+[ -s "$take/processed/report/report.html" ] || fail "no report"
+python3 - "$take/processed/report/report.html" <<'PY' || fail "report"
+import sys, re
+html = open(sys.argv[1]).read()
+assert html.count("<svg") >= 5, "plots missing"
+assert "data:image/png;base64," in html, "overlays missing"
+assert not re.search(r'(src|href)="https?:', html), "the report must not fetch anything"
+print("ok: self-contained report with", html.count("<svg"), "inline plots")
+PY
+
+# 5. A damaged recording: the failure names the stage, the camera and the frame set.
+bad=$work/bad
+mkdir -p "$bad"
+cp -r "$take/sim-node" "$bad/"
+python3 - "$bad/sim-node/lat-3.mkv" <<'PY'
+import os, sys
+p = sys.argv[1]; n = os.path.getsize(p)
+with open(p, "r+b") as f: f.truncate(n // 3)
+PY
+if "$process" run "$bad" --pipeline "$work/pipeline.toml" --until fields --quiet 2>"$work/bad.err"; then
+  fail "a truncated media file went through"
+fi
+grep -E "stage fields: camera lat-3: frame set [0-9]+: .*lat-3.mkv" "$work/bad.err" >/dev/null ||
+  { cat "$work/bad.err"; fail "the error does not name stage, camera and frame set"; }
+echo "ok: $(cat "$work/bad.err")"
+echo "e2e/pipeline: all checks passed"
