@@ -151,8 +151,14 @@ RunResult RunPipeline(const RunRequest& request, ProgressReporter& progress) {
     const std::string dir = ctx.StageDir(step->stage);
     if (request.report_only && step->stage != Stage::kReport) {
       std::optional<StageRecord> done = ReadStageRecord(dir);
-      if (!done || done->status != "done")
-        throw StageFailure(name, "", -1, "has not run to the end: run `swimcap-process run` first");
+      if (!done || done->status != "done") {
+        // Reported, not fatal: the report shows what there is and says what is missing.
+        const std::string why = "stage " + name + ": has not run to the end (see `swimcap-process run`)";
+        progress.StageSkip(name, "has not run to the end");
+        ctx.failures.push_back(why);
+        result.stages.push_back({name, true, "has not run to the end", 0});
+        continue;
+      }
       progress.StageSkip(name, "report only");
       result.stages.push_back({name, true, "report only", done->wall_seconds});
       records[step->stage] = *done;

@@ -49,7 +49,7 @@ struct RunRequest {
   /// Rerun stages even when their records say they are up to date.
   bool force = false;
   /// `swimcap-process report`: run only the report stage, from the records and outputs of
-  /// the stages before it (each must have finished; else StageFailure names it).
+  /// the stages before it (stages that did not finish are listed in the report).
   bool report_only = false;
   /// On a failure, go on with the stages that do not need the failed one (the report
   /// always runs and lists the failures); RunResult::failures holds them.

@@ -66,8 +66,8 @@ int Run(const RunCli& cli, bool report_only) {
   if (mode != ProgressMode::kJson) {
     std::printf("processed: %s\n", result.processed_dir.c_str());
     for (const StageRun& s : result.stages)
-      std::printf("  %-10s %s (%.1f s)\n", s.stage.c_str(), s.skipped ? "unchanged, skipped" : s.reason.c_str(),
-                  s.wall_seconds);
+      std::printf("  %-10s %s (%.1f s)\n", s.stage.c_str(),
+                  s.skipped && s.reason == "unchanged" ? "unchanged, skipped" : s.reason.c_str(), s.wall_seconds);
     if (!result.report_html.empty()) std::printf("report: %s\n", result.report_html.c_str());
   }
   for (const std::string& f : result.failures) std::fprintf(stderr, "swimcap-process: error: %s\n", f.c_str());

@@ -2,12 +2,12 @@
 // URIs, no network), the same plots as PNG files and the tables as CSV.
 //
 // Plots are drawn by gnuplot (Debian gnuplot-nox; svg and pngcairo terminals) from data
-// files this stage writes; nothing is drawn by hand. Overlays are the fields stage's
+// files this stage writes; nothing is drawn by hand. Overlays (JPEG) are the fields stage's
 // pictures with our silhouette outline, the hull surface points and the tracked joint
 // centres projected through the rig (OpenCV drawing).
 //
 // Outputs in processed/report/: report.html, plots/*.png, plots/*.svg, data/*.dat (the
-// plotted numbers), tables/*.csv, overlays/*.png.
+// plotted numbers), tables/*.csv, overlays/*.jpg.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -473,12 +473,12 @@ nlohmann::json RunReport(StageContext& ctx) {
         }
         cv::Mat small;
         cv::resize(picture, small, cv::Size(picture.cols / 2, picture.rows / 2), 0, 0, cv::INTER_AREA);
-        const std::string name = fmt::format("overlay_{}_{}.png", FrameName(f), cam.rig_name);
-        std::vector<unsigned char> png;
-        cv::imencode(".png", small, png);
+        const std::string name = fmt::format("overlay_{}_{}.jpg", FrameName(f), cam.rig_name);
+        std::vector<unsigned char> png;  // JPEG: a fifth of the PNG's size in the page
+        cv::imencode(".jpg", small, png, {cv::IMWRITE_JPEG_QUALITY, 88});
         std::ofstream((dir / "overlays" / name).string(), std::ios::binary)
             .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-        h += "<figure><img alt=\"overlay\" src=\"data:image/png;base64," + Base64(png) + "\"><figcaption>" +
+        h += "<figure><img alt=\"overlay\" src=\"data:image/jpeg;base64," + Base64(png) + "\"><figcaption>" +
              Esc(fmt::format("{} at frame set {}", cam.rig_name, f)) + "</figcaption></figure>";
       }
       ctx.progress->Advance();

@@ -92,7 +92,7 @@ python3 - "$take/processed/report/report.html" <<'PY' || fail "report"
 import sys, re
 html = open(sys.argv[1]).read()
 assert html.count("<svg") >= 5, "plots missing"
-assert "data:image/png;base64," in html, "overlays missing"
+assert "data:image/jpeg;base64," in html, "overlays missing"
 assert not re.search(r'(src|href)="https?:', html), "the report must not fetch anything"
 print("ok: self-contained report with", html.count("<svg"), "inline plots")
 PY
