@@ -23,6 +23,7 @@ constexpr int kLeafSide = 4;  // leaves: 4^3 = 64 voxels, contiguous in the tabl
 constexpr int kTopSide = kLeafSide << (kLevels - 1);
 constexpr int kMaxExtent = 254;  // footprint sides farther from the centre pixel go to the border
 constexpr std::uint8_t kToBorder = 255;
+constexpr std::uint16_t kNotSeen = 0xFFFF;  // table code of a voxel the camera does not see
 
 enum Visibility : std::uint8_t { kNone = 0, kAll = 1, kPartial = 2 };
 
@@ -237,7 +238,9 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   const int* d0 = level_dims_[0];
   const int n_leaves = d0[0] * d0[1] * d0[2];
   const std::size_t n_padded = static_cast<std::size_t>(n_leaves) * 64;
-  lut_.assign(n_cams, std::vector<std::int32_t>(n_padded, -1));
+  lut_.assign(n_cams, std::vector<std::uint16_t>(n_padded, kNotSeen));
+  wide_.assign(static_cast<std::size_t>(n_leaves) * n_cams, -1);
+  std::mutex wide_mutex;
   if (footprint) footprint_.assign(n_cams, std::vector<std::array<std::uint8_t, 4>>(n_padded));
   eligible_.assign(n_leaves, 0);
   views_.assign(grid_.size(), 0);
@@ -250,6 +253,8 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   ParallelFor(options_.threads, n_leaves, [&](int leaf) {
     const int bx = leaf % d0[0], by = (leaf / d0[0]) % d0[1], bz = leaf / (d0[0] * d0[1]);
     const std::size_t base = static_cast<std::size_t>(leaf) * 64;
+    thread_local std::vector<std::int32_t> pixels;  // [c * 64 + l]: PixelIndexOf, -1 unseen
+    pixels.assign(static_cast<std::size_t>(n_cams) * 64, -1);
     int n_eligible = 0;
     for (int l = 0; l < 64; ++l) {
       const int i = bx * 4 + (l & 3), j = by * 4 + ((l >> 2) & 3), k = bz * 4 + (l >> 4);
@@ -258,7 +263,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
       int seen = 0;
       for (int c = 0; c < n_cams; ++c) {
         const std::int32_t p = PixelIndexOf(cameras_[c], centre);
-        lut_[c][base + l] = p;
+        pixels[static_cast<std::size_t>(c) * 64 + l] = p;
         seen += p >= 0;
       }
       views_[grid_.Index(i, j, k)] = static_cast<std::uint8_t>(seen);
@@ -280,8 +285,9 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
       int visible = 0;
       int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
       int fx0 = 1 << 30, fy0 = 1 << 30, fx1 = -1, fy1 = -1;
+      const std::int32_t* leaf_pixels = pixels.data() + static_cast<std::size_t>(c) * 64;
       for (int l = 0; l < 64; ++l) {
-        const std::int32_t p = lut_[c][base + l];
+        const std::int32_t p = leaf_pixels[l];
         if (!((eligible_[leaf] >> l) & 1) || p < 0) continue;
         ++visible;
         const int x = p % w, y = p / w;
@@ -299,6 +305,20 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
         fx0 = std::min(fx0, r.x0), fx1 = std::max(fx1, r.x1), fy0 = std::min(fy0, r.y0), fy1 = std::max(fy1, r.y1);
       }
       if (visible == 0) continue;
+      // Pixels as 8-bit offsets (dx, dy) from the rectangle's corner when it spans at most
+      // 255 x 255 pixels (every leaf but those right in front of a camera), else full
+      // indices in wide_lut_.
+      if (x1 - x0 < 255 && y1 - y0 < 255) {
+        for (int l = 0; l < 64; ++l) {
+          const std::int32_t p = leaf_pixels[l];
+          if (!((eligible_[leaf] >> l) & 1) || p < 0) continue;
+          lut_[c][base + l] = static_cast<std::uint16_t>((p / w - y0) << 8 | (p % w - x0));
+        }
+      } else {
+        std::lock_guard<std::mutex> lock(wide_mutex);
+        wide_[static_cast<std::size_t>(leaf) * n_cams + c] = static_cast<std::int32_t>(wide_lut_.size());
+        for (int l = 0; l < 64; ++l) wide_lut_.push_back((eligible_[leaf] >> l) & 1 ? leaf_pixels[l] : -1);
+      }
       if (!footprint) fx0 = x0, fy0 = y0, fx1 = x1, fy1 = y1;
       node.vis = visible == n_eligible ? kAll : kPartial;
       node.x0 = static_cast<std::int16_t>(x0), node.y0 = static_cast<std::int16_t>(y0);
@@ -358,7 +378,8 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
 
 std::size_t Carver::table_bytes() const {
   std::size_t bytes = eligible_.size() * sizeof(std::uint64_t) + views_.size();
-  for (const auto& t : lut_) bytes += t.size() * sizeof(std::int32_t);
+  for (const auto& t : lut_) bytes += t.size() * sizeof(std::uint16_t);
+  bytes += wide_.size() * sizeof(std::int32_t) + wide_lut_.size() * sizeof(std::int32_t);
   for (const auto& t : footprint_) bytes += t.size() * sizeof(t[0]);
   for (const auto& n : nodes_) bytes += n.size() * sizeof(Node);
   for (const auto& n : node_eligibility_) bytes += n.size();
@@ -443,22 +464,41 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
   std::uint64_t voxel_tests = 0, footprint_sums = 0;
   for (int a = 0; a < n_still && alive; ++a) {
     const int c = still[a];
-    const std::int32_t* pixels = lut_[c].data() + base;
     const CameraFrame& cam = frame.cams[c];
-    for (std::uint64_t todo = alive; todo; todo &= todo - 1) {
-      const int l = std::countr_zero(todo);
-      const std::int32_t p = pixels[l];
-      ++voxel_tests;
-      if (p < 0 || ((cam.bits[p >> 3] >> (p & 7)) & 1)) continue;
-      if (footprint) {
-        ++footprint_sums;
-        const std::array<std::uint8_t, 4>& e = footprint_[c][base + l];
-        const int y = p / cam.width, x = p - y * cam.width;
-        if (cam.Sum(e[0] == kToBorder ? 0 : x - e[0], e[1] == kToBorder ? 0 : y - e[1],
-                    e[2] == kToBorder ? cam.width - 1 : x + e[2], e[3] == kToBorder ? cam.height - 1 : y + e[3]) > 0)
-          continue;
-      }
+    // Voxel l, seen at pixel (x, y) = index p, is outside the centre pixel: rejected
+    // unless (footprint rule) some pixel of its footprint is inside.
+    auto rejects = [&](int l, std::int32_t p, int x, int y) {
+      if ((cam.bits[p >> 3] >> (p & 7)) & 1) return false;
+      if (!footprint) return true;
+      ++footprint_sums;
+      const std::array<std::uint8_t, 4>& e = footprint_[c][base + l];
+      return cam.Sum(e[0] == kToBorder ? 0 : x - e[0], e[1] == kToBorder ? 0 : y - e[1],
+                     e[2] == kToBorder ? cam.width - 1 : x + e[2], e[3] == kToBorder ? cam.height - 1 : y + e[3]) == 0;
+    };
+    auto reject = [&](int l) {
       if (!counting || ++rejected[l] > allowed_rejections_) alive &= ~(std::uint64_t{1} << l);
+    };
+    const std::int32_t wide = wide_[static_cast<std::size_t>(block) * n_cams + c];
+    if (wide < 0) {
+      const Node& node = nodes_[0][static_cast<std::size_t>(block) * n_cams + c];
+      const std::uint16_t* codes = lut_[c].data() + base;
+      const std::int32_t origin = node.y0 * cam.width + node.x0;
+      for (std::uint64_t todo = alive; todo; todo &= todo - 1) {
+        const int l = std::countr_zero(todo);
+        const std::uint16_t code = codes[l];
+        ++voxel_tests;
+        if (code == kNotSeen) continue;
+        const int dx = code & 0xFF, dy = code >> 8;
+        if (rejects(l, origin + dy * cam.width + dx, node.x0 + dx, node.y0 + dy)) reject(l);
+      }
+    } else {
+      const std::int32_t* pixels = wide_lut_.data() + wide;
+      for (std::uint64_t todo = alive; todo; todo &= todo - 1) {
+        const int l = std::countr_zero(todo);
+        const std::int32_t p = pixels[l];
+        ++voxel_tests;
+        if (p >= 0 && rejects(l, p, p % cam.width, p / cam.width)) reject(l);
+      }
     }
   }
   for (std::uint64_t todo = alive; todo; todo &= todo - 1) {

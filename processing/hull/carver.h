@@ -182,6 +182,9 @@ class Carver {
   const HullOptions& options() const { return options_; }
   /// Bytes of the lookup tables and block rectangles.
   std::size_t table_bytes() const;
+  /// Leaf tables (of one camera) holding full pixel indices: leaves spanning more than
+  /// 255 pixels in a camera (right in front of it); the others use 2 bytes per voxel.
+  std::size_t wide_leaf_tables() const { return wide_lut_.size() / 64; }
   /// Cameras seeing each voxel (dense order), static for the rig and grid.
   const std::vector<std::uint8_t>& views() const { return views_; }
 
@@ -217,8 +220,13 @@ class Carver {
   std::vector<int> rig_indices_;
   int allowed_rejections_ = 0;
   int pnx_ = 0, pny_ = 0, pnz_ = 0;  // grid padded to multiples of the top block
-  // lut_[c][leaf * 64 + local]: pixel index or -1; leaves in level-0 block order.
-  std::vector<std::vector<std::int32_t>> lut_;
+  // lut_[c][leaf * 64 + local], leaves in level-0 block order: the pixel a voxel centre
+  // lands on as dy << 8 | dx from its leaf's centre rectangle corner (nodes_[0]); 0xFFFF
+  // unseen. A leaf whose rectangle is wider or taller than 255 pixels has wide_[leaf *
+  // n_cams + c] >= 0: the offset of its 64 pixel indices (-1 unseen) in wide_lut_.
+  std::vector<std::vector<std::uint16_t>> lut_;
+  std::vector<std::int32_t> wide_;
+  std::vector<std::int32_t> wide_lut_;
   // kFootprint only, same order: footprint extents left, up, right, down from the centre
   // pixel (one byte each, 255 = to the image border).
   std::vector<std::vector<std::array<std::uint8_t, 4>>> footprint_;

@@ -116,6 +116,35 @@ TEST(HullCarver, FastPathEqualsNaiveUnderTheFootprintRule) {
   ExpectIdentical(options, /*use_roi=*/true);
 }
 
+// Big voxels right in front of a camera: leaves spanning more than 255 pixels keep full
+// pixel indices; the result is still the naive one under both rules.
+TEST(HullCarver, WideLeavesNearACameraEqualNaive) {
+  const Rig rig = sim::Pool6Rig();
+  const CameraModel& near = rig.cameras[0];
+  const Eigen::Vector3d forward = near.cam_from_world.rotation.transpose().col(2);
+  const Eigen::Vector3d centre = near.CentreInWorld() + 1.2 * forward;
+  body::PosedPrimitives ball;
+  ball.capsules.push_back({centre, centre + Eigen::Vector3d(0.2, 0.1, 0.0), 0.3, -1});
+  const std::vector<cv::Mat> sils = testing::SplatSilhouettes(rig.cameras, ball);
+  for (OccupancyRule rule : {OccupancyRule::kCentre, OccupancyRule::kFootprint}) {
+    HullOptions options;
+    options.voxel_size = 0.15;
+    options.volume = Eigen::AlignedBox3d(centre.array() - 0.9, centre.array() + 0.9);
+    options.rule = rule;
+    options.min_agree = 5;
+    const Carver carver(rig, options);
+    EXPECT_GT(carver.wide_leaf_tables(), 0u);
+    const Occupancy fast = carver.Carve(sils);
+    const Occupancy naive = NaiveCarve(carver.cameras(), carver.grid(), sils, carver.allowed_rejections(),
+                                       options.min_views, VoxelRange::All(carver.grid()), rule);
+    EXPECT_TRUE(fast == naive) << OccupancyRuleName(rule);
+    EXPECT_GT(Count(fast), 5u) << OccupancyRuleName(rule);
+    std::printf("near camera %s (%s rule): %zu of %zu leaf tables wide, %zu voxels kept\n", near.name.c_str(),
+                OccupancyRuleName(rule), carver.wide_leaf_tables(),
+                carver.cameras().size() * carver.grid().size() / 64, Count(fast));
+  }
+}
+
 TEST(HullCarver, FootprintOfContainsTheCentrePixelAndTheCorners) {
   const Rig rig = sim::Pool6Rig();
   const VoxelGrid grid = VoxelGrid::Covering(ReferenceVolume(), 0.05);
@@ -161,17 +190,19 @@ TEST(HullCarver, NonContinuousSilhouettesAreAccepted) {
 // Footprint rule: a superset of the centre rule's hull, and every voxel holding a point
 // of the shape deeper than one pixel footprint (sampled on a half-voxel lattice) is kept.
 // The excess over the true shape is printed for both.
-void CheckContains(const char* name, const body::PosedPrimitives& solid) {
-  const Rig rig = sim::Pool6Rig();
+void CheckContains(const char* name, const body::PosedPrimitives& solid, const Rig& rig,
+                   std::vector<testing::RayCache>& rays) {
   HullOptions options;
-  options.voxel_size = 0.02;
-  // The shape's box grown by 6 cm: room for the hull's excess (a few cm with 6 cameras).
+  options.voxel_size = 0.025;
+  // The shape's box grown by 5 cm: room for the hull's excess (a few cm with 6 cameras).
   Eigen::AlignedBox3d volume = sim::Bounds(solid);
-  volume.min().array() -= 0.06;
-  volume.max().array() += 0.06;
+  volume.min().array() -= 0.05;
+  volume.max().array() += 0.05;
   options.volume = volume;
   const Carver carver(rig, options);
-  const std::vector<cv::Mat> sils = RenderSilhouettes(carver.cameras(), solid);
+  std::vector<cv::Mat> sils;
+  for (std::size_t c = 0; c < rig.cameras.size(); ++c)
+    sils.push_back(testing::RenderSilhouette(rig.cameras[c], solid, rays[c]));
   const Occupancy occ = carver.Carve(sils);
   HullOptions fp_options = options;
   fp_options.rule = OccupancyRule::kFootprint;
@@ -234,7 +265,7 @@ void CheckContains(const char* name, const body::PosedPrimitives& solid) {
   EXPECT_EQ(fp_not_superset, 0u) << name;
   EXPECT_EQ(fp_lost, 0u) << name << ": footprint rule lost voxels the shape enters";
   EXPECT_GT(entered, truth) << name;
-  std::printf("%s at 2 cm: true voxels %zu; centre rule: hull %zu voxels, excess over the true shape %.1f %% (the "
+  std::printf("%s at 2.5 cm: true voxels %zu; centre rule: hull %zu voxels, excess over the true shape %.1f %% (the "
               "visual hull's over-approximation), true voxels carved within %.1f mm of the surface: %zu; footprint "
               "rule: hull %zu voxels (+%.1f %%), voxels the shape enters deeper than %.1f mm: %zu, all kept: %s\n",
               name, truth, kept, 100.0 * (double(kept) - double(truth)) / double(truth), half_pixel * 1e3, lost_band,
@@ -243,19 +274,21 @@ void CheckContains(const char* name, const body::PosedPrimitives& solid) {
 }
 
 TEST(HullCarver, AnalyticShapesAreContained) {
+  const Rig rig = sim::Pool6Rig();
+  std::vector<testing::RayCache> rays(rig.cameras.begin(), rig.cameras.end());  // the shapes share most pixels
   body::PosedPrimitives sphere;
   sphere.capsules.push_back({Eigen::Vector3d(0.02, -0.01, -0.7), Eigen::Vector3d(0.02, -0.01, -0.7), 0.18, -1});
-  CheckContains("sphere r=0.18", sphere);
+  CheckContains("sphere r=0.18", sphere, rig, rays);
   body::PosedPrimitives box;
   body::Box b;
   b.centre_in_world = Eigen::Vector3d(0, 0.01, -0.72);
   b.world_from_box = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, 0.2, 1).normalized()).toRotationMatrix();
   b.half_extents = Eigen::Vector3d(0.2, 0.12, 0.08);
   box.boxes.push_back(b);
-  CheckContains("box 0.4x0.24x0.16", box);
+  CheckContains("box 0.4x0.24x0.16", box, rig, rays);
   body::PosedPrimitives capsule;
   capsule.capsules.push_back({Eigen::Vector3d(-0.2, -0.1, -0.8), Eigen::Vector3d(0.18, 0.12, -0.6), 0.07, -1});
-  CheckContains("capsule", capsule);
+  CheckContains("capsule", capsule, rig, rays);
 }
 
 TEST(HullCarver, BadInputNamesTheCamera) {

@@ -12,7 +12,26 @@
 
 namespace swimcap::processing::hull::testing {
 
+RayCache::RayCache(const CameraModel& camera)
+    : camera_(&camera),
+      rays_(static_cast<std::size_t>(camera.intrinsics.width) * camera.intrinsics.height),
+      done_(rays_.size(), 0) {}
+
+const Eigen::Vector3d& RayCache::Ray(int row, int col) {
+  const std::size_t i = static_cast<std::size_t>(row) * camera_->intrinsics.width + col;
+  if (!done_[i]) {
+    rays_[i] = camera_->BackProject(Eigen::Vector2d(col, row));
+    done_[i] = 1;
+  }
+  return rays_[i];
+}
+
 cv::Mat RenderSilhouette(const CameraModel& camera, const body::PosedPrimitives& solid) {
+  RayCache rays(camera);
+  return RenderSilhouette(camera, solid, rays);
+}
+
+cv::Mat RenderSilhouette(const CameraModel& camera, const body::PosedPrimitives& solid, RayCache& rays) {
   const int w = camera.intrinsics.width, h = camera.intrinsics.height;
   cv::Mat mask(h, w, CV_8UC1, cv::Scalar(0));
   const Eigen::AlignedBox3d bounds = sim::Bounds(solid);
@@ -32,7 +51,7 @@ cv::Mat RenderSilhouette(const CameraModel& camera, const body::PosedPrimitives&
   const Eigen::Vector3d centre = camera.CentreInWorld();
   for (int r = r0; r <= r1; ++r)
     for (int c = c0; c <= c1; ++c) {
-      const Eigen::Vector3d ray = camera.BackProject(Eigen::Vector2d(c, r));
+      const Eigen::Vector3d& ray = rays.Ray(r, c);
       if (!ray.allFinite()) continue;
       if (sim::AnyHit(solid, centre, ray, 1e9)) mask.at<std::uint8_t>(r, c) = 255;
     }
