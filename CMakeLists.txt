@@ -42,6 +42,8 @@ else()
   add_subdirectory(capture/recording/sidecar)
   add_subdirectory(capture/backends)
   add_subdirectory(server/console)
+  add_subdirectory(processing/io)
+  add_subdirectory(processing/pipeline)  # pipeline.toml mapping and stage records
 endif()
 
 include(cmake/SwimcapInstall.cmake)

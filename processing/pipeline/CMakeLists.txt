@@ -14,6 +14,12 @@ swimcap_add_library(process_pipeline_core
   PRIVATE_LIBS OpenSSL::Crypto fmt::fmt Threads::Threads)
 target_compile_definitions(swimcap_process_pipeline_core PRIVATE SWIMCAP_VERSION="${PROJECT_VERSION}")
 
+swimcap_add_fuzzer(pipeline_config SOURCES pipeline_config_fuzzer.cpp
+  LIBS swimcap::process_pipeline_config swimcap::process_pipeline_core)
+if(SWIMCAP_FUZZ_ONLY)
+  return()  # the fuzz preset builds only the small libraries above
+endif()
+
 swimcap_add_library(process_pipeline
   SOURCES pipeline.cpp take_layout.cpp frame_decoder.cpp timing_step.cpp truth_step.cpp fields_step.cpp
     segment_step.cpp hull_step.cpp track_step.cpp evaluate_step.cpp report_step.cpp merge.cpp pipeline_commands.cpp
