@@ -402,7 +402,15 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
   const bool footprint = options_.rule == OccupancyRule::kFootprint;
   const int n_cams = static_cast<int>(cameras_.size());
   int still[256];
+  float inside[256];  // fraction of the still camera's centre rectangle inside its silhouette
   int n_still = 0;
+  // Undecided cameras sorted by that fraction, the most rejecting first: voxels they
+  // reject are not looked up in the others.
+  auto keep_undecided = [&](int c, float fraction) {
+    int at = n_still++;
+    for (; at > 0 && inside[at - 1] > fraction; --at) still[at] = still[at - 1], inside[at] = inside[at - 1];
+    still[at] = c, inside[at] = fraction;
+  };
   for (int a = 0; a < n_active; ++a) {
     const int c = active[a];
     const Node& node = nodes_[level][static_cast<std::size_t>(block) * n_cams + c];
@@ -413,7 +421,7 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
     const std::int64_t read = cam.Sum(node.fx0, node.fy0, node.fx1, node.fy1);
     if (read == 0) {
       if (node.vis == kAll && ++rejections > allowed_rejections_) return;
-      if (node.vis != kAll) still[n_still++] = c;
+      if (node.vis != kAll) keep_undecided(c, 0.0f);
       continue;
     }
     // Every centre pixel inside: each seen voxel accepted.
@@ -421,7 +429,7 @@ void Carver::CarveNode(const Frame& frame, int level, int bx, int by, int bz, in
     if (footprint) ++stats.rect_tests;
     const std::int64_t centres = footprint ? cam.Sum(node.x0, node.y0, node.x1, node.y1) : read;
     if (centres == area) continue;
-    still[n_still++] = c;
+    keep_undecided(c, static_cast<float>(centres) / static_cast<float>(area));
   }
 
   const int* d0 = level_dims_[0];

@@ -186,8 +186,23 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
     const std::size_t r = static_cast<std::size_t>(k) * ny + j;
     return first[r] <= last[r] ? occupancy.data() + grid.Index(0, j, k) : nullptr;
   };
+  // Each edge's slot entry relative to its cube's lower corner entry, and its layer.
+  std::size_t edge_offset[12];
+  int edge_layer[12];
+  for (int e = 0; e < 12; ++e) {
+    const int* c = flat.corner[e];
+    edge_offset[e] = (static_cast<std::size_t>(c[1]) * sx + c[0]) * 3 + c[3];
+    edge_layer[e] = c[2];
+  }
+  // Surface cubes are about half the rows' occupied extents: reserve that much.
+  std::size_t extent = 0;
+  for (std::size_t r = 0; r < n_rows; ++r) extent += first[r] <= last[r] ? last[r] - first[r] + 1 : 0;
+  mesh.vertices.reserve(extent / 2);
+  mesh.triangles.reserve(extent);
   for (int k = k0; k <= hi.z(); ++k) {
     slot_first[(k - k0 + 1) & 1] = static_cast<std::int32_t>(mesh.vertices.size());
+    std::int32_t* layer[2] = {slots[(k - k0) & 1].data(), slots[(k - k0 + 1) & 1].data()};
+    const std::int32_t layer_first[2] = {slot_first[(k - k0) & 1], slot_first[(k - k0 + 1) & 1]};
     for (int j = j0; j <= hi.y(); ++j) {
       const std::uint8_t* rows[4] = {row_of(j, k), row_of(j + 1, k), row_of(j, k + 1), row_of(j + 1, k + 1)};
       int a = nx, b = -1;
@@ -210,15 +225,16 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
         const int config = kConfigs.config[column[i + 1] | column[i + 2] << 4];
         if (config == 0 || config == 255) continue;
         std::int32_t ids[3];
+        const std::size_t cube = (static_cast<std::size_t>(j - j0) * sx + (i - i0)) * 3;
         for (int t = flat.offset[config], n = 0; t < flat.offset[config + 1]; ++t) {
-          const int* e = flat.corner[flat.edges[t]];
-          const int ci = i + e[0], cj = j + e[1], ck = k + e[2], axis = e[3];
-          const int slot = (ck - k0) & 1;
-          std::int32_t& id = slots[slot][(static_cast<std::size_t>(cj - j0) * sx + (ci - i0)) * 3 + axis];
-          if (id < slot_first[slot]) {
+          const int edge = flat.edges[t];
+          const int up = edge_layer[edge];
+          std::int32_t& id = layer[up][cube + edge_offset[edge]];
+          if (id < layer_first[up]) {
             id = static_cast<std::int32_t>(mesh.vertices.size());
-            Eigen::Vector3d p = grid.Centre(ci, cj, ck);
-            p[axis] += half;
+            const int* e = flat.corner[edge];
+            Eigen::Vector3d p = grid.Centre(i + e[0], j + e[1], k + up);
+            p[e[3]] += half;
             mesh.vertices.push_back(p);
           }
           ids[n++] = id;
