@@ -61,7 +61,7 @@ fuzz: fuzz-build
 # make demo: the empty pool, a 3-node networked session take of the simulated swimmer
 # (namespaces as root, loopback otherwise), `swimcap-process run` on it and a summary
 # against the simulator's ground truth. Builds only what the demo runs.
-DEMO_TARGETS := swimcap-client swimcap-server swimcapctl swimcap-process swimcap-sim swimcap-trigger-probe
+DEMO_TARGETS := swimcap-client swimcap-server swimcapctl swimcap-process
 demo: configure
 	cmake --build --preset release -j $(JOBS) --target $(DEMO_TARGETS)
 	./deploy/demo/demo.sh build/release
