@@ -3,9 +3,10 @@
 // model, single thread, stopping at the first camera that rejects it; NaiveCarve).
 // Scenes: the sim's front-crawl swimmer in pool6 (6 PAL cameras) at 1 cm (centre and
 // footprint rules) and 5 mm, and the walker in gaitlab8 (8 cameras) at 1 cm. Meshing
-// (marching cubes, raw and with the default smoothing) is timed separately. Wall times
-// are printed with the process CPU time they took: the machine is shared, and CPU time
-// over wall time shows how much of the 2 cores the run actually had.
+// (marching cubes, raw and with the default smoothing) is timed separately. Each figure is
+// the best of 3 batches (the straightforward carver: of 2 single runs); wall times are
+// printed with the process CPU time they took: the machine is shared, and CPU time over
+// wall time shows how much of the 2 cores the run actually had.
 //   bench_hull [--quick] [--scene NAME]   NAME: pool6-1cm pool6-1cm-footprint pool6-5mm gaitlab8-1cm
 //   bench_hull --ply DIR                  three swimmer meshes and a picture of them
 #include <algorithm>
@@ -40,16 +41,22 @@ double CpuMs() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
-// Wall and CPU milliseconds per call of `body`, over `runs` calls.
+// Wall and CPU milliseconds per call of `body`: `batches` batches of `runs` calls, the
+// batch with the least wall time (the one least disturbed by the machine's other load).
 struct Timing {
   double wall_ms = 0, cpu_ms = 0;
 };
 template <typename F>
-Timing Time(int runs, F&& body) {
-  const auto t0 = NowMonotonic();
-  const double c0 = CpuMs();
-  for (int i = 0; i < runs; ++i) body(i);
-  return {ToMilliseconds(NowMonotonic() - t0) / runs, (CpuMs() - c0) / runs};
+Timing Time(int runs, F&& body, int batches = 3) {
+  Timing best{1e300, 0};
+  for (int b = 0; b < batches; ++b) {
+    const auto t0 = NowMonotonic();
+    const double c0 = CpuMs();
+    for (int i = 0; i < runs; ++i) body(i);
+    const Timing t{ToMilliseconds(NowMonotonic() - t0) / runs, (CpuMs() - c0) / runs};
+    if (t.wall_ms < best.wall_ms) best = t;
+  }
+  return best;
 }
 
 struct Scene {
@@ -65,7 +72,7 @@ void Run(const Scene& scene, bool quick) {
   const swimcap::Rig& rig = scene.rig;
   auto motion = swimcap::sim::MakeMotion(scene.motion, *rig.volume);
   if (!motion) return;
-  const int frames = quick ? scene.quick_frames : scene.frames;
+  const int frames = quick ? scene.quick_frames : scene.frames / 3;
   std::vector<std::vector<cv::Mat>> sils;
   for (int f = 0; f < 4; ++f)
     sils.push_back(hull::testing::RenderSilhouettes(rig.cameras, (*motion)->Pose(Milliseconds(200 + 300 * f))));
@@ -105,10 +112,13 @@ void Run(const Scene& scene, bool quick) {
       Time(mesh_runs, [&](int) { triangles = hull::SurfaceMesh(occ, grid).triangles.size(); });
   // Baseline: one frame, whole volume.
   hull::Occupancy naive;
-  const Timing straight = Time(1, [&](int) {
-    naive = hull::NaiveCarve(carver.cameras(), grid, sils[0], carver.allowed_rejections(), options.min_views, all,
-                             options.rule);
-  });
+  const Timing straight = Time(
+      1,
+      [&](int) {
+        naive = hull::NaiveCarve(carver.cameras(), grid, sils[0], carver.allowed_rejections(), options.min_views, all,
+                                 options.rule);
+      },
+      quick ? 1 : 2);
   hull::Occupancy check;
   hull::CarveStats stats;
   carver.CarveInto(sils[0], all, check, &stats);

@@ -40,6 +40,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -171,6 +172,9 @@ class Carver {
   /// threads). Throws OptionsError (bad options, excluded camera not in the rig, min_agree
   /// larger than the cameras left).
   Carver(const Rig& rig, const HullOptions& options);
+  ~Carver();
+  Carver(const Carver&) = delete;
+  Carver& operator=(const Carver&) = delete;
 
   const VoxelGrid& grid() const { return grid_; }
   /// The cameras carving (after exclusion and ForField), in rig order.
@@ -211,6 +215,7 @@ class Carver {
   };
   struct CameraFrame;
   struct Frame;
+  class Pool;  // options.threads - 1 worker threads, started once
   void CarveNode(const Frame& frame, int level, int bx, int by, int bz, int rejections,
                  const int* active, int n_active, std::uint8_t* out, CarveStats& stats) const;
 
@@ -236,6 +241,7 @@ class Carver {
   std::vector<std::vector<Node>> nodes_;
   std::vector<std::vector<std::uint8_t>> node_eligibility_;  // [level][block]: 0 none, 1 all, 2 some
   int level_dims_[3][3] = {};
+  std::unique_ptr<Pool> pool_;
   mutable std::mutex scratch_mutex_;
   mutable std::vector<cv::Mat> binary_, integral_, continuous_;
   mutable std::vector<std::vector<std::uint8_t>> column_or_, bits_;

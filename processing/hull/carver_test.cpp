@@ -145,6 +145,36 @@ TEST(HullCarver, WideLeavesNearACameraEqualNaive) {
   }
 }
 
+// One Carver's worker threads reused over many frames (and frames with nothing inside):
+// every carve equals the naive result of its masks.
+TEST(HullCarver, RepeatedCarvesOnOneCarverEqualNaive) {
+  const SwimmerScene& scene = Swimmer();
+  HullOptions options;
+  options.voxel_size = 0.06;
+  options.volume = SwimmerBox();
+  options.threads = 4;
+  const Carver carver(scene.rig, options);
+  std::vector<std::vector<cv::Mat>> sets(3);
+  for (const cv::Mat& s : scene.silhouettes) {
+    sets[0].push_back(s);
+    sets[1].push_back(cv::Mat::zeros(s.size(), CV_8UC1));
+    cv::Mat shifted = cv::Mat::zeros(s.size(), CV_8UC1);
+    s(cv::Rect(0, 0, s.cols - 12, s.rows)).copyTo(shifted(cv::Rect(12, 0, s.cols - 12, s.rows)));
+    sets[2].push_back(shifted);
+  }
+  std::vector<Occupancy> naive;
+  for (const auto& set : sets)
+    naive.push_back(NaiveCarve(carver.cameras(), carver.grid(), set, carver.allowed_rejections(), options.min_views,
+                               VoxelRange::All(carver.grid())));
+  EXPECT_GT(Count(naive[0]), 50u);
+  EXPECT_EQ(Count(naive[1]), 0u);
+  Occupancy out;
+  for (int frame = 0; frame < 24; ++frame) {
+    carver.CarveInto(sets[frame % 3], VoxelRange::All(carver.grid()), out);
+    ASSERT_TRUE(out == naive[frame % 3]) << "frame " << frame;
+  }
+}
+
 TEST(HullCarver, FootprintOfContainsTheCentrePixelAndTheCorners) {
   const Rig rig = sim::Pool6Rig();
   const VoxelGrid grid = VoxelGrid::Covering(ReferenceVolume(), 0.05);
