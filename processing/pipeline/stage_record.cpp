@@ -7,6 +7,7 @@
 #include <fstream>
 #include <memory>
 #include <system_error>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -82,6 +83,11 @@ nlohmann::json StampJson(const FileStamp& s) {
 template <typename T>
 T Field(const nlohmann::json& j, const char* key, const std::string& source, const std::string& where) {
   if (!j.is_object() || !j.contains(key)) throw InputError(source, where + key, "missing");
+  // nlohmann converts a float to an integer with a plain cast (undefined when it does not
+  // fit; found by fuzz_pipeline_config): integer fields must be JSON integers.
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    if (!j.at(key).is_number_integer()) throw InputError(source, where + key, "expected an integer");
+  }
   try {
     return j.at(key).get<T>();
   } catch (const nlohmann::json::exception&) {
