@@ -199,6 +199,9 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
   for (std::size_t r = 0; r < n_rows; ++r) extent += first[r] <= last[r] ? last[r] - first[r] + 1 : 0;
   mesh.vertices.reserve(extent / 2);
   mesh.triangles.reserve(extent);
+  const bool smooth = options.smoothing_iterations > 0;
+  std::vector<std::int32_t> corners;  // triangle corners at each vertex (smoothing only)
+  if (smooth) corners.reserve(extent / 2);
   for (int k = k0; k <= hi.z(); ++k) {
     slot_first[(k - k0 + 1) & 1] = static_cast<std::int32_t>(mesh.vertices.size());
     std::int32_t* layer[2] = {slots[(k - k0) & 1].data(), slots[(k - k0 + 1) & 1].data()};
@@ -236,7 +239,9 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
             Eigen::Vector3d p = grid.Centre(i + e[0], j + e[1], k + up);
             p[e[3]] += half;
             mesh.vertices.push_back(p);
+            if (smooth) corners.push_back(0);
           }
+          if (smooth) ++corners[id];
           ids[n++] = id;
           if (n == 3) {
             mesh.triangles.emplace_back(ids[0], ids[1], ids[2]);
@@ -253,9 +258,7 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
     // a->b, so each vertex's neighbours are the vertices following it in its triangles
     // (duplicates from ambiguous faces removed).
     std::vector<std::int32_t> start(nv + 1, 0);
-    for (const Eigen::Vector3i& t : mesh.triangles)
-      for (int e = 0; e < 3; ++e) ++start[t[e] + 1];
-    for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+    for (std::size_t v = 0; v < nv; ++v) start[v + 1] = start[v] + corners[v];
     std::vector<std::int32_t> neighbours(start[nv]), fill(start.begin(), start.end() - 1);
     for (const Eigen::Vector3i& t : mesh.triangles)
       for (int e = 0; e < 3; ++e) neighbours[fill[t[e]]++] = t[(e + 1) % 3];
@@ -292,7 +295,21 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
       step(static_cast<float>(options.lambda));
       step(static_cast<float>(options.mu));
     }
-    for (std::size_t v = 0; v < nv; ++v) mesh.vertices[v] = position[v].head<3>().cast<double>().matrix();
+    // Normals (area-weighted face normals) from the single-precision positions.
+    std::vector<Eigen::Vector3f> normal(nv, Eigen::Vector3f::Zero());
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      const Eigen::Vector3f a = position[t[0]].head<3>().matrix();
+      const Eigen::Vector3f n =
+          (position[t[1]].head<3>().matrix() - a).cross(position[t[2]].head<3>().matrix() - a);
+      for (int e = 0; e < 3; ++e) normal[t[e]] += n;
+    }
+    mesh.normals.resize(nv);
+    for (std::size_t v = 0; v < nv; ++v) {
+      mesh.vertices[v] = position[v].head<3>().cast<double>().matrix();
+      const float len = normal[v].norm();
+      mesh.normals[v] = len > 0 ? Eigen::Vector3d((normal[v] / len).cast<double>()) : Eigen::Vector3d::UnitZ();
+    }
+    return mesh;
   }
   mesh.normals.assign(nv, Eigen::Vector3d::Zero());
   for (const Eigen::Vector3i& t : mesh.triangles) {
