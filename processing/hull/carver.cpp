@@ -32,20 +32,6 @@ enum Visibility : std::uint8_t { kNone = 0, kAll = 1, kPartial = 2 };
 
 int RoundUp(int n, int m) { return (n + m - 1) / m * m; }
 
-template <typename F>
-void ParallelFor(int threads, int count, F&& body) {
-  std::atomic<int> next{0};
-  auto worker = [&] {
-    for (int i = next.fetch_add(1); i < count; i = next.fetch_add(1)) body(i);
-  };
-  const int n = std::max(1, std::min(threads, count));
-  std::vector<std::thread> pool;
-  pool.reserve(n - 1);
-  for (int t = 1; t < n; ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-}
-
 // Bit 7 of any of the n bytes (some byte >= 128), 8 bytes at a time.
 bool AnyHighBit(const std::uint8_t* p, int n) {
   std::uint64_t acc = 0;
@@ -337,7 +323,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   node_eligibility_[0].assign(n_leaves, 0);
 
   // Tables and leaf rectangles, leaves shared out to the threads.
-  ParallelFor(options_.threads, n_leaves, [&](int leaf) {
+  pool_->Run(n_leaves, [&](int leaf, int) {
     const int bx = leaf % d0[0], by = (leaf / d0[0]) % d0[1], bz = leaf / (d0[0] * d0[1]);
     const std::size_t base = static_cast<std::size_t>(leaf) * 64;
     thread_local std::vector<std::int32_t> pixels;  // [c * 64 + l]: PixelIndexOf, -1 unseen
