@@ -81,7 +81,8 @@ struct HullOptions {
   /// by this margin, metres; the full volume when the hull touches the ROI's faces or on
   /// the first frame). <= 0 disables it. Carver itself takes the ROI per call.
   double roi_margin = 0.10;
-  /// Worker threads of Carve; 1 - 64.
+  /// Threads carving (and building the tables): the calling thread plus threads - 1
+  /// workers a Carver starts once and keeps until it is destroyed; 1 - 64.
   int threads = 2;
   /// Field-native carving: the cameras are replaced by CameraModel::ForField(field) and
   /// silhouettes must have that field's rows (half height). kFrame: full frames.
@@ -168,9 +169,10 @@ struct CarveStats {
 
 class Carver {
  public:
-  /// Builds the lookup tables (cost: one Project per voxel per camera, on options.threads
-  /// threads). Throws OptionsError (bad options, excluded camera not in the rig, min_agree
-  /// larger than the cameras left).
+  /// Starts the worker threads and builds the lookup tables (cost: one Project per voxel
+  /// per camera, plus about two more under kFootprint, on options.threads threads).
+  /// Throws OptionsError (bad options, excluded camera not in the rig, min_agree larger
+  /// than the cameras left).
   Carver(const Rig& rig, const HullOptions& options);
   ~Carver();
   Carver(const Carver&) = delete;
