@@ -115,13 +115,15 @@ def check_take(folder, expect):
             check(worst <= 0.0011, "%s: media PTS == frames.csv session time (worst %.4f s)" % (name, worst))
 
 
-def run_take(folder, cameras, seconds, take="t1", extra=""):
+def run_take(folder, cameras, seconds, take="t1", extra="", want_stderr=False):
     cfg = write_config(folder, cameras, extra)
     r = subprocess.run([CLIENT, "record", "--config", cfg, "--take", take, "--seconds", str(seconds)],
                        capture_output=True, text=True, timeout=seconds + 60)
     print("    " + r.stdout.strip().replace("\n", "\n    "))
     if r.returncode != 0:
         print("    stderr:", r.stderr.strip()[:2000])
+    if want_stderr:
+        return r.returncode, os.path.join(folder, "takes", take, "node1"), r.stderr
     return r.returncode, os.path.join(folder, "takes", take, "node1")
 
 
@@ -232,7 +234,14 @@ def test_aravis(have):
         cams = [{"name": "gv0", "backend": "aravis", "device": serial, "pixel_format": "gray", "width": 512,
                  "height": 512, "fps": 25,
                  "options": {"packet_size": "1400", "packet_socket": "off", "socket_buffer_bytes": "4194304"}}]
-        rc, folder = run_take(tmp, cams, 3)
+        # A fake camera under load can miss a register read while opening; the client reports it
+        # as 'unavailable' and a node retries. Do the same, up to 4 attempts, each a new take.
+        for attempt in range(1, 5):
+            rc, folder, err = run_take(tmp, cams, 3, take="g%d" % attempt, want_stderr=True)
+            if rc == 0 or "unavailable:" not in err:
+                break
+            print("    attempt %d: camera unavailable, retrying" % attempt)
+            time.sleep(1)
         check(rc == 0, "swimcap-client exits 0 recording the GigE camera")
         if rc == 0:
             check_take(folder, {"gv0": {"frames": 75}})
