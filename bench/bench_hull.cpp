@@ -3,7 +3,8 @@
 // model, single thread, stopping at the first camera that rejects it; NaiveCarve).
 // Scenes: the sim's front-crawl swimmer in pool6 (6 PAL cameras) at 1 cm (centre and
 // footprint rules) and 5 mm, and the walker in gaitlab8 (8 cameras) at 1 cm. Meshing
-// (marching cubes, raw and with the default smoothing) is timed separately. Each figure is
+// (marching cubes, raw and with the default smoothing) is timed separately, on one thread
+// (the baseline) and in z slabs on the carver's 2 threads, against the 5 ms goal. Each figure is
 // the best of 3 batches (the straightforward carver: of 2 single runs); wall times are
 // printed with the process CPU time they took: the machine is shared, and CPU time over
 // wall time shows how much of the 2 cores the run actually had.
@@ -104,12 +105,32 @@ void Run(const Scene& scene, bool quick) {
   hull::SurfaceOptions raw;
   raw.smoothing_iterations = 0;
   std::size_t vertices = 0, triangles = 0;
-  const Timing mesh_raw =
-      Time(mesh_runs, [&](int) { vertices = hull::SurfaceMesh(occ, grid, raw, carved.kept).vertices.size(); });
-  const Timing mesh =
-      Time(mesh_runs, [&](int) { triangles = hull::SurfaceMesh(occ, grid, {}, carved.kept).triangles.size(); });
+  // Single thread (the baseline) and in z slabs on the carver's 2 threads, interleaved.
+  hull::WorkerPool* threads = &carver.pool();
+  Timing mesh_raw{1e300, 0}, mesh{1e300, 0}, mesh_raw_par{1e300, 0}, mesh_par{1e300, 0};
+  bool same_mesh = true;
+  for (int round = 0; round < 3; ++round) {
+    auto best = [](Timing& keep, const Timing& t) {
+      if (t.wall_ms < keep.wall_ms) keep = t;
+    };
+    best(mesh_raw, Time(mesh_runs, [&](int) {
+           vertices = hull::SurfaceMesh(occ, grid, raw, carved.kept, nullptr).vertices.size();
+         }, 1));
+    best(mesh_raw_par, Time(mesh_runs, [&](int) {
+           same_mesh &= hull::SurfaceMesh(occ, grid, raw, carved.kept, threads).vertices.size() == vertices;
+         }, 1));
+    best(mesh, Time(mesh_runs, [&](int) {
+           triangles = hull::SurfaceMesh(occ, grid, {}, carved.kept, nullptr).triangles.size();
+         }, 1));
+    best(mesh_par, Time(mesh_runs, [&](int) {
+           same_mesh &= hull::SurfaceMesh(occ, grid, {}, carved.kept, threads).triangles.size() == triangles;
+         }, 1));
+  }
+  same_mesh &= hull::SurfaceMesh(occ, grid, {}, carved.kept, threads).vertices ==
+               hull::SurfaceMesh(occ, grid, {}, carved.kept, nullptr).vertices;
   const Timing mesh_whole =
-      Time(mesh_runs, [&](int) { triangles = hull::SurfaceMesh(occ, grid).triangles.size(); });
+      Time(mesh_runs, [&](int) { triangles = hull::SurfaceMesh(occ, grid, {}, hull::VoxelRange::All(grid), threads)
+                                                 .triangles.size(); });
   // Baseline: one frame, whole volume.
   hull::Occupancy naive;
   const Timing straight = Time(
@@ -138,13 +159,21 @@ void Run(const Scene& scene, bool quick) {
               fast.wall_ms, fast.cpu_ms, 1000.0 / fast.wall_ms, straight.wall_ms / fast.wall_ms);
   std::printf("  fast carver, tracked ROI (+10 cm), 2 threads:   %8.3f ms/hull (cpu %8.3f) = %7.0f hulls/s  ratio %.0fx\n",
               tracked.wall_ms, tracked.cpu_ms, 1000.0 / tracked.wall_ms, straight.wall_ms / tracked.wall_ms);
-  std::printf("  meshing, marching cubes only:                   %8.3f ms/frame (cpu %8.3f)  %.0fx faster than carving "
+  constexpr double kMeshGoalMs = 5.0;  // issue #8: meshing <= 5 ms per frame
+  std::printf("  meshing, marching cubes only, 1 thread:         %8.3f ms/frame (cpu %8.3f)  %.0fx faster than carving "
               "naively\n",
               mesh_raw.wall_ms, mesh_raw.cpu_ms, straight.wall_ms / mesh_raw.wall_ms);
-  std::printf("  meshing, marching cubes + 4 Taubin iterations:  %8.3f ms/frame (cpu %8.3f)\n", mesh.wall_ms,
-              mesh.cpu_ms);
-  std::printf("  the same, scanning the whole grid:              %8.3f ms/frame (cpu %8.3f)\n", mesh_whole.wall_ms,
+  std::printf("  meshing, marching cubes only, 2 threads:        %8.3f ms/frame (cpu %8.3f)  %.2fx the 1-thread time\n",
+              mesh_raw_par.wall_ms, mesh_raw_par.cpu_ms, mesh_raw.wall_ms / mesh_raw_par.wall_ms);
+  std::printf("  meshing + 4 Taubin iterations, 1 thread:        %8.3f ms/frame (cpu %8.3f)  %.2fx the 5 ms goal\n",
+              mesh.wall_ms, mesh.cpu_ms, mesh.wall_ms / kMeshGoalMs);
+  std::printf("  meshing + 4 Taubin iterations, 2 threads:       %8.3f ms/frame (cpu %8.3f)  %.2fx the 1-thread time, "
+              "%.2fx the 5 ms goal (%s)\n",
+              mesh_par.wall_ms, mesh_par.cpu_ms, mesh.wall_ms / mesh_par.wall_ms, mesh_par.wall_ms / kMeshGoalMs,
+              mesh_par.wall_ms <= kMeshGoalMs ? "met" : "MISSED");
+  std::printf("  the same, scanning the whole grid, 2 threads:   %8.3f ms/frame (cpu %8.3f)\n", mesh_whole.wall_ms,
               mesh_whole.cpu_ms);
+  std::printf("  2-thread mesh == 1-thread mesh: %s\n", same_mesh ? "identical" : "DIFFERENT");
   std::printf("  phantom report (components, low-view voxels):   %8.3f ms/frame (cpu %8.3f)\n", analyze.wall_ms,
               analyze.cpu_ms);
   std::printf("  fast == straightforward occupancy: %s\n", identical ? "identical" : "DIFFERENT");

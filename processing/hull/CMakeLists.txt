@@ -13,6 +13,10 @@ if(TARGET swimcap_sim)
   swimcap_add_test(processing/hull_surface SOURCES surface_test.cpp hull_test_scenes.cpp
     LIBS swimcap::process_hull swimcap::sim TIMEOUT 120)
 endif()
+if(TARGET swimcap_sim)
+  swimcap_add_test(processing/hull_surface_parallel SOURCES surface_parallel_test.cpp hull_test_scenes.cpp
+    LIBS swimcap::process_hull swimcap::sim LABELS threads TIMEOUT 120)
+endif()
 if(TARGET swimcap-sim)
   swimcap_add_script_test(processing/hull_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hull_cli_test.sh $<TARGET_FILE:swimcap-sim> $<TARGET_FILE:swimcap-process>

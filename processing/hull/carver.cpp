@@ -81,89 +81,6 @@ PixelRect FootprintFrom(const CameraModel& camera, int cx, int cy, const std::op
 
 }  // namespace
 
-// Worker threads that help the calling thread through a job of independent tasks. The
-// caller takes tasks too and returns once every task is done; it never waits for a
-// worker that has not started yet (on a loaded machine a worker may wake late: it then
-// finds its job's tasks all taken and goes back to sleep), so a job costs no thread
-// start-up and is never slower than doing it alone.
-class Carver::Pool {
- public:
-  using Task = std::function<void(int task, int slot)>;  // slot: 0 = caller, 1.. = workers
-
-  explicit Pool(int threads) {
-    for (int w = 1; w < threads; ++w) workers_.emplace_back([this, w] { Work(w); });
-  }
-  ~Pool() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_all();
-    for (std::thread& t : workers_) t.join();
-  }
-  int slots() const { return static_cast<int>(workers_.size()) + 1; }
-
-  void Run(int count, const Task& task) {
-    if (count <= 0) return;
-    auto job = std::make_shared<Job>();
-    job->task = &task;
-    job->count = count;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      job_ = job;
-    }
-    wake_.notify_all();
-    Take(*job, 0);
-    std::unique_lock<std::mutex> lock(mutex_);
-    finished_.wait(lock, [&] { return job->done.load() == count; });
-    job_.reset();
-    if (job->error) std::rethrow_exception(job->error);
-  }
-
- private:
-  struct Job {
-    const Task* task = nullptr;  // valid while tasks remain: the caller waits for all of them
-    int count = 0;
-    std::atomic<int> next{0}, done{0};
-    std::exception_ptr error;  // the first task's exception, under mutex_
-  };
-
-  void Take(Job& job, int slot) {
-    for (int i = job.next.fetch_add(1); i < job.count; i = job.next.fetch_add(1)) {
-      try {
-        (*job.task)(i, slot);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (!job.error) job.error = std::current_exception();
-      }
-      if (job.done.fetch_add(1) + 1 == job.count) {
-        std::lock_guard<std::mutex> lock(mutex_);  // the caller checks done under the lock
-        finished_.notify_all();
-      }
-    }
-  }
-
-  void Work(int slot) {
-    std::shared_ptr<Job> seen;
-    for (;;) {
-      std::shared_ptr<Job> job;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || (job_ && job_ != seen); });
-        if (stop_) return;
-        job = seen = job_;
-      }
-      Take(*job, slot);
-    }
-  }
-
-  std::mutex mutex_;
-  std::condition_variable wake_, finished_;
-  std::shared_ptr<Job> job_;
-  bool stop_ = false;
-  std::vector<std::thread> workers_;
-};
-
 const char* OccupancyRuleName(OccupancyRule rule) {
   return rule == OccupancyRule::kFootprint ? "footprint" : "centre";
 }
@@ -295,7 +212,7 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
     throw OptionsError("min_views", fmt::format("{} is more than the {} cameras used", options_.min_views, n_cams));
   allowed_rejections_ = n_cams - min_agree;
   const bool footprint = options_.rule == OccupancyRule::kFootprint;
-  pool_ = std::make_unique<Pool>(options_.threads);
+  pool_ = std::make_unique<WorkerPool>(options_.threads);
 
   grid_ = VoxelGrid::Covering(options_.volume ? *options_.volume : rig.volume ? *rig.volume : ReferenceVolume(),
                               options_.voxel_size);
@@ -675,14 +592,14 @@ void Carver::CarveInto(const std::vector<cv::Mat>& silhouettes, const VoxelRange
   for (int c = 0; c < n_cams; ++c) all[c] = c;
   // Job 1: prepare the cameras and clear the output (in slices); job 2: the top blocks.
   const int n_slices = 8;
-  const Pool::Task prepare_or_clear = [&](int task, int) {
+  const WorkerPool::Task prepare_or_clear = [&](int task, int) {
     if (task < n_cams) return prepare(task);
     const std::size_t n = out.size(), s = static_cast<std::size_t>(task - n_cams);
     std::memset(out.data() + n * s / n_slices, 0, n * (s + 1) / n_slices - n * s / n_slices);
   };
   pool_->Run(n_cams + n_slices, prepare_or_clear);
   std::vector<CarveStats> slot_stats(pool_->slots());
-  const Pool::Task carve_block = [&](int b, int slot) {
+  const WorkerPool::Task carve_block = [&](int b, int slot) {
     CarveNode(frame, kLevels - 1, b % d[0], (b / d[0]) % d[1], b / (d[0] * d[1]), 0, all, n_cams, out.data(),
               slot_stats[slot]);
   };

@@ -51,6 +51,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/camera.h"
+#include "processing/hull/worker_pool.h"
 
 namespace swimcap::processing::hull {
 
@@ -193,6 +194,9 @@ class Carver {
   std::size_t wide_leaf_tables() const { return wide_lut_.size() / 64; }
   /// Cameras seeing each voxel (dense order), static for the rig and grid.
   const std::vector<std::uint8_t>& views() const { return views_; }
+  /// The carver's threads (options.threads slots), for other work between carves such as
+  /// SurfaceMesh; jobs on it run one at a time (a mesh job waits for a running carve).
+  WorkerPool& pool() const { return *pool_; }
 
   /// Carves one frame set. `silhouettes[c]` is the mask of cameras()[c] (CV_8UC1, the
   /// camera's size; pixel inside iff >= 128). Voxels outside `roi` are carved. Throws
@@ -217,7 +221,6 @@ class Carver {
   };
   struct CameraFrame;
   struct Frame;
-  class Pool;  // options.threads - 1 worker threads, started once
   void CarveNode(const Frame& frame, int level, int bx, int by, int bz, int rejections,
                  const int* active, int n_active, std::uint8_t* out, CarveStats& stats) const;
 
@@ -243,7 +246,7 @@ class Carver {
   std::vector<std::vector<Node>> nodes_;
   std::vector<std::vector<std::uint8_t>> node_eligibility_;  // [level][block]: 0 none, 1 all, 2 some
   int level_dims_[3][3] = {};
-  std::unique_ptr<Pool> pool_;
+  std::unique_ptr<WorkerPool> pool_;  // options.threads - 1 worker threads, started once
   mutable std::mutex scratch_mutex_;
   mutable std::vector<cv::Mat> binary_, integral_, continuous_;
   mutable std::vector<std::vector<std::uint8_t>> column_or_, bits_;

@@ -155,7 +155,7 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
     }
     const MonotonicTime t1 = NowMonotonic();
     const body::Mesh mesh =
-        SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface, stats.kept);
+        SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface, stats.kept, &carver.pool());
     const MonotonicTime t2 = NowMonotonic();
     const std::string stem = (fs::path(options.out_dir) / fmt::format("frame_{:06}", f)).string();
     if (Status s = body::WritePlyFile(mesh, stem + ".ply"); !s) throw InputError(stem + ".ply", "", s.error().message);

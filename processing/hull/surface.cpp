@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <stdexcept>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -137,34 +139,78 @@ void SurfaceOptions::Check() const {
 }
 
 body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options) {
-  return SurfaceMesh(occupancy, grid, options, VoxelRange::All(grid));
+  return SurfaceMesh(occupancy, grid, options, VoxelRange::All(grid), nullptr);
 }
 
 body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options,
                        const VoxelRange& within) {
+  return SurfaceMesh(occupancy, grid, options, within, nullptr);
+}
+
+namespace {
+
+// Cube layers [k_begin, k_end) meshed on their own. The x and y edges of the slab's first
+// corner layer k_begin are the slab below's (it met them first, as the top of its last
+// cube layer): the slab makes them too, lists them as `foreign`, and the stitch gives them
+// the lower slab's ids, so the boundary vertices are shared and the mesh is the one a
+// single pass over all layers makes (same vertex and triangle order).
+struct Slab {
+  int k_begin = 0, k_end = 0;
+  std::vector<Eigen::Vector3d> vertices;   // local ids in creation order
+  std::vector<Eigen::Vector3i> triangles;  // local ids
+  std::vector<std::int32_t> slots[2];
+  int top = 0;                  // slots[top]: ids of corner layer k_end's edges ...
+  std::int32_t top_first = 0;   // ... the entries >= top_first are current
+  std::vector<std::pair<std::int32_t, std::size_t>> foreign;  // (local id, slot entry in layer k_begin)
+  std::vector<std::int32_t> global;  // local id -> mesh id
+  std::int32_t vertex_offset = 0;    // mesh id of the first own vertex
+  std::size_t triangle_offset = 0;
+};
+
+// [n * c / chunks, n * (c + 1) / chunks)
+std::pair<std::size_t, std::size_t> Chunk(std::size_t n, int c, int chunks) {
+  return {n * static_cast<std::size_t>(c) / chunks, n * static_cast<std::size_t>(c + 1) / chunks};
+}
+
+}  // namespace
+
+body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options,
+                       const VoxelRange& within, WorkerPool* pool) {
   options.Check();
   body::Mesh mesh;
   if (occupancy.size() != grid.size()) throw OptionsError("occupancy", "size does not match the grid");
   const int nx = grid.nx, ny = grid.ny, nz = grid.nz;
   const VoxelRange w{within.lo.cwiseMax(Eigen::Vector3i::Zero()), within.hi.cwiseMin(Eigen::Vector3i(nx, ny, nz))};
   if (w.Empty()) return mesh;
+  // Tasks per job: a few per thread so that uneven slabs even out.
+  const int n_tasks = pool ? 4 * pool->slots() : 1;
+
   // Occupied extent [first, last] of every voxel row (j, k) (first > last: empty) and the
-  // bounding box of the occupied voxels.
+  // bounding box of the occupied voxels, in chunks of z.
   const std::size_t n_rows = static_cast<std::size_t>(ny) * nz;
   std::vector<std::int32_t> first(n_rows, nx), last(n_rows, -1);
+  const int scan_tasks = std::min(n_tasks, w.hi.z() - w.lo.z());
+  std::vector<Eigen::Vector3i> chunk_lo(scan_tasks, Eigen::Vector3i(nx, ny, nz)),
+      chunk_hi(scan_tasks, Eigen::Vector3i(-1, -1, -1));
+  RunTasks(pool, scan_tasks, [&](int task, int) {
+    const auto [kb, ke] = Chunk(static_cast<std::size_t>(w.hi.z() - w.lo.z()), task, scan_tasks);
+    Eigen::Vector3i lo = chunk_lo[task], hi = chunk_hi[task];
+    for (int k = w.lo.z() + static_cast<int>(kb); k < w.lo.z() + static_cast<int>(ke); ++k)
+      for (int j = w.lo.y(); j < w.hi.y(); ++j) {
+        const std::uint8_t* row = occupancy.data() + grid.Index(0, j, k);
+        if (!AnyNonZero(row + w.lo.x(), w.hi.x() - w.lo.x())) continue;
+        int a = w.lo.x(), b = w.hi.x() - 1;
+        while (!row[a]) ++a;
+        while (!row[b]) --b;
+        first[static_cast<std::size_t>(k) * ny + j] = a;
+        last[static_cast<std::size_t>(k) * ny + j] = b;
+        lo = lo.cwiseMin(Eigen::Vector3i(a, j, k));
+        hi = hi.cwiseMax(Eigen::Vector3i(b, j, k));
+      }
+    chunk_lo[task] = lo, chunk_hi[task] = hi;
+  });
   Eigen::Vector3i lo(nx, ny, nz), hi(-1, -1, -1);
-  for (int k = w.lo.z(); k < w.hi.z(); ++k)
-    for (int j = w.lo.y(); j < w.hi.y(); ++j) {
-      const std::uint8_t* row = occupancy.data() + grid.Index(0, j, k);
-      if (!AnyNonZero(row + w.lo.x(), w.hi.x() - w.lo.x())) continue;
-      int a = w.lo.x(), b = w.hi.x() - 1;
-      while (!row[a]) ++a;
-      while (!row[b]) --b;
-      first[static_cast<std::size_t>(k) * ny + j] = a;
-      last[static_cast<std::size_t>(k) * ny + j] = b;
-      lo = lo.cwiseMin(Eigen::Vector3i(a, j, k));
-      hi = hi.cwiseMax(Eigen::Vector3i(b, j, k));
-    }
+  for (int t = 0; t < scan_tasks; ++t) lo = lo.cwiseMin(chunk_lo[t]), hi = hi.cwiseMax(chunk_hi[t]);
   if (hi.x() < 0) return mesh;
 
   // Cubes join 2x2x2 voxel centres; cube (i, j, k) has corner voxel (i, j, k) lowest and
@@ -175,10 +221,6 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
   const FlatCases& flat = Flat();
   const int i0 = lo.x() - 1, j0 = lo.y() - 1, k0 = lo.z() - 1;
   const int sx = hi.x() - lo.x() + 3, sy = hi.y() - lo.y() + 3;
-  std::vector<std::int32_t> slots[2] = {std::vector<std::int32_t>(static_cast<std::size_t>(sx) * sy * 3, -1),
-                                        std::vector<std::int32_t>(static_cast<std::size_t>(sx) * sy * 3, -1)};
-  std::int32_t slot_first[2] = {0, 0};
-  std::vector<std::uint8_t> column(static_cast<std::size_t>(nx) + 2);  // 4 voxel bits per i + 1
   const std::vector<std::uint8_t> zeros(nx, 0);
   const double half = 0.5 * grid.voxel_size;
   auto row_of = [&](int j, int k) -> const std::uint8_t* {
@@ -194,133 +236,208 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
     edge_offset[e] = (static_cast<std::size_t>(c[1]) * sx + c[0]) * 3 + c[3];
     edge_layer[e] = c[2];
   }
-  // Surface cubes are about half the rows' occupied extents: reserve that much.
-  std::size_t extent = 0;
-  for (std::size_t r = 0; r < n_rows; ++r) extent += first[r] <= last[r] ? last[r] - first[r] + 1 : 0;
-  mesh.vertices.reserve(extent / 2);
-  mesh.triangles.reserve(extent);
-  const bool smooth = options.smoothing_iterations > 0;
-  std::vector<std::int32_t> corners;  // triangle corners at each vertex (smoothing only)
-  if (smooth) corners.reserve(extent / 2);
-  for (int k = k0; k <= hi.z(); ++k) {
-    slot_first[(k - k0 + 1) & 1] = static_cast<std::int32_t>(mesh.vertices.size());
-    std::int32_t* layer[2] = {slots[(k - k0) & 1].data(), slots[(k - k0 + 1) & 1].data()};
-    const std::int32_t layer_first[2] = {slot_first[(k - k0) & 1], slot_first[(k - k0 + 1) & 1]};
-    for (int j = j0; j <= hi.y(); ++j) {
-      const std::uint8_t* rows[4] = {row_of(j, k), row_of(j + 1, k), row_of(j, k + 1), row_of(j + 1, k + 1)};
-      int a = nx, b = -1;
-      for (int r = 0; r < 4; ++r) {
-        if (!rows[r]) continue;
-        const std::size_t index = static_cast<std::size_t>(k + (r >> 1)) * ny + j + (r & 1);
-        a = std::min(a, first[index]);
-        b = std::max(b, last[index]);
+  const int n_layers = hi.z() - k0 + 1;
+  const int n_slabs = std::min(n_tasks, n_layers);
+  std::vector<Slab> slabs(n_slabs);
+  RunTasks(pool, n_slabs, [&](int s, int) {
+    Slab& slab = slabs[s];
+    const auto [b, e] = Chunk(static_cast<std::size_t>(n_layers), s, n_slabs);
+    slab.k_begin = k0 + static_cast<int>(b);
+    slab.k_end = k0 + static_cast<int>(e);
+    for (auto& layer : slab.slots) layer.assign(static_cast<std::size_t>(sx) * sy * 3, -1);
+    std::int32_t slot_first[2] = {0, 0};
+    std::vector<std::uint8_t> column(static_cast<std::size_t>(nx) + 2);  // 4 voxel bits per i + 1
+    // Surface cubes are about half the rows' occupied extents: reserve that much.
+    std::size_t extent = 0;
+    for (int k = std::max(slab.k_begin, 0); k <= std::min(slab.k_end, nz - 1); ++k)
+      for (int j = 0; j < ny; ++j) {
+        const std::size_t r = static_cast<std::size_t>(k) * ny + j;
+        extent += first[r] <= last[r] ? last[r] - first[r] + 1 : 0;
       }
-      if (b < 0) continue;
-      // column[i + 1]: the 4 voxels (i, j..j+1, k..k+1) as bits (dy + 2 dz), for i in a-1 .. b+1.
-      for (int r = 0; r < 4; ++r)
-        if (!rows[r]) rows[r] = zeros.data();
-      column[a] = 0;      // voxel a - 1: before every row's first
-      column[b + 2] = 0;  // voxel b + 1: after every row's last
-      for (int i = a; i <= b; ++i)
-        column[i + 1] = static_cast<std::uint8_t>((rows[0][i] != 0) | (rows[1][i] != 0) << 1 |
-                                                  (rows[2][i] != 0) << 2 | (rows[3][i] != 0) << 3);
-      for (int i = a - 1; i <= b; ++i) {
-        const int config = kConfigs.config[column[i + 1] | column[i + 2] << 4];
-        if (config == 0 || config == 255) continue;
-        std::int32_t ids[3];
-        const std::size_t cube = (static_cast<std::size_t>(j - j0) * sx + (i - i0)) * 3;
-        for (int t = flat.offset[config], n = 0; t < flat.offset[config + 1]; ++t) {
-          const int edge = flat.edges[t];
-          const int up = edge_layer[edge];
-          std::int32_t& id = layer[up][cube + edge_offset[edge]];
-          if (id < layer_first[up]) {
-            id = static_cast<std::int32_t>(mesh.vertices.size());
-            const int* e = flat.corner[edge];
-            Eigen::Vector3d p = grid.Centre(i + e[0], j + e[1], k + up);
-            p[e[3]] += half;
-            mesh.vertices.push_back(p);
-            if (smooth) corners.push_back(0);
-          }
-          if (smooth) ++corners[id];
-          ids[n++] = id;
-          if (n == 3) {
-            mesh.triangles.emplace_back(ids[0], ids[1], ids[2]);
-            n = 0;
+    slab.vertices.reserve(extent / 2);
+    slab.triangles.reserve(extent);
+    std::vector<Eigen::Vector3d>& vertices = slab.vertices;
+    for (int k = slab.k_begin; k < slab.k_end; ++k) {
+      const int p = (k - slab.k_begin) & 1;
+      slot_first[p ^ 1] = static_cast<std::int32_t>(vertices.size());
+      std::int32_t* layer[2] = {slab.slots[p].data(), slab.slots[p ^ 1].data()};
+      const std::int32_t layer_first[2] = {slot_first[p], slot_first[p ^ 1]};
+      const bool below_owns = s > 0 && k == slab.k_begin;
+      for (int j = j0; j <= hi.y(); ++j) {
+        const std::uint8_t* rows[4] = {row_of(j, k), row_of(j + 1, k), row_of(j, k + 1), row_of(j + 1, k + 1)};
+        int a = nx, z = -1;
+        for (int r = 0; r < 4; ++r) {
+          if (!rows[r]) continue;
+          const std::size_t index = static_cast<std::size_t>(k + (r >> 1)) * ny + j + (r & 1);
+          a = std::min(a, first[index]);
+          z = std::max(z, last[index]);
+        }
+        if (z < 0) continue;
+        // column[i + 1]: the 4 voxels (i, j..j+1, k..k+1) as bits (dy + 2 dz), for i in a-1 .. z+1.
+        for (int r = 0; r < 4; ++r)
+          if (!rows[r]) rows[r] = zeros.data();
+        column[a] = 0;      // voxel a - 1: before every row's first
+        column[z + 2] = 0;  // voxel z + 1: after every row's last
+        for (int i = a; i <= z; ++i)
+          column[i + 1] = static_cast<std::uint8_t>((rows[0][i] != 0) | (rows[1][i] != 0) << 1 |
+                                                    (rows[2][i] != 0) << 2 | (rows[3][i] != 0) << 3);
+        for (int i = a - 1; i <= z; ++i) {
+          const int config = kConfigs.config[column[i + 1] | column[i + 2] << 4];
+          if (config == 0 || config == 255) continue;
+          std::int32_t ids[3];
+          const std::size_t cube = (static_cast<std::size_t>(j - j0) * sx + (i - i0)) * 3;
+          for (int t = flat.offset[config], n = 0; t < flat.offset[config + 1]; ++t) {
+            const int edge = flat.edges[t];
+            const int up = edge_layer[edge];
+            const std::size_t entry = cube + edge_offset[edge];
+            std::int32_t& id = layer[up][entry];
+            if (id < layer_first[up]) {
+              id = static_cast<std::int32_t>(vertices.size());
+              const int* c = flat.corner[edge];
+              Eigen::Vector3d q = grid.Centre(i + c[0], j + c[1], k + up);
+              q[c[3]] += half;
+              vertices.push_back(q);
+              if (below_owns && up == 0 && c[3] < 2) slab.foreign.emplace_back(id, entry);
+            }
+            ids[n++] = id;
+            if (n == 3) {
+              slab.triangles.emplace_back(ids[0], ids[1], ids[2]);
+              n = 0;
+            }
           }
         }
       }
     }
-  }
+    slab.top = (slab.k_end - slab.k_begin) & 1;
+    slab.top_first = slot_first[slab.top];
+  });
 
-  const std::size_t nv = mesh.vertices.size();
+  // Stitch: own vertices numbered in slab order, foreign ones take the lower slab's ids.
+  std::size_t nv = 0, nt = 0;
+  for (Slab& slab : slabs) {
+    slab.vertex_offset = static_cast<std::int32_t>(nv);
+    slab.triangle_offset = nt;
+    nv += slab.vertices.size() - slab.foreign.size();
+    nt += slab.triangles.size();
+  }
+  RunTasks(pool, n_slabs, [&](int s, int) {
+    Slab& slab = slabs[s];
+    slab.global.assign(slab.vertices.size(), -1);
+    std::int32_t next = slab.vertex_offset;
+    std::size_t f = 0;  // foreign is in creation order
+    for (std::size_t v = 0; v < slab.vertices.size(); ++v) {
+      if (f < slab.foreign.size() && slab.foreign[f].first == static_cast<std::int32_t>(v)) {
+        ++f;
+        continue;
+      }
+      slab.global[v] = next++;
+    }
+  });
+  mesh.vertices.resize(nv);
+  mesh.triangles.resize(nt);
+  RunTasks(pool, n_slabs, [&](int s, int) {
+    Slab& slab = slabs[s];
+    for (const auto& [local, entry] : slab.foreign) {
+      const Slab& below = slabs[s - 1];
+      const std::int32_t id = below.slots[below.top][entry];
+      if (id < below.top_first)  // every cube at a sign change uses the edge: a bug
+        throw std::logic_error(fmt::format("SurfaceMesh: slab boundary vertex at layer {} has no owner", slab.k_begin));
+      slab.global[local] = below.global[id];
+    }
+    for (std::size_t v = 0; v < slab.vertices.size(); ++v)
+      if (slab.global[v] >= slab.vertex_offset) mesh.vertices[slab.global[v]] = slab.vertices[v];
+    for (std::size_t t = 0; t < slab.triangles.size(); ++t) {
+      const Eigen::Vector3i& l = slab.triangles[t];
+      mesh.triangles[slab.triangle_offset + t] = {slab.global[l[0]], slab.global[l[1]], slab.global[l[2]]};
+    }
+  });
+  slabs.clear();
+
+  // Triangle corners at each vertex, in triangle order (3 t + corner): neighbours for the
+  // smoothing and faces for the normals are gathered per vertex, in chunks of vertices.
+  std::vector<std::int32_t> start(nv + 1, 0);
+  for (const Eigen::Vector3i& t : mesh.triangles)
+    for (int e = 0; e < 3; ++e) ++start[t[e] + 1];
+  for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<std::int32_t> incident(start[nv]);
+  {
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t t = 0; t < nt; ++t)
+      for (int e = 0; e < 3; ++e) incident[fill[mesh.triangles[t][e]]++] = static_cast<std::int32_t>(3 * t + e);
+  }
+  const int n_chunks = static_cast<int>(std::min<std::size_t>(n_tasks, std::max<std::size_t>(nv, 1)));
+  auto next_corner = [&](std::int32_t c) -> std::int32_t { return mesh.triangles[c / 3][(c % 3 + 1) % 3]; };
+  mesh.normals.resize(nv);
+
   if (options.smoothing_iterations > 0) {
     // Neighbours: in a closed, consistently oriented mesh every edge a-b is used once as
     // a->b, so each vertex's neighbours are the vertices following it in its triangles
-    // (duplicates from ambiguous faces removed).
-    std::vector<std::int32_t> start(nv + 1, 0);
-    for (std::size_t v = 0; v < nv; ++v) start[v + 1] = start[v] + corners[v];
-    std::vector<std::int32_t> neighbours(start[nv]), fill(start.begin(), start.end() - 1);
-    for (const Eigen::Vector3i& t : mesh.triangles)
-      for (int e = 0; e < 3; ++e) neighbours[fill[t[e]]++] = t[(e + 1) % 3];
-    // Compacted in place: neighbours of v at [begin[v], begin[v + 1]).
-    std::vector<std::int32_t> begin(nv + 1, 0);
-    std::int32_t used = 0;
-    for (std::size_t v = 0; v < nv; ++v) {
-      const std::int32_t from = start[v], to = start[v + 1];
-      begin[v] = used;
-      for (std::int32_t m = from; m < to; ++m)
-        if (std::find(neighbours.data() + begin[v], neighbours.data() + used, neighbours[m]) ==
-            neighbours.data() + used)
-          neighbours[used++] = neighbours[m];
-    }
-    begin[nv] = used;
+    // (duplicates from ambiguous faces removed): neighbours of v at [start[v], end[v]).
+    std::vector<std::int32_t> neighbours(start[nv]), end(nv);
     // Single precision, 4 lanes (x y z 0): 0.1 um at pool scale, and one SIMD add per
     // neighbour.
     std::vector<Eigen::Array4f> position(nv), moved(nv);
     std::vector<float> inverse_count(nv);
-    for (std::size_t v = 0; v < nv; ++v) {
-      position[v] << mesh.vertices[v].cast<float>().array(), 0.0f;
-      inverse_count[v] = begin[v + 1] > begin[v] ? 1.0f / static_cast<float>(begin[v + 1] - begin[v]) : 0.0f;
-    }
-    auto step = [&](float factor) {
-      for (std::size_t v = 0; v < nv; ++v) {
-        Eigen::Array4f sum = Eigen::Array4f::Zero();
-        for (std::int32_t n = begin[v]; n < begin[v + 1]; ++n) sum += position[neighbours[n]];
-        moved[v] = begin[v + 1] > begin[v] ? Eigen::Array4f(position[v] + factor * (sum * inverse_count[v] - position[v]))
-                                           : position[v];
+    RunTasks(pool, n_chunks, [&](int c, int) {
+      const auto [vb, ve] = Chunk(nv, c, n_chunks);
+      for (std::size_t v = vb; v < ve; ++v) {
+        std::int32_t used = start[v];
+        for (std::int32_t m = start[v]; m < start[v + 1]; ++m) {
+          const std::int32_t n = next_corner(incident[m]);
+          if (std::find(neighbours.data() + start[v], neighbours.data() + used, n) == neighbours.data() + used)
+            neighbours[used++] = n;
+        }
+        end[v] = used;
+        position[v] << mesh.vertices[v].cast<float>().array(), 0.0f;
+        inverse_count[v] = used > start[v] ? 1.0f / static_cast<float>(used - start[v]) : 0.0f;
       }
+    });
+    auto step = [&](float factor) {
+      RunTasks(pool, n_chunks, [&](int c, int) {
+        const auto [vb, ve] = Chunk(nv, c, n_chunks);
+        for (std::size_t v = vb; v < ve; ++v) {
+          Eigen::Array4f sum = Eigen::Array4f::Zero();
+          for (std::int32_t n = start[v]; n < end[v]; ++n) sum += position[neighbours[n]];
+          moved[v] = end[v] > start[v] ? Eigen::Array4f(position[v] + factor * (sum * inverse_count[v] - position[v]))
+                                       : position[v];
+        }
+      });
       position.swap(moved);
     };
     for (int it = 0; it < options.smoothing_iterations; ++it) {
       step(static_cast<float>(options.lambda));
       step(static_cast<float>(options.mu));
     }
-    // Normals (area-weighted face normals) from the single-precision positions.
-    std::vector<Eigen::Vector3f> normal(nv, Eigen::Vector3f::Zero());
-    for (const Eigen::Vector3i& t : mesh.triangles) {
-      const Eigen::Vector3f a = position[t[0]].head<3>().matrix();
-      const Eigen::Vector3f n =
-          (position[t[1]].head<3>().matrix() - a).cross(position[t[2]].head<3>().matrix() - a);
-      for (int e = 0; e < 3; ++e) normal[t[e]] += n;
-    }
-    mesh.normals.resize(nv);
-    for (std::size_t v = 0; v < nv; ++v) {
-      mesh.vertices[v] = position[v].head<3>().cast<double>().matrix();
-      const float len = normal[v].norm();
-      mesh.normals[v] = len > 0 ? Eigen::Vector3d((normal[v] / len).cast<double>()) : Eigen::Vector3d::UnitZ();
-    }
+    // Normals (area-weighted face normals, summed in triangle order) from the
+    // single-precision positions.
+    RunTasks(pool, n_chunks, [&](int c, int) {
+      const auto [vb, ve] = Chunk(nv, c, n_chunks);
+      for (std::size_t v = vb; v < ve; ++v) {
+        Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+        for (std::int32_t m = start[v]; m < start[v + 1]; ++m) {
+          const Eigen::Vector3i& t = mesh.triangles[incident[m] / 3];
+          const Eigen::Vector3f a = position[t[0]].head<3>().matrix();
+          normal += (position[t[1]].head<3>().matrix() - a).cross(position[t[2]].head<3>().matrix() - a);
+        }
+        mesh.vertices[v] = position[v].head<3>().cast<double>().matrix();
+        const float len = normal.norm();
+        mesh.normals[v] = len > 0 ? Eigen::Vector3d((normal / len).cast<double>()) : Eigen::Vector3d::UnitZ();
+      }
+    });
     return mesh;
   }
-  mesh.normals.assign(nv, Eigen::Vector3d::Zero());
-  for (const Eigen::Vector3i& t : mesh.triangles) {
-    const Eigen::Vector3d n =
-        (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
-    for (int e = 0; e < 3; ++e) mesh.normals[t[e]] += n;
-  }
-  for (Eigen::Vector3d& n : mesh.normals) {
-    const double len = n.norm();
-    n = len > 0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::UnitZ();
-  }
+  RunTasks(pool, n_chunks, [&](int c, int) {
+    const auto [vb, ve] = Chunk(nv, c, n_chunks);
+    for (std::size_t v = vb; v < ve; ++v) {
+      Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+      for (std::int32_t m = start[v]; m < start[v + 1]; ++m) {
+        const Eigen::Vector3i& t = mesh.triangles[incident[m] / 3];
+        normal += (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+      }
+      const double len = normal.norm();
+      mesh.normals[v] = len > 0 ? Eigen::Vector3d(normal / len) : Eigen::Vector3d::UnitZ();
+    }
+  });
   return mesh;
 }
 

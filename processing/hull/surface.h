@@ -40,6 +40,12 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
 /// the empty rest of the grid is not scanned.
 body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options,
                        const VoxelRange& within);
+/// As above on `pool`'s threads (e.g. &Carver::pool(); null: the calling thread only): the
+/// cube layers are cut into slabs in z meshed in parallel and stitched so that the slabs'
+/// boundary vertices are shared, then smoothing and normals run over chunks of vertices.
+/// The mesh is identical to the single-thread one (same vertices, triangles and order).
+body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const SurfaceOptions& options,
+                       const VoxelRange& within, WorkerPool* pool);
 
 /// Triangles of marching-cubes case `config` (bit c set = corner c occupied; corner c at
 /// offset (c & 1, c >> 1 & 1, c >> 2 & 1)) as edge indices (edge e joins corners
