@@ -44,6 +44,7 @@ else()
   add_subdirectory(server/console)
   add_subdirectory(processing/io)
   add_subdirectory(processing/pipeline)  # pipeline.toml mapping and stage records
+  add_subdirectory(tests/fuzz)  # h-rel: parsers of client/, server/, processing/ (sources compiled in)
 endif()
 
 include(cmake/SwimcapInstall.cmake)
