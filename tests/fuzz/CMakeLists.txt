@@ -5,6 +5,15 @@
 # make check-fuzz). docs/security.md lists every parser and its target.
 set(src ${PROJECT_SOURCE_DIR})
 
+# node.toml (client/node_config.cpp): CheckFolderName is in take_recorder.cpp, which needs
+# the rest of capture/recording (FFmpeg) to link.
+swimcap_add_fuzzer(node_config
+  SOURCES node_config_fuzzer.cpp ${src}/client/node_config.cpp ${src}/capture/camera.cpp
+          ${src}/capture/recording/clock_mapping.cpp ${src}/capture/recording/media_writer.cpp
+          ${src}/capture/recording/camera_recorder.cpp ${src}/capture/recording/disk_space.cpp
+          ${src}/capture/recording/take_recorder.cpp ${src}/capture/recording/take_reader.cpp
+  LIBS swimcap::common swimcap::clock swimcap::capture_sidecar PkgConfig::LIBAV spdlog::spdlog)
+
 # The node's clock-sync client (its clock_samples.csv reader and writer) and what the
 # server daemon needs around LoadServerConfig.
 set(rel_clocksync_sources ${src}/client/clocksync/local_clock.cpp ${src}/client/clocksync/udp_socket.cpp
@@ -19,3 +28,22 @@ swimcap_add_fuzzer(clock_samples
 swimcap_add_fuzzer(trc
   SOURCES trc_fuzzer.cpp ${src}/processing/kinematics/kinematics.cpp
   LIBS swimcap::body swimcap::process_io Eigen3::Eigen fmt::fmt)
+
+# Calibration control points and observations (processing/calib/control_points.cpp).
+swimcap_add_fuzzer(control_points
+  SOURCES control_points_fuzzer.cpp ${src}/processing/calib/control_points.cpp
+  LIBS swimcap::common swimcap::process_io Eigen3::Eigen fmt::fmt)
+
+# The other modules' sources above are compiled here with clang only to link the readers;
+# their own builds (GCC, -Werror) judge their warnings. A clang-only warning in a file
+# someone is editing must not stop the fuzz build.
+get_property(rel_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
+foreach(t ${rel_targets})
+  get_target_property(rel_sources ${t} SOURCES)
+  foreach(f ${rel_sources})
+    if(IS_ABSOLUTE "${f}")
+      set_source_files_properties(${f} TARGET_DIRECTORY ${t} PROPERTIES COMPILE_OPTIONS -Wno-error)
+    endif()
+  endforeach()
+endforeach()
+
