@@ -87,8 +87,8 @@ demo-console: build
 # the hostile-LAN checks, as root; the table goes to build/release/chaos-long.md. Their
 # short versions are CTest tests (chaos/short, chaos/security), so `make check` runs them.
 # make soak: a 3-node session taking takes for SOAK_MINUTES (30), failing on an upward
-# trend of RSS, fds or threads of any daemon; in `make check` only with SWIMCAP_CI_SOAK=1
-# (3 minutes, CTest soak/ci).
+# trend of RSS, fds or threads of any daemon; `make check` runs the short soak (CTest
+# soak/short, about 75 s: exact frame accounting, no fd/thread leak, server RSS bound).
 SOAK_MINUTES ?= 30
 .PHONY: chaos soak
 chaos: build

@@ -9,14 +9,28 @@ RSS, open file descriptors and threads (/proc/<pid>/), and from `swimcapctl stat
 cameras' queue depths and drop counters. Every take is reconciled like a chaos scenario
 (tests/chaos/reconcile.py: every frame written or dropped with a reason, files open).
 
-Verdict per daemon, on the samples taken in the idle gap after each take (same phase of
-the cycle every time; the first WARMUP takes left out, as allocators and caches settle):
-a least-squares line through RSS, fds and threads over time. The run fails when a slope
-is positive beyond doubt (its 95 % lower bound > 0) and big enough to matter: RSS growing
-more than max(8 MiB, 5 % of its median) per hour, or fds / threads growing by one or more
-over the run. End values alone never decide.
+Idle value of a daemon after each take: the minimum of RSS, fds and threads sampled every
+0.5 s through the idle gap, after the take was reconciled (a thread or descriptor still
+closing when the machine is loaded is not counted; a leaked one never goes away).
+
+Long mode (`make soak`, 10 min or more after warm-up): per daemon, a least-squares line
+through the idle values over time (the first WARMUP takes left out). It fails when a
+slope is positive beyond doubt (its 95 % lower bound > 0) and big enough to matter: RSS
+growing more than max(8 MiB, 5 % of its median) per hour, or fds / threads growing by
+one or more over the run. End values alone never decide.
+
+Short mode (--short, CTest soak/short in `make check`, about 75 s: TAKES takes of 6 s):
+every frame of every take accounted for (0 unexplained, every media file opens), every
+daemon alive, no descriptor or thread leak (the smallest idle value of the last third of
+the takes above the largest of the first third, which a leak of one per take always
+makes and a straggler cannot), and the server's idle RSS at the end within
+max(16 MiB, 50 %) of its first idle value. A minute is too short for a memory trend and
+the nodes' per-take allocator growth (below) is known: node RSS and every trend are
+printed, not judged.
 
   soak.py --build DIR [--minutes 30] [--take 20] [--idle 4] [--csv OUT] [--keep]
+  soak.py --build DIR --short [--takes 6]
+  soak.py --self-test     the verdict rules on synthetic series (no root)
   SOAK_MINUTES overrides --minutes (make soak).
 Exit 0 pass, 1 fail, 77 skipped (needs root for namespaces).
 """
@@ -93,8 +107,37 @@ def t975(df):
     return T975[keys[-1]] if keys else 12.71
 
 
-def verdict(name, series, seconds_total):
-    """series: [(t_s, rss_kib, fds, threads)] idle samples after warm-up."""
+TREND_MIN_SECONDS = 600  # shorter runs print their trends but are judged by short_verdict
+
+
+def short_verdict(name, series):
+    """Short mode: fds/threads leak and the server's RSS bound (docstring), from the idle values."""
+    out = {"daemon": name, "samples": len(series), "problems": []}
+    if len(series) < 3:
+        out["problems"].append("only %d idle samples after warm-up (need 3)" % len(series))
+        out["ok"] = False
+        return out
+    third = max(1, len(series) // 3)
+    for key, idx in (("fds", 2), ("threads", 3)):
+        first, last = [s[idx] for s in series[:third]], [s[idx] for s in series[-third:]]
+        out[key + "_idle"] = [s[idx] for s in series]
+        if min(last) > max(first):
+            out["problems"].append("%s leak: idle %s over the takes (last %d all above the first %d)"
+                                   % (key, out[key + "_idle"], third, third))
+    rss = [s[1] for s in series]
+    out["rss_idle_kib"] = rss
+    if name == "server":
+        limit = max(16 * 1024, rss[0] // 2)
+        out["rss_limit_kib"] = limit
+        if rss[-1] - rss[0] > limit:
+            out["problems"].append("RSS grew %d KiB in the run (limit %d KiB)" % (rss[-1] - rss[0], limit))
+    out["ok"] = not out["problems"]
+    return out
+
+
+def verdict(name, series, judge=True):
+    """series: [(t_s, rss_kib, fds, threads)] idle samples after warm-up. judge=False: the
+    trend is computed and printed but decides nothing (too short a run)."""
     out = {"daemon": name, "samples": len(series)}
     if len(series) < 4:
         out["ok"] = True
@@ -122,6 +165,10 @@ def verdict(name, series, seconds_total):
             growth = b * (ts[-1] - ts[0])
             if lo > 0 and growth >= 1.0:
                 problems.append("%s grow %.2f over the run (slope %.2f/h, 95%% lower bound > 0)" % (key, growth, b * 3600))
+    if not judge:
+        out["judged"] = False
+        out["not_judged"] = problems + out.pop("expected", [])
+        problems = []
     out["ok"] = not problems
     out["problems"] = problems
     return out
@@ -144,7 +191,45 @@ def camera_status(st):
     return out
 
 
+def self_test():
+    """The verdict rules on synthetic idle series (CTest soak/verdict, no root): each must
+    catch what it is for and pass what is noise. Returns the number of wrong verdicts."""
+    def series(rss, fds, threads, dt=13.0):
+        return [(i * dt, r, f, t) for i, (r, f, t) in enumerate(zip(rss, fds, threads))]
+    flat = [12800] * 6
+    cases = [
+        ("steady server", short_verdict("server", series(flat, [14] * 6, [3] * 6)), True),
+        ("one straggler fd at the end", short_verdict("n1", series(flat, [6, 6, 6, 6, 6, 7], [4] * 6)), True),
+        ("one straggler thread at the start", short_verdict("n1", series(flat, [6] * 6, [5, 4, 4, 4, 4, 4])), True),
+        ("fd leak of one per take", short_verdict("n2", series(flat, [6, 7, 8, 9, 10, 11], [4] * 6)), False),
+        ("thread leak of one every other take", short_verdict("n3", series(flat, [6] * 6, [4, 4, 5, 5, 6, 6])), False),
+        ("server RSS +20 MiB in a minute", short_verdict("server", series([12800 + i * 4096 for i in range(6)],
+                                                                         [14] * 6, [3] * 6)), False),
+        ("node RSS +20 MiB in a minute (not judged)", short_verdict("n1", series([80000 + i * 4096 for i in range(6)],
+                                                                                [6] * 6, [4] * 6)), True),
+        ("too few idle samples", short_verdict("server", series(flat[:2], [14] * 2, [3] * 2)), False),
+        ("long run: server RSS +20 MiB/h", verdict("server", series([12800 + i * 20 * 1024 * 60 // 3600
+                                                                     for i in range(60)], [14] * 60, [3] * 60, 60.0)),
+         False),
+        ("long run: node within the known allocator growth", verdict("n1", series([80000 + i * 16 * 1024 * 60 // 3600
+                                                                                  for i in range(60)], [6] * 60,
+                                                                                 [4] * 60, 60.0)), True),
+        ("short run: a trend is not judged", verdict("server", series([12800 + i * 4096 for i in range(6)],
+                                                                      [14] * 6, [3] * 6), judge=False), True),
+    ]
+    wrong = 0
+    for name, v, expect_ok in cases:
+        good = v["ok"] == expect_ok
+        wrong += not good
+        print("%-4s %-50s ok=%s (expected %s) %s" % ("ok" if good else "FAIL", name, v["ok"], expect_ok,
+                                                    "; ".join(v.get("problems", []))))
+    print("soak verdicts: %d passed, %d failed" % (len(cases) - wrong, wrong))
+    return wrong
+
+
 def main():
+    if "--self-test" in sys.argv[1:]:
+        return 1 if self_test() else 0
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--build", default=os.environ.get("SWIMCAP_BINARY_DIR", "build/release"))
     p.add_argument("--minutes", type=float, default=30.0)
@@ -159,14 +244,13 @@ def main():
     p.add_argument("--no-takes", action="store_true",
                    help="diagnostic: connected, synced and idle the whole time (sampled every 10 s): "
                         "tells growth over time from growth per take")
-    p.add_argument("--ci-gate", action="store_true",
-                   help="run only when SWIMCAP_CI_SOAK=1 (make check), else print SKIP and exit 77")
+    p.add_argument("--short", action="store_true",
+                   help="the bounded check of make check (docstring): --takes takes of 6 s, 2 s idle")
+    p.add_argument("--takes", type=int, default=6, help="--short: number of takes")
     args = p.parse_args()
-    if args.ci_gate and os.environ.get("SWIMCAP_CI_SOAK") != "1":
-        print("SKIP: the 3-minute soak runs in make check only with SWIMCAP_CI_SOAK=1 "
-              "(it would double the chaos tests' share of the CI budget); `make soak` runs it any time")
-        return labmod.SKIP
-    if os.environ.get("SOAK_MINUTES"):
+    if args.short:
+        args.take, args.idle, args.warmup = 6.0, 2.0, 1
+    if os.environ.get("SOAK_MINUTES") and not args.short:
         args.minutes = float(os.environ["SOAK_MINUTES"])
     if not labmod.can_use_netns("scso%d" % (os.getpid() % 10000)):
         print("SKIP: tests/soak needs root for network namespaces (run as root; CI does)")
@@ -207,8 +291,9 @@ def main():
 
         end = t_start + args.minutes * 60
         k = 0
-        print("== swimcap soak: %.1f min, takes of %.0f s, %.0f s apart (3 nodes x 2 sim cameras)"
-              % (args.minutes, args.take, args.idle))
+        if not args.short:
+            print("== swimcap soak: %.1f min, takes of %.0f s, %.0f s apart (3 nodes x 2 sim cameras)"
+                  % (args.minutes, args.take, args.idle))
         while args.no_takes and time.monotonic() < end and not failures:
             k += 1
             t = sample("idle", k)
@@ -217,7 +302,14 @@ def main():
                     last = next((x for x in reversed(samples) if x[3] == name), None)
                     post_take.setdefault(name, []).append((t, last[4], last[5], last[6]))
             time.sleep(10.0)
-        while not args.no_takes and time.monotonic() + args.take + args.idle < end and not failures:
+        def more_takes():
+            if args.short:
+                return k < args.takes
+            return time.monotonic() + args.take + args.idle < end
+
+        if args.short:
+            print("== swimcap soak --short: %d takes of %.0f s (3 nodes x 2 sim cameras)" % (args.takes, args.take))
+        while not args.no_takes and more_takes() and not failures:
             k += 1
             out, folder = lab.start_take("soak%04d" % k)
             t0 = out["t0_ns"]
@@ -230,12 +322,6 @@ def main():
                 failures.append("take %d: stop failed: %s" % (k, lab.ctl("stop", check=False).stdout.strip()[:200]))
                 break
             t1 = json.load(open(stop["manifest"]))["take"]["t1_ns"]
-            time.sleep(min(2.0, args.idle))
-            t = sample("idle", k)
-            for name, _ in daemons():
-                last = next((s for s in reversed(samples) if s[3] == name and s[1] == "idle"), None)
-                if last and k > args.warmup:
-                    post_take.setdefault(name, []).append((t, last[4], last[5], last[6]))
             # Reconcile the take (ground truth is rewritten when the next take arms).
             captured = written = unexplained = bad_files = 0
             drops = {}
@@ -251,21 +337,34 @@ def main():
                     bad_files += a.files_total - a.files_valid
                     for r, v in a.dropped.items():
                         drops[r] = drops.get(r, 0) + v
-            rss = {s[3]: s[4] for s in samples if s[2] == k and s[1] == "idle"}
-            print("  take %3d: %5d frames captured, %5d written, drops %s, unexplained %d, bad files %d | RSS MiB %s"
+            # Idle values: the smallest of each measure through the idle gap.
+            idle_end = time.monotonic() + args.idle
+            first_idle = len(samples)
+            while True:
+                t = sample("idle", k)
+                if time.monotonic() >= idle_end:
+                    break
+                time.sleep(0.5)
+            for name, _ in daemons():
+                mine = [s for s in samples[first_idle:] if s[3] == name]
+                if mine and k > args.warmup:
+                    post_take.setdefault(name, []).append(
+                        (t, min(s[4] for s in mine), min(s[5] for s in mine), min(s[6] for s in mine)))
+            rss = {nm: v[-1][1] for nm, v in post_take.items() if k > args.warmup}
+            print("  take %3d: %5d frames captured, %5d written, drops %s, unexplained %d, bad files %d | idle RSS MiB %s"
                   % (k, captured, written, drops or 0, unexplained, bad_files,
-                     " ".join("%s %.1f" % (nm, v / 1024) for nm, v in sorted(rss.items()))))
+                     " ".join("%s %.1f" % (nm, v / 1024) for nm, v in sorted(rss.items())) or "(warm-up)"))
             takes.append({"take": k, "captured": captured, "written": written, "drops": drops,
                           "unexplained": unexplained, "bad_files": bad_files})
             if unexplained or bad_files:
                 failures.append("take %d: %d frames unaccounted, %d media files do not open" % (k, unexplained, bad_files))
-            rest = args.idle - min(2.0, args.idle)
-            if rest > 0:
-                time.sleep(rest)
     finally:
         lab.close()
     seconds = time.monotonic() - t_start
-    verdicts = [verdict(name, series, seconds) for name, series in sorted(post_take.items())]
+    span = max((v[-1][0] - v[0][0] for v in post_take.values() if v), default=0.0)
+    judge_trend = not args.short and span >= TREND_MIN_SECONDS
+    verdicts = [verdict(name, series, judge_trend) for name, series in sorted(post_take.items())]
+    shorts = [short_verdict(name, series) for name, series in sorted(post_take.items())] if args.short else []
     print()
     print("%-7s %8s %8s %14s %14s %6s %6s %9s %9s  %s" % ("daemon", "RSS0 MiB", "RSS1 MiB", "RSS KiB/h", "lo95 KiB/h",
                                                           "fds", "fds1", "threads", "threads1", "verdict"))
@@ -278,7 +377,18 @@ def main():
             v["daemon"], r["first"] / 1024, r["last"] / 1024, r["slope_per_h"], r["slope_lo95_per_h"],
             f["first"], f["last"], th["first"], th["last"],
             ("FAIL: " + "; ".join(v["problems"])) if not v["ok"] else
-            ("XFAIL: " + "; ".join(v["expected"])) if v.get("expected") else "ok"))
+            ("XFAIL: " + "; ".join(v["expected"])) if v.get("expected") else
+            ("trend not judged (%.1f of %d min)" % (span / 60, TREND_MIN_SECONDS // 60)) if v.get("judged") is False
+            else "ok"))
+    if not judge_trend:
+        print("trends over %.1f min are printed, not judged (a trend needs %d min after warm-up: make soak)"
+              % (span / 60, TREND_MIN_SECONDS // 60))
+    for v in shorts:
+        print("%-7s idle fds %s, threads %s, RSS MiB %s%s  %s" % (
+            v["daemon"], v.get("fds_idle"), v.get("threads_idle"),
+            [round(x / 1024, 1) for x in v.get("rss_idle_kib", [])],
+            " (limit +%.0f MiB)" % (v["rss_limit_kib"] / 1024) if "rss_limit_kib" in v else " (not judged)",
+            "FAIL: " + "; ".join(v["problems"]) if v["problems"] else "ok"))
     qmax = max((c[3] for c in cams if isinstance(c[3], (int, float))), default=None)
     print("takes %d in %.1f min; max camera queue depth %s; frames captured %d, written %d, drops %s"
           % (len(takes), seconds / 60, qmax, sum(t["captured"] for t in takes), sum(t["written"] for t in takes),
@@ -290,11 +400,12 @@ def main():
                 f.write("%.2f,%s,%d,%s,%d,%d,%d\n" % s)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"minutes": seconds / 60, "takes": takes, "verdicts": verdicts, "max_queue_depth": qmax,
+            json.dump({"minutes": seconds / 60, "short": args.short, "trend_judged": judge_trend, "takes": takes,
+                       "verdicts": verdicts, "short_verdicts": shorts, "max_queue_depth": qmax,
                        "failures": failures}, f, indent=2)
     if len(takes) < args.warmup + 4 and not args.no_takes:
         failures.append("only %d takes: too short a run for a trend (need %d)" % (len(takes), args.warmup + 4))
-    failures += ["%s: %s" % (v["daemon"], p) for v in verdicts for p in v.get("problems", [])]
+    failures += ["%s: %s" % (v["daemon"], p) for v in verdicts + shorts for p in v.get("problems", [])]
     for f in failures:
         print("FAIL: %s" % f)
     for v in verdicts:
