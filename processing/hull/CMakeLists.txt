@@ -17,6 +17,10 @@ if(TARGET swimcap_sim)
   swimcap_add_test(processing/hull_surface_parallel SOURCES surface_parallel_test.cpp hull_test_scenes.cpp
     LIBS swimcap::process_hull swimcap::sim LABELS threads TIMEOUT 120)
 endif()
+if(TARGET swimcap_sim)
+  swimcap_add_test(processing/hull_stage SOURCES hull_stage_test.cpp hull_test_scenes.cpp
+    LIBS swimcap::process_hull swimcap::sim fmt::fmt opencv_imgcodecs LABELS parser threads TIMEOUT 120)
+endif()
 if(TARGET swimcap-sim)
   swimcap_add_script_test(processing/hull_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hull_cli_test.sh $<TARGET_FILE:swimcap-sim> $<TARGET_FILE:swimcap-process>

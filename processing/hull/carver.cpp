@@ -192,6 +192,8 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
   options_.Check();
   for (const std::string& name : options_.exclude_cameras)
     if (!rig.Find(name)) throw OptionsError("exclude_cameras", fmt::format("camera '{}' is not in the rig", name));
+  for (const auto& [name, field] : options_.camera_fields)
+    if (!rig.Find(name)) throw OptionsError("camera_fields", fmt::format("camera '{}' is not in the rig", name));
   for (std::size_t i = 0; i < rig.cameras.size(); ++i) {
     const CameraModel& cam = rig.cameras[i];
     if (std::find(options_.exclude_cameras.begin(), options_.exclude_cameras.end(), cam.name) !=
@@ -199,7 +201,8 @@ Carver::Carver(const Rig& rig, const HullOptions& options) : options_(options) {
       continue;
     if (cam.intrinsics.width > 32767 || cam.intrinsics.height > 32767)
       throw OptionsError("rig", fmt::format("camera '{}': image larger than 32767 pixels", cam.name));
-    cameras_.push_back(cam.ForField(options_.field));
+    const auto own = options_.camera_fields.find(cam.name);
+    cameras_.push_back(cam.ForField(own != options_.camera_fields.end() ? own->second : options_.field));
     rig_indices_.push_back(static_cast<int>(i));
   }
   const int n_cams = static_cast<int>(cameras_.size());

@@ -40,6 +40,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -88,6 +89,9 @@ struct HullOptions {
   /// Field-native carving: the cameras are replaced by CameraModel::ForField(field) and
   /// silhouettes must have that field's rows (half height). kFrame: full frames.
   Field field = Field::kFrame;
+  /// Per rig camera name, a field overriding `field` for that camera (mixed rigs, or
+  /// cameras whose frame sets use different fields); each name must be in the rig.
+  std::map<std::string, Field> camera_fields;
   /// Hull voxels seen by fewer than this many cameras are counted as low-view voxels in
   /// the phantom report; 0 = every used camera.
   int report_min_views = 0;

@@ -100,6 +100,10 @@ void RegisterHullCommands(CLI::App& app) {
   cmd->add_option("--threads", o.hull.threads, "Carving threads")->capture_default_str();
   cmd->add_option("--field", cli->field, "frame, or field-native carving on the top or bottom field")
       ->capture_default_str();
+  cmd->add_option("--field-table", o.field_table,
+                  "Field-native silhouettes (half height): CSV camera,frame,field (top|bottom|frame) naming each "
+                  "silhouette's field")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--report-min-views", o.hull.report_min_views,
                   "Report hull voxels seen by fewer cameras than this (0 = all cameras)")
       ->capture_default_str();

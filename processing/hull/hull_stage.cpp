@@ -1,11 +1,14 @@
 #include "processing/hull/hull_stage.h"
 
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <regex>
 #include <set>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
@@ -26,8 +29,68 @@ void HullStageOptions::Check() const {
   if (out_dir.empty()) throw OptionsError("out", "required");
   if (first_frame >= 0 && last_frame >= 0 && last_frame < first_frame)
     throw OptionsError("frames", "last frame before the first");
+  if (!field_table.empty() && (hull.field != Field::kFrame || !hull.camera_fields.empty()))
+    throw OptionsError("field_table", "the table gives every camera's field: leave hull.field and camera_fields unset");
   hull.Check();
   surface.Check();
+}
+
+namespace {
+
+const char* FieldWord(Field field) {
+  return field == Field::kTop ? "top" : field == Field::kBottom ? "bottom" : "frame";
+}
+
+}  // namespace
+
+FieldTable ParseFieldTable(const std::string& text, const std::string& source) {
+  FieldTable table;
+  std::size_t pos = 0;
+  int line_no = 0;
+  bool header = false;
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string where = fmt::format("line {}", line_no);
+    if (!header) {
+      if (line != "camera,frame,field")
+        throw InputError(source, where, "expected the header 'camera,frame,field'");
+      header = true;
+      continue;
+    }
+    if (line.empty()) continue;
+    const std::size_t a = line.find(','), b = a == std::string::npos ? a : line.find(',', a + 1);
+    if (b == std::string::npos || line.find(',', b + 1) != std::string::npos)
+      throw InputError(source, where, "expected 3 columns camera,frame,field");
+    const std::string camera = line.substr(0, a), frame_text = line.substr(a + 1, b - a - 1),
+                      field_text = line.substr(b + 1);
+    if (camera.empty()) throw InputError(source, where + " camera", "empty camera name");
+    int frame = -1;
+    const auto [ptr, ec] = std::from_chars(frame_text.data(), frame_text.data() + frame_text.size(), frame);
+    if (ec != std::errc() || ptr != frame_text.data() + frame_text.size() || frame < 0)
+      throw InputError(source, where + " frame", "expected a frame number >= 0, got '" + frame_text + "'");
+    Field field;
+    if (field_text == "top") field = Field::kTop;
+    else if (field_text == "bottom") field = Field::kBottom;
+    else if (field_text == "frame") field = Field::kFrame;
+    else throw InputError(source, where + " field", "expected top, bottom or frame, got '" + field_text + "'");
+    if (!table.emplace(std::make_pair(camera, frame), field).second)
+      throw InputError(source, where, fmt::format("camera {} frame {} given twice", camera, frame));
+  }
+  if (!header) throw InputError(source, "line 1", "empty file (expected the header 'camera,frame,field')");
+  return table;
+}
+
+FieldTable ReadFieldTable(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "cannot read the field table");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return ParseFieldTable(text.str(), path);
 }
 
 namespace {
@@ -51,7 +114,8 @@ std::set<int> FramesOf(const std::string& dir, const std::string& camera) {
   return frames;
 }
 
-cv::Mat ReadSilhouette(const std::string& path, const CameraModel& camera) {
+// `camera`: the model the silhouette is carved with (a field's model for a field).
+cv::Mat ReadSilhouette(const std::string& path, const CameraModel& camera, Field field = Field::kFrame) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path, "camera " + camera.name, "silhouette file missing");
   cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -60,9 +124,23 @@ cv::Mat ReadSilhouette(const std::string& path, const CameraModel& camera) {
     throw InputError(path, "", "expected an 8-bit single-channel silhouette (0/255)");
   if (image.cols != camera.intrinsics.width || image.rows != camera.intrinsics.height)
     throw InputError(path, "size",
-                     fmt::format("image is {}x{}, rig camera '{}' is {}x{}", image.cols, image.rows, camera.name,
-                                 camera.intrinsics.width, camera.intrinsics.height));
+                     fmt::format("image is {}x{}, {}rig camera '{}' is {}x{}", image.cols, image.rows,
+                                 field == Field::kFrame ? "" : fmt::format("the {} field of ", FieldWord(field)),
+                                 camera.name, camera.intrinsics.width, camera.intrinsics.height));
   return image;
+}
+
+// Indices into rig.cameras of the cameras carving (as Carver::rig_indices, which checks
+// the rest of the options).
+std::vector<int> UsedRigIndices(const Rig& rig, const HullOptions& hull) {
+  for (const std::string& name : hull.exclude_cameras)
+    if (!rig.Find(name)) throw OptionsError("exclude_cameras", fmt::format("camera '{}' is not in the rig", name));
+  std::vector<int> used;
+  for (std::size_t i = 0; i < rig.cameras.size(); ++i)
+    if (std::find(hull.exclude_cameras.begin(), hull.exclude_cameras.end(), rig.cameras[i].name) ==
+        hull.exclude_cameras.end())
+      used.push_back(static_cast<int>(i));
+  return used;
 }
 
 bool TouchesRoi(const HullReport& report, const VoxelGrid& grid, const VoxelRange& roi) {
@@ -82,15 +160,50 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
   options.Check();
   Result<Rig> rig = ReadRigFile(options.rig_path);
   if (!rig) throw InputError(options.rig_path, "", rig.error().message);
-  const Carver carver(*rig, options.hull);
-  const VoxelGrid& grid = carver.grid();
-  const std::vector<CameraModel>& cameras = carver.cameras();
-  const int n_cams = static_cast<int>(cameras.size());
+  const bool field_native = !options.field_table.empty();
+  const FieldTable field_table = field_native ? ReadFieldTable(options.field_table) : FieldTable{};
+  HullStageSummary summary;
+  // Carvers by the used cameras' fields (a single one without a field table), the most
+  // recently used last; at most kKeptCarvers, and as many as fit in kKeptBytes of tables
+  // with the next one, are kept (each holds its tables and threads).
+  // All cover the same grid, so ROI and reports carry over from one to the next.
+  constexpr std::size_t kKeptCarvers = 4;
+  constexpr std::size_t kKeptBytes = std::size_t{1} << 30;
+  std::vector<std::pair<std::vector<Field>, std::unique_ptr<Carver>>> carvers;
+  std::size_t table_bytes_held = 0;
+  auto carver_for = [&](const std::vector<Field>& fields, const std::vector<int>& rig_indices) -> const Carver& {
+    for (std::size_t n = 0; n < carvers.size(); ++n)
+      if (carvers[n].first == fields) {
+        std::rotate(carvers.begin() + static_cast<long>(n), carvers.begin() + static_cast<long>(n) + 1, carvers.end());
+        return *carvers.back().second;
+      }
+    const std::size_t each = carvers.empty() ? 0 : table_bytes_held / carvers.size();
+    while (!carvers.empty() && (carvers.size() >= kKeptCarvers || table_bytes_held + each > kKeptBytes)) {
+      table_bytes_held -= carvers.front().second->table_bytes();
+      carvers.erase(carvers.begin());
+    }
+    HullOptions hull = options.hull;
+    for (std::size_t c = 0; c < fields.size(); ++c) hull.camera_fields[rig->cameras[rig_indices[c]].name] = fields[c];
+    carvers.emplace_back(fields, std::make_unique<Carver>(*rig, hull));
+    ++summary.carvers_built;
+    table_bytes_held += carvers.back().second->table_bytes();
+    summary.table_bytes = std::max(summary.table_bytes, table_bytes_held);
+    if (log && field_native)
+      std::fprintf(log, "hull: lookup tables for fields %s\n", [&] {
+        std::string list;
+        for (std::size_t c = 0; c < fields.size(); ++c)
+          list += fmt::format("{}{}={}", c ? "," : "", rig->cameras[rig_indices[c]].name, FieldWord(fields[c]));
+        return list;
+      }().c_str());
+    return *carvers.back().second;
+  };
+  const std::vector<int> rig_indices = UsedRigIndices(*rig, options.hull);
+  const int n_cams = static_cast<int>(rig_indices.size());
 
   // Frames: the union over the used cameras, then every camera must have each.
   std::set<int> frames;
   std::vector<std::set<int>> per_camera;
-  for (int idx : carver.rig_indices()) {
+  for (int idx : rig_indices) {
     per_camera.push_back(FramesOf(options.silhouettes_dir, rig->cameras[idx].name));
     frames.insert(per_camera.back().begin(), per_camera.back().end());
   }
@@ -101,10 +214,24 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
   if (selected.empty())
     throw InputError(options.silhouettes_dir, "", "no frame_NNNNNN.png silhouettes (in the frame range)");
   for (int c = 0; c < n_cams; ++c)
-    for (int f : selected)
+    for (int f : selected) {
+      const std::string& name = rig->cameras[rig_indices[c]].name;
       if (!per_camera[c].count(f))
-        throw InputError(FramePath(options.silhouettes_dir, rig->cameras[carver.rig_indices()[c]].name, f),
-                         "camera " + cameras[c].name, "silhouette file missing (other cameras have this frame)");
+        throw InputError(FramePath(options.silhouettes_dir, name, f), "camera " + name,
+                         "silhouette file missing (other cameras have this frame)");
+      if (field_native && !field_table.count({name, f}))
+        throw InputError(options.field_table, fmt::format("camera {} frame {}", name, f),
+                         "no field given for this silhouette");
+    }
+  // Fields of every used camera in frame f ({} without a table: the first carver's).
+  auto fields_of = [&](int f) {
+    std::vector<Field> fields;
+    if (!field_native) return fields;
+    for (int idx : rig_indices) fields.push_back(field_table.at({rig->cameras[idx].name, f}));
+    return fields;
+  };
+  const Carver* carver = &carver_for(fields_of(selected.front()), rig_indices);
+  const VoxelGrid grid = carver->grid();  // the same for every carver
 
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
@@ -116,20 +243,22 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
   const int low_view = options.hull.report_min_views ? options.hull.report_min_views : n_cams;
 
   if (log)
-    std::fprintf(log, "hull: %d cameras, %dx%dx%d voxels of %.1f mm, tables %.1f MiB, %zu frames\n", n_cams, grid.nx,
-                 grid.ny, grid.nz, grid.voxel_size * 1e3, carver.table_bytes() / 1048576.0, selected.size());
-  HullStageSummary summary;
-  summary.table_bytes = carver.table_bytes();
+    std::fprintf(log, "hull: %d cameras, %dx%dx%d voxels of %.1f mm, tables %.1f MiB, %zu frames%s\n", n_cams, grid.nx,
+                 grid.ny, grid.nz, grid.voxel_size * 1e3, carver->table_bytes() / 1048576.0, selected.size(),
+                 field_native ? " (field-native silhouettes)" : "");
   ProgressBar progress("hull", static_cast<long>(selected.size()), log);
   Occupancy occ, largest;
   HullReport previous;
   std::vector<cv::Mat> sils(n_cams);
   for (int f : selected) {
+    const std::vector<Field> fields = fields_of(f);
+    if (field_native) carver = &carver_for(fields, rig_indices);
     std::vector<std::string> empty;
     for (int c = 0; c < n_cams; ++c) {
-      const CameraModel& full = rig->cameras[carver.rig_indices()[c]];
+      const CameraModel& full = rig->cameras[rig_indices[c]];
       const std::string path = FramePath(options.silhouettes_dir, full.name, f);
-      sils[c] = FieldRows(ReadSilhouette(path, full), options.hull.field);
+      sils[c] = field_native ? ReadSilhouette(path, carver->cameras()[c], fields[c])
+                             : FieldRows(ReadSilhouette(path, full), options.hull.field);
       if (cv::countNonZero(sils[c]) == 0) empty.push_back(full.name);
     }
     const MonotonicTime t0 = NowMonotonic();
@@ -145,17 +274,17 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
     // CarveStats::kept bounds the hull: the report and the mesh skip the empty grid.
     Occupancy* largest_out = options.keep_largest_component ? &largest : nullptr;
     CarveStats stats;
-    carver.CarveInto(sils, roi, occ, &stats);
-    HullReport report = AnalyzeHull(occ, grid, carver.views(), low_view, largest_out, stats.kept);
+    carver->CarveInto(sils, roi, occ, &stats);
+    HullReport report = AnalyzeHull(occ, grid, carver->views(), low_view, largest_out, stats.kept);
     if (used_roi && TouchesRoi(report, grid, roi)) {  // the subject left the ROI: carve everything
       roi = VoxelRange::All(grid);
       used_roi = false;
-      carver.CarveInto(sils, roi, occ, &stats);
-      report = AnalyzeHull(occ, grid, carver.views(), low_view, largest_out, stats.kept);
+      carver->CarveInto(sils, roi, occ, &stats);
+      report = AnalyzeHull(occ, grid, carver->views(), low_view, largest_out, stats.kept);
     }
     const MonotonicTime t1 = NowMonotonic();
-    const body::Mesh mesh =
-        SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface, stats.kept, &carver.pool());
+    const body::Mesh mesh = SurfaceMesh(options.keep_largest_component ? largest : occ, grid, options.surface,
+                                        stats.kept, &carver->pool());
     const MonotonicTime t2 = NowMonotonic();
     const std::string stem = (fs::path(options.out_dir) / fmt::format("frame_{:06}", f)).string();
     if (Status s = body::WritePlyFile(mesh, stem + ".ply"); !s) throw InputError(stem + ".ply", "", s.error().message);
@@ -175,8 +304,8 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
                        low_view, used_roi ? "tracked" : "full", empty_list, carve_ms, mesh_ms);
     if (log && !empty.empty())
       std::fprintf(log, "hull: frame %d: empty silhouette from %s%s\n", f, empty_list.c_str(),
-                   carver.allowed_rejections() == 0 ? ": the hull is empty (use --min-agree to outvote a bad camera)"
-                                                    : "");
+                   carver->allowed_rejections() == 0 ? ": the hull is empty (use --min-agree to outvote a bad camera)"
+                                                     : "");
     if (log && report.voxels == 0) std::fprintf(log, "hull: frame %d: EMPTY HULL (no voxel survives)\n", f);
     if (log && (report.phantom_component_voxels > 0))
       std::fprintf(log, "hull: frame %d: phantom volume: %zu voxels in %zu components apart from the largest\n", f,

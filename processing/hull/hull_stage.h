@@ -6,7 +6,9 @@
 //                                             (>= 128 counts as inside), full frames
 //                                             at the rig camera's size
 // with <camera> the rig file's camera names. Frame numbers are those of the files; every
-// used camera must have every frame (a missing file is an error naming it).
+// used camera must have every frame (a missing file is an error naming it). Field-native
+// input (HullStageOptions::field_table): the same layout with each silhouette one field
+// (half height) and a table naming each camera's field per frame.
 //
 // Output in <out>/:
 //   frame_NNNNNN.ply         binary little-endian PLY mesh (vertices, normals, triangles)
@@ -15,7 +17,9 @@
 #pragma once
 
 #include <cstdio>
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "processing/hull/carver.h"
@@ -33,6 +37,15 @@ struct HullStageOptions {
   int last_frame = -1;
   bool keep_largest_component = false;  ///< mesh only the largest 6-connected component
   bool write_points = true;      ///< also write frame_NNNNNN.points.ply
+  /// Field-native silhouettes: a CSV (header `camera,frame,field`, field `top`, `bottom`
+  /// or `frame`; camera = rig name) saying which field each used camera's silhouette of
+  /// each frame holds. Such a silhouette has that field's size (CameraModel::ForField:
+  /// the field's rows, half height) and is carved with that field's camera model, so one
+  /// frame set may mix fields across cameras. A used camera's frame missing from the
+  /// table is an error naming the table. Empty: full-frame silhouettes, `hull.field`
+  /// applied to every camera (FieldRows). hull.field and hull.camera_fields must then be
+  /// left at their defaults.
+  std::string field_table;
 
   void Check() const;  ///< throws OptionsError
 };
@@ -41,11 +54,23 @@ inline constexpr const char* kHullCsvColumns =
     "frame,voxels,volume_m3,vertices,triangles,components,largest_component_voxels,"
     "phantom_component_voxels,low_view_voxels,low_view_threshold,roi,empty_silhouettes,carve_ms,mesh_ms";
 
+/// Field of each (rig camera name, frame) of a field table (format at
+/// HullStageOptions::field_table).
+using FieldTable = std::map<std::pair<std::string, int>, Field>;
+/// Throws InputError naming `source`, the line and the column on malformed text or a
+/// camera/frame given twice.
+FieldTable ParseFieldTable(const std::string& text, const std::string& source);
+FieldTable ReadFieldTable(const std::string& path);
+
 struct HullStageSummary {
   int frames = 0;
   double mean_carve_ms = 0, mean_mesh_ms = 0;
   std::size_t table_bytes = 0;
   int frames_with_empty_hull = 0;
+  /// Carvers (lookup tables) built: 1, or under field_table one per combination of the
+  /// cameras' fields met (the last 4 are kept, fewer when their tables would pass 1 GiB).
+  /// table_bytes: the most the kept carvers' tables held at once.
+  int carvers_built = 0;
 };
 
 /// Runs the stage; progress and per-frame warnings on `log` (stderr in the CLI). Throws
