@@ -10,6 +10,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <nanoflann.hpp>
 
 #include "common/body/rotation.h"
@@ -122,6 +123,19 @@ std::vector<std::vector<int>> Adjacency(const BodyModel& model) {
 double Huber(double r, double delta) { return std::abs(r) <= delta ? 1.0 : delta / std::abs(r); }
 
 }  // namespace
+
+Matrix3d NearestRotation(const Matrix3d& m) {
+  const Eigen::JacobiSVD<Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Matrix3d u = svd.matrixU();
+  const Matrix3d v = svd.matrixV();
+  if ((u * v.transpose()).determinant() < 0) u.col(2) = -u.col(2);
+  return u * v.transpose();
+}
+
+bool IsFinite(const BodyPose& pose) {
+  return std::all_of(pose.world_from_segment.begin(), pose.world_from_segment.end(),
+                     [](const Rigid3& w) { return w.rotation.allFinite() && w.translation.allFinite(); });
+}
 
 TrackModel BuildTrackModel(const BodyModel& model, const TrackModelOptions& options) {
   if (!(options.points_per_square_metre > 0)) {
@@ -406,6 +420,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
   if (static_cast<int>(initial.world_from_segment.size()) != n) {
     throw std::invalid_argument("ArticulatedIcp::Fit: pose has the wrong number of segments");
   }
+  if (!IsFinite(initial)) throw std::invalid_argument("ArticulatedIcp::Fit: start pose is not finite");
   const bool data_normals = data.normals_in_world.size() == data.points_in_world.size();
   const bool use_d2m = options_.matching != Matching::kModelToData;
   const bool use_m2d = options_.matching != Matching::kDataToModel;
@@ -419,7 +434,9 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
 
   FitResult result;
   result.pose = initial;
+  for (auto& w : result.pose.world_from_segment) w.rotation = NearestRotation(w.rotation);
   Clip(result.pose);
+  const BodyPose start = result.pose;
 
   struct Pair {
     std::uint32_t model;  // index into model_ arrays
@@ -735,14 +752,29 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     (void)d2m_count;
   }
 
+  // A non-finite solve (every step is checked, so this is a last line of defence) returns
+  // the start pose; rotations are projected back onto SO(3) so rounding cannot build up
+  // over a sequence.
+  if (!IsFinite(result.pose)) {
+    result.pose = start;
+    result.non_finite = true;
+    result.converged = false;
+  }
+  for (auto& w : result.pose.world_from_segment) w.rotation = NearestRotation(w.rotation);
+
   // --- residuals per segment with the final pose (fresh pairs, both directions).
-  pose_model(result.pose);
   result.segments.assign(n, {});
   std::vector<double> sum_sq(n, 0.0);
   std::vector<int> d2m_per_segment(n, 0);
   double total_sq = 0;
   int total = 0;
-  {
+  auto residuals = [&] {
+    pose_model(result.pose);
+    for (auto& f : result.segments) f.correspondences = 0;
+    std::fill(sum_sq.begin(), sum_sq.end(), 0.0);
+    std::fill(d2m_per_segment.begin(), d2m_per_segment.end(), 0);
+    total_sq = 0;
+    total = 0;
     for (const Vector3d& q : data.points_in_world) {
       std::uint32_t i;
       double d2;
@@ -761,12 +793,42 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
       if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;
       ++result.segments[model_.segment[model_points[k]]].correspondences;
     }
+  };
+  residuals();
+  // A matched moving link (not the root) reached by too few data points keeps the link of
+  // the start pose to its tree parent: a few stray pairs must not steer a limb whose
+  // points are gone (its tree descendants keep their fitted links and move with it).
+  std::vector<bool> kept(n, result.non_finite);
+  if (!result.non_finite) {
+    bool any = false;
+    std::vector<Rigid3> link(n);
+    for (int s : order_) {
+      const int p = tree_parent_[s];
+      if (p < 0) continue;
+      const bool low = unknown_of_[s] >= 0 && chain_.matched[s] && d2m_per_segment[s] < options_.lost_min_correspondences;
+      link[s] = low ? start.world_from_segment[p].Inverse() * start.world_from_segment[s]
+                    : result.pose.world_from_segment[p].Inverse() * result.pose.world_from_segment[s];
+      kept[s] = low;
+      any = any || low;
+    }
+    if (any) {
+      for (int s : order_) {
+        const int p = tree_parent_[s];
+        if (p < 0) continue;
+        Rigid3& w = result.pose.world_from_segment[s];
+        w = result.pose.world_from_segment[p] * link[s];
+        w.rotation = NearestRotation(w.rotation);
+      }
+      residuals();
+    }
   }
   for (int s = 0; s < n; ++s) {
     SegmentFit& fit = result.segments[s];
     fit.matched = chain_.matched[s];
     fit.rms = d2m_per_segment[s] > 0 ? std::sqrt(sum_sq[s] / d2m_per_segment[s]) : 0;
-    fit.lost = fit.matched && (fit.rms > options_.lost_rms || d2m_per_segment[s] < options_.lost_min_correspondences);
+    fit.kept_prediction = fit.matched && kept[s];
+    fit.lost = fit.matched && (fit.kept_prediction || fit.rms > options_.lost_rms ||
+                               d2m_per_segment[s] < options_.lost_min_correspondences);
   }
   result.rms = total > 0 ? std::sqrt(total_sq / total) : 0;
   return result;

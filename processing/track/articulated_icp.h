@@ -128,6 +128,11 @@ struct SegmentFit {
   int correspondences = 0;       ///< data-to-model + model-to-data pairs
   bool lost = false;             ///< see IcpOptions::lost_rms / lost_min_correspondences
   bool matched = false;          ///< whether the segment took part in matching
+  /// The segment kept the start (predicted) pose: its link to its tree parent, when fewer
+  /// than lost_min_correspondences data points reached it (a limb that lost its points
+  /// is not steered by a handful of stray pairs), or every segment when the solve gave a
+  /// non-finite pose. Such a segment is also lost.
+  bool kept_prediction = false;
 };
 
 struct FitResult {
@@ -135,8 +140,19 @@ struct FitResult {
   std::vector<SegmentFit> segments;  ///< per segment
   int iterations = 0;
   bool converged = false;
+  /// The solve gave a non-finite pose: `pose` is the start pose and every matched segment
+  /// is flagged kept_prediction and lost. Fit never returns a non-finite pose.
+  bool non_finite = false;
   double rms = 0;  ///< data-to-model RMS over all matched segments, m
 };
+
+/// The rotation nearest to `m` (SVD projection onto SO(3)). Compositions of rotation
+/// matrices drift off orthonormality by rounding; Rigid3::Inverse (a transpose) does not
+/// undo the drift, and extrapolations such as the constant-velocity prediction amplify it
+/// (the demo take's passenger feet reached non-finite poses after 28 frames).
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m);
+/// Whether every rotation and translation of `pose` is finite.
+bool IsFinite(const body::BodyPose& pose);
 
 class ArticulatedIcp {
  public:
@@ -145,7 +161,8 @@ class ArticulatedIcp {
   ~ArticulatedIcp();
   /// Fits from `initial` (a pose of every segment; joint slips of `initial` are kept as
   /// the starting point). Throws std::invalid_argument for an empty point set or a pose
-  /// of the wrong size.
+  /// of the wrong size or with non-finite values. The result's rotations are projected
+  /// onto SO(3).
   FitResult Fit(const PointSet& data, const body::BodyPose& initial) const;
   /// Joint angle and slip limits applied to a pose (the clipping step), exposed for the
   /// tracker's predictions.

@@ -105,6 +105,47 @@ TEST(ArticulatedIcp, FlagsASegmentWithoutDataAsLost) {
   EXPECT_FALSE(fit.segments[body::kLeftHand].matched);
 }
 
+// A foot whose points are gone keeps its start link to the shank instead of being
+// steered by the stray pairs it takes from the shank's ankle, is flagged, and its pose
+// stays finite. The stray pairs are counted as too few by a threshold above them (a
+// foot fully seen has ~270 pairs in both directions here, ~60 without its points).
+TEST(ArticulatedIcp, AFootWithoutPointsKeepsItsPredictedLink) {
+  body::GaitMotion gait;
+  const auto& model = gait.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  const Chain chain = Chain::GaitLegs(model);
+  const Posture truth = gait.PostureAt(Milliseconds(300));
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  std::vector<bool> keep = chain.matched;
+  keep[body::kRightFoot] = false;
+  std::mt19937 rng(11);
+  const BodyPose start = body::ForwardKinematics(model, Perturb(truth, {body::kRightFoot, body::kLeftShank}, 4, 5, rng));
+  IcpOptions options;
+  options.threads = 1;
+  options.lost_min_correspondences = 150;
+  const FitResult seen = ArticulatedIcp(track_model, chain, options).Fit(SampleData(model, truth_pose, chain.matched, 12, 3000), start);
+  EXPECT_FALSE(seen.segments[body::kRightFoot].kept_prediction);
+  std::printf("right foot correspondences: seen %d\n", seen.segments[body::kRightFoot].correspondences);
+  const FitResult fit = ArticulatedIcp(track_model, chain, options).Fit(SampleData(model, truth_pose, keep, 12, 3000), start);
+  std::printf("right foot correspondences: points removed %d\n", fit.segments[body::kRightFoot].correspondences);
+  ASSERT_TRUE(IsFinite(fit.pose));
+  const auto& foot = fit.segments[body::kRightFoot];
+  EXPECT_TRUE(foot.kept_prediction);
+  EXPECT_TRUE(foot.lost);
+  EXPECT_FALSE(fit.non_finite);
+  auto link = [&](const BodyPose& p) {
+    return p.world_from_segment[body::kRightShank].Inverse() * p.world_from_segment[body::kRightFoot];
+  };
+  EXPECT_LT((link(fit.pose).rotation - link(start).rotation).norm(), 1e-9);
+  EXPECT_LT((link(fit.pose).translation - link(start).translation).norm(), 1e-9);
+  // The rest of the legs still fit their data.
+  for (int s : {body::kPelvis, body::kRightThigh, body::kRightShank, body::kLeftShank, body::kLeftFoot}) {
+    EXPECT_FALSE(fit.segments[s].lost) << model.segments[s].name;
+    EXPECT_FALSE(fit.segments[s].kept_prediction) << model.segments[s].name;
+  }
+  EXPECT_LT(MaxJointError(model, fit.pose, truth_pose, {"right_knee", "left_ankle"}), 0.002);
+}
+
 TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
@@ -142,6 +183,11 @@ TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad), processing::OptionsError);
   ArticulatedIcp icp(track_model, Chain::FullBody(swim.model()));
   EXPECT_THROW(icp.Fit(PointSet{}, swim.PoseAt(Duration{0})), std::invalid_argument);
+  BodyPose not_finite = swim.PoseAt(Duration{0});
+  not_finite.world_from_segment[body::kRightFoot].translation.x() = std::nan("");
+  PointSet one;
+  one.points_in_world.push_back(Eigen::Vector3d::Zero());
+  EXPECT_THROW(icp.Fit(one, not_finite), std::invalid_argument);
   Chain wrong = Chain::FullBody(swim.model());
   wrong.active.pop_back();
   EXPECT_THROW(ArticulatedIcp(track_model, wrong), std::invalid_argument);

@@ -284,8 +284,8 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   std::ofstream poses(poses_path), joints(joints_path), fits(fit_path), track(track_path);
   poses << "frame,segment,rx,ry,rz,tx,ty,tz\n";
   joints << "frame,joint,x,y,z\n";
-  fits << "frame,segment,matched,rms_mm,correspondences,lost\n";
-  track << "frame,points,iterations,converged,rms_mm,lost_segments,ms\n";
+  fits << "frame,segment,matched,rms_mm,correspondences,lost,kept\n";
+  track << "frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,low_confidence,ms\n";
 
   TrackStageSummary summary;
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
@@ -304,29 +304,38 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       start = history.back();
     } else {
       start = ::swimcap::track::PredictConstantVelocity(icp, history[history.size() - 2], history.back());
+      if (!::swimcap::track::IsFinite(start)) start = history.back();  // Fit returns finite poses only
     }
     const FitResult fit = icp.Fit(data, start);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     history.push_back(fit.pose);
     if (history.size() > 2) history.erase(history.begin());
 
-    std::string lost;
+    std::string lost, kept;
     for (std::size_t s = 0; s < model.segments.size(); ++s) {
       const Rigid3& w = fit.pose.world_from_segment[s];
       const Eigen::Vector3d r = w.RotationVector();
       poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", frame, model.segments[s].name, r.x(),
                            r.y(), r.z(), w.translation.x(), w.translation.y(), w.translation.z());
       const auto& sf = fit.segments[s];
-      fits << fmt::format("{},{},{},{:.3f},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0, 1e3 * sf.rms,
-                          sf.correspondences, sf.lost ? 1 : 0);
+      fits << fmt::format("{},{},{},{:.3f},{},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0, 1e3 * sf.rms,
+                          sf.correspondences, sf.lost ? 1 : 0, sf.kept_prediction ? 1 : 0);
       if (sf.lost) lost += (lost.empty() ? "" : ";") + model.segments[s].name;
+      if (sf.kept_prediction) kept += (kept.empty() ? "" : ";") + model.segments[s].name;
     }
     for (const auto& j : body::JointCentresInWorld(model, fit.pose)) {
       joints << fmt::format("{},{},{:.9f},{:.9f},{:.9f}\n", frame, j.joint, j.point_in_world.x(), j.point_in_world.y(),
                             j.point_in_world.z());
     }
-    track << fmt::format("{},{},{},{},{:.3f},{},{:.2f}\n", frame, data.points_in_world.size(), fit.iterations,
-                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, ms);
+    const bool low_confidence = fit.non_finite || !kept.empty();
+    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{:.2f}\n", frame, data.points_in_world.size(), fit.iterations,
+                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0, ms);
+    if (low_confidence) {
+      ++summary.low_confidence;
+      if (log)
+        std::fprintf(log, "track: frame %d: %s kept the predicted pose of %s\n", frame,
+                     fit.non_finite ? "non-finite solve," : "too few correspondences,", kept.c_str());
+    }
     if (!lost.empty()) {
       ++summary.diverged;
       if (log) std::fprintf(log, "track: frame %d: lost fit of %s\n", frame, lost.c_str());

@@ -12,10 +12,14 @@
 //                segment: rotation vector (rad) and translation (m); the layout of the
 //                simulator's segments.csv with the frame number in place of the time
 //   joints.csv   frame,joint,x,y,z                 joint centres in the world, m
-//   fit.csv      frame,segment,matched,rms_mm,correspondences,lost
-//                residual per segment (data-to-model RMS) and the lost-fit flag
-//   track.csv    frame,points,iterations,converged,rms_mm,lost_segments,ms
-//                one row per frame; lost_segments is ';'-separated names
+//   fit.csv      frame,segment,matched,rms_mm,correspondences,lost,kept
+//                residual per segment (data-to-model RMS), the lost-fit flag and
+//                whether the segment kept its predicted pose (too few correspondences
+//                or a non-finite solve; such a segment is also lost)
+//   track.csv    frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,
+//                low_confidence,ms
+//                one row per frame; *_segments are ';'-separated names; low_confidence
+//                is 1 when a segment kept its prediction. Poses are always finite.
 //   chain.csv    segment,joint,active,matched   the chain tracked (1/0 flags); the
 //                kinematics stage compares the joints of active segments by default
 #pragma once
@@ -62,6 +66,7 @@ struct TrackStageOptions {
 struct TrackStageSummary {
   int frames = 0;
   int diverged = 0;               ///< frames where a matched segment lost its fit
+  int low_confidence = 0;         ///< frames where a segment kept its predicted pose
   double mean_rms_mm = 0;         ///< mean data-to-model RMS over frames, mm
   double mean_ms_per_frame = 0;   ///< fitting time only (no file I/O)
 };

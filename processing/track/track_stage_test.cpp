@@ -129,9 +129,10 @@ TEST(TrackStage, SimSwimHullsJointCentresAgainstGroundTruth) {
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
   EXPECT_EQ(summary.frames, frames);
   EXPECT_EQ(summary.diverged, 0);
+  EXPECT_EQ(summary.low_confidence, 0);
   {
     const CsvTable fit = ReadCsvFile((dir.path / "track" / "fit.csv").string(),
-                                     {"frame", "segment", "matched", "rms_mm", "correspondences", "lost"});
+                                     {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept"});
     for (const auto& r : fit.records) {
       if (r.fields[2] == "1" && r.fields[0] == "0") {
         std::printf("  frame 0 %-15s residual %s mm, %s pairs\n", r.fields[1].c_str(), r.fields[3].c_str(),
@@ -198,7 +199,7 @@ TEST(TrackStage, HandMissingFromTheHullIsFlaggedLost) {
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
   EXPECT_EQ(summary.diverged, 2);
   const CsvTable fit = ReadCsvFile((dir.path / "track" / "fit.csv").string(),
-                                   {"frame", "segment", "matched", "rms_mm", "correspondences", "lost"});
+                                   {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept"});
   for (const auto& r : fit.records) {
     const std::string& segment = r.fields[1];
     if (segment == "right_hand") {

@@ -22,9 +22,19 @@ body::BodyPose PredictConstantVelocity(const ArticulatedIcp& icp, const body::Bo
   }
   body::BodyPose predicted = last;
   for (int s : order) {
-    const Rigid3 l0 = link(before, s), l1 = link(last, s);
-    const Rigid3 l2 = l1 * (l0.Inverse() * l1);
-    predicted.world_from_segment[s] = parent[s] < 0 ? l2 : predicted.world_from_segment[parent[s]] * l2;
+    // Links and their step are projected onto SO(3): the transposes taken as inverses
+    // here would otherwise grow any rounding drift of the inputs by a factor of about 4
+    // per frame (non-finite passenger feet after 28 frames of the demo take).
+    Rigid3 l0 = link(before, s), l1 = link(last, s);
+    l0.rotation = NearestRotation(l0.rotation);
+    l1.rotation = NearestRotation(l1.rotation);
+    Rigid3 step = l0.Inverse() * l1;
+    step.rotation = NearestRotation(step.rotation);
+    Rigid3 l2 = l1 * step;
+    l2.rotation = NearestRotation(l2.rotation);
+    Rigid3& w = predicted.world_from_segment[s];
+    w = parent[s] < 0 ? l2 : predicted.world_from_segment[parent[s]] * l2;
+    w.rotation = NearestRotation(w.rotation);
   }
   icp.Clip(predicted);
   return predicted;

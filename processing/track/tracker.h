@@ -15,7 +15,8 @@ std::vector<FitResult> TrackSequence(const ArticulatedIcp& icp, const std::vecto
                                      const body::BodyPose& first_pose);
 
 /// The constant-velocity prediction: link k of the result is L1 * (L0^-1 * L1) with
-/// L0, L1 the links of `before` and `last`; clipped to the chain's limits.
+/// L0, L1 the links of `before` and `last`; rotations projected onto SO(3) (see
+/// NearestRotation), clipped to the chain's limits.
 body::BodyPose PredictConstantVelocity(const ArticulatedIcp& icp, const body::BodyPose& before,
                                        const body::BodyPose& last);
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "common/body/motion.h"
+#include "common/body/rotation.h"
 #include "common/body/surface.h"
 
 namespace swimcap::track {
@@ -65,6 +66,54 @@ TEST(Tracker, ConstantVelocityPredictionExtrapolatesALink) {
   for (std::size_t s = 0; s < c.world_from_segment.size(); ++s) {
     EXPECT_NEAR((c.world_from_segment[s].translation - a.world_from_segment[s].translation).x(), 0.02, 1e-9);
   }
+}
+
+// The demo take's NaN feet (make demo failed): the swim chain's passenger legs hang
+// eight links below the hand root, and each frame's constant-velocity prediction took
+// link rotations' transposes as inverses of matrices that had drifted off orthonormality
+// by rounding, multiplying the drift by ~4.5 per frame: 1e-15 at frame 1, non-finite by
+// frame 28. Here the prediction alone is iterated over 80 frames of a real crawl: every
+// rotation must stay a rotation and every joint centre near the truth.
+TEST(Tracker, RepeatedPredictionsStayRotationsAndFinite) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, TrackModelOptions{.points_per_square_metre = 500, .seed = 7});
+  ArticulatedIcp icp(track_model, Chain::SwimArm(model));
+  body::BodyPose before = swim.PoseAt(Milliseconds(0)), last = swim.PoseAt(Milliseconds(40));
+  // Start from the drift a fit leaves behind (composed motions), not exact rotations.
+  for (auto& w : last.world_from_segment) w.rotation = (w.rotation * body::ExpSO3(Eigen::Vector3d(0.3, -0.2, 0.1))) *
+                                                       body::ExpSO3(Eigen::Vector3d(-0.3, 0.2, -0.1));
+  double worst = 0;
+  for (int f = 0; f < 80; ++f) {
+    const body::BodyPose next = PredictConstantVelocity(icp, before, last);
+    ASSERT_TRUE(IsFinite(next)) << "frame " << f;
+    for (const auto& w : next.world_from_segment) {
+      worst = std::max(worst, (w.rotation.transpose() * w.rotation - Eigen::Matrix3d::Identity()).norm());
+    }
+    ASSERT_LT(worst, 1e-9) << "frame " << f;
+    // The passenger feet stay with the body (the legs' links are extrapolated too).
+    for (int s : {body::kRightFoot, body::kLeftFoot}) {
+      ASSERT_LT((next.world_from_segment[s].translation - next.world_from_segment[body::kTorso].translation).norm(), 2.0)
+          << "frame " << f << " " << model.segments[s].name;
+    }
+    before = last;
+    last = next;
+  }
+  std::printf("80 predictions: worst |R^T R - I| %.2g\n", worst);
+}
+
+TEST(Tracker, NearestRotationProjectsOntoSo3) {
+  const Eigen::Matrix3d r = body::ExpSO3(Eigen::Vector3d(0.4, -1.1, 0.7));
+  Eigen::Matrix3d drifted = r;
+  drifted(0, 1) += 1e-4;
+  drifted(2, 0) -= 2e-4;
+  const Eigen::Matrix3d p = NearestRotation(drifted);
+  EXPECT_LT((p.transpose() * p - Eigen::Matrix3d::Identity()).norm(), 1e-14);
+  EXPECT_NEAR(p.determinant(), 1.0, 1e-14);
+  EXPECT_LT((p - r).norm(), 3e-4);
+  EXPECT_LT((NearestRotation(r) - r).norm(), 1e-14);
+  // A reflection is turned into the nearest proper rotation, never returned.
+  EXPECT_NEAR(NearestRotation(-Eigen::Matrix3d::Identity()).determinant(), 1.0, 1e-14);
 }
 
 }  // namespace
