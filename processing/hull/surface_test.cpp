@@ -201,76 +201,102 @@ TEST(HullSurface, PhantomReportMatchesAFloodFill) {
   }
 }
 
-struct Carved {
-  Occupancy occ;
-  VoxelGrid grid;
-  std::vector<std::uint8_t> views;
-};
-Carved CarveScene(const body::PosedPrimitives& solid, double voxel, const Eigen::AlignedBox3d& volume) {
-  const Rig rig = sim::Pool6Rig();
-  HullOptions options;
-  options.voxel_size = voxel;
-  options.volume = volume;
-  const Carver carver(rig, options);
-  return {carver.Carve(testing::RenderSilhouettes(carver.cameras(), solid)), carver.grid(), carver.views()};
-}
-
 TEST(HullSurface, MeshWithinHalfAVoxelOfTheExactVisualHull) {
-  body::PosedPrimitives solid;
-  solid.capsules.push_back({Eigen::Vector3d(-0.12, -0.05, -0.75), Eigen::Vector3d(0.14, 0.08, -0.62), 0.11, -1});
+  // Sphere, box and capsule (as in carver_test.cpp), exact silhouettes rendered once per
+  // shape (the cameras' pixel rays shared) and carved at 2 cm and at 5 mm (the exact
+  // visual hull).
+  const Rig rig = sim::Pool6Rig();
+  std::vector<testing::RayCache> rays(rig.cameras.begin(), rig.cameras.end());
+  std::vector<std::pair<const char*, body::PosedPrimitives>> shapes(3);
+  shapes[0].first = "sphere r=0.18";
+  shapes[0].second.capsules.push_back(
+      {Eigen::Vector3d(0.02, -0.01, -0.7), Eigen::Vector3d(0.02, -0.01, -0.7), 0.18, -1});
+  shapes[1].first = "box 0.4x0.24x0.16";
+  body::Box b;
+  b.centre_in_world = Eigen::Vector3d(0, 0.01, -0.72);
+  b.world_from_box = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, 0.2, 1).normalized()).toRotationMatrix();
+  b.half_extents = Eigen::Vector3d(0.2, 0.12, 0.08);
+  shapes[1].second.boxes.push_back(b);
+  shapes[2].first = "capsule r=0.11";
+  shapes[2].second.capsules.push_back(
+      {Eigen::Vector3d(-0.12, -0.05, -0.75), Eigen::Vector3d(0.14, 0.08, -0.62), 0.11, -1});
   const Eigen::AlignedBox3d volume(Eigen::Vector3d(-0.32, -0.28, -0.98), Eigen::Vector3d(0.32, 0.28, -0.40));
   const double coarse = 0.02;
-  const Carved c = CarveScene(solid, coarse, volume);
-  const Carved f = CarveScene(solid, coarse / 4, volume);
+  HullOptions options;
+  options.volume = volume;
+  options.voxel_size = coarse;
+  const Carver coarse_carver(rig, options);
+  options.voxel_size = coarse / 4;
+  const Carver fine_carver(rig, options);
   SurfaceOptions raw;
   raw.smoothing_iterations = 0;
-  const body::Mesh exact = SurfaceMesh(f.occ, f.grid, raw);
-  for (int smoothing : {0, 4}) {
-    SurfaceOptions o;
-    o.smoothing_iterations = smoothing;
-    const body::Mesh mesh = SurfaceMesh(c.occ, c.grid, o);
-    const Distances to_exact = NearestDistances(mesh.vertices, exact.vertices);
-    const Distances from_exact = NearestDistances(exact.vertices, mesh.vertices);
-    std::printf("2 cm mesh (%d smoothing iterations) vs exact visual hull (5 mm): mean %.2f mm, max %.2f mm; "
-                "back: mean %.2f mm; volume %.1f vs %.1f cm^3\n",
-                smoothing, to_exact.mean * 1e3, to_exact.max * 1e3, from_exact.mean * 1e3, mesh.SignedVolume() * 1e6,
-                exact.SignedVolume() * 1e6);
-    EXPECT_LT(to_exact.mean, 0.5 * coarse);
-    EXPECT_LT(from_exact.mean, 0.5 * coarse);
-    EXPECT_LT(to_exact.max, 2.0 * coarse);
+  for (const auto& [name, solid] : shapes) {
+    SCOPED_TRACE(name);
+    std::vector<cv::Mat> sils;
+    for (std::size_t c = 0; c < rig.cameras.size(); ++c)
+      sils.push_back(testing::RenderSilhouette(rig.cameras[c], solid, rays[c]));
+    const Occupancy c = coarse_carver.Carve(sils), f = fine_carver.Carve(sils);
+    const body::Mesh exact = SurfaceMesh(f, fine_carver.grid(), raw);
+    for (int smoothing : {0, 4}) {
+      SurfaceOptions o;
+      o.smoothing_iterations = smoothing;
+      const body::Mesh mesh = SurfaceMesh(c, coarse_carver.grid(), o);
+      const Distances to_exact = NearestDistances(mesh.vertices, exact.vertices);
+      const Distances from_exact = NearestDistances(exact.vertices, mesh.vertices);
+      std::printf("%s: 2 cm mesh (%d smoothing iterations) vs exact visual hull (5 mm): mean %.2f mm, max %.2f mm; "
+                  "back: mean %.2f mm; volume %.1f vs %.1f cm^3\n",
+                  name, smoothing, to_exact.mean * 1e3, to_exact.max * 1e3, from_exact.mean * 1e3,
+                  mesh.SignedVolume() * 1e6, exact.SignedVolume() * 1e6);
+      EXPECT_LT(to_exact.mean, 0.5 * coarse);
+      EXPECT_LT(from_exact.mean, 0.5 * coarse);
+      EXPECT_LT(to_exact.max, 2.0 * coarse);
+    }
   }
 }
 
-TEST(HullSurface, SwimmerVolumeAndChamferDistance) {
-  const body::PosedPrimitives solid = testing::SwimmerAt(Milliseconds(700));
+TEST(HullSurface, SwimmerVolumeAndChamferDistancePerFrame) {
+  // A short stretch of the crawl (exact silhouettes, pixel rays shared over the frames).
+  const Rig rig = sim::Pool6Rig();
   const double voxel = 0.015;
-  const Carved c = CarveScene(solid, voxel, sim::Pool6Rig().volume.value());
-  const HullReport report = AnalyzeHull(c.occ, c.grid, c.views, 6);
-  const body::Mesh mesh = SurfaceMesh(c.occ, c.grid);
-  // True volume: voxel centres of the same grid inside the body.
-  std::size_t inside = 0;
-  for (int k = 0; k < c.grid.nz; ++k)
-    for (int j = 0; j < c.grid.ny; ++j)
-      for (int i = 0; i < c.grid.nx; ++i) inside += solid.Contains(c.grid.Centre(i, j, k));
-  const double true_volume = static_cast<double>(inside) * voxel * voxel * voxel;
-  body::SurfaceSamplingOptions sampling;
-  sampling.points_per_square_metre = 20000;
-  std::vector<Eigen::Vector3d> truth;
-  for (const auto& s : body::SampleSurface(solid, sampling))
-    if (c.grid.Bounds().contains(s.point_in_world)) truth.push_back(s.point_in_world);
-  const Distances to_truth = NearestDistances(mesh.vertices, truth);
-  const Distances from_truth = NearestDistances(truth, mesh.vertices);
-  std::printf("swimmer at 1.5 cm: hull %.2f l (mesh %.2f l) vs true body %.2f l in the volume (+%.0f %%); "
-              "chamfer hull->body %.1f mm (max %.1f), body->hull %.1f mm (max %.1f); %zu components, "
-              "%zu phantom voxels, %zu voxels seen by < 6 cameras\n",
-              report.volume_m3 * 1e3, mesh.SignedVolume() * 1e3, true_volume * 1e3,
-              100 * (report.volume_m3 / true_volume - 1), to_truth.mean * 1e3, to_truth.max * 1e3,
-              from_truth.mean * 1e3, from_truth.max * 1e3, report.components, report.phantom_component_voxels,
-              report.low_view_voxels);
-  EXPECT_GT(report.volume_m3, 0.97 * true_volume);
-  EXPECT_LT(report.volume_m3, 2.0 * true_volume);
-  EXPECT_LT(from_truth.mean, voxel);
-  EXPECT_LT(to_truth.mean, 3 * voxel);
+  HullOptions options;
+  options.voxel_size = voxel;
+  const Carver carver(rig, options);
+  const VoxelGrid& grid = carver.grid();
+  std::vector<testing::RayCache> rays(rig.cameras.begin(), rig.cameras.end());
+  for (int t_ms : {300, 700, 1100}) {
+    SCOPED_TRACE(t_ms);
+    const body::PosedPrimitives solid = testing::SwimmerAt(Milliseconds(t_ms));
+    std::vector<cv::Mat> sils;
+    for (std::size_t c = 0; c < rig.cameras.size(); ++c)
+      sils.push_back(testing::RenderSilhouette(rig.cameras[c], solid, rays[c]));
+    const Occupancy occ = carver.Carve(sils);
+    const HullReport report = AnalyzeHull(occ, grid, carver.views(), 6);
+    const body::Mesh mesh = SurfaceMesh(occ, grid, {}, VoxelRange::All(grid), &carver.pool());
+    // True volume: voxel centres of the same grid inside the body.
+    std::size_t inside = 0;
+    for (int k = 0; k < grid.nz; ++k)
+      for (int j = 0; j < grid.ny; ++j)
+        for (int i = 0; i < grid.nx; ++i) inside += solid.Contains(grid.Centre(i, j, k));
+    const double true_volume = static_cast<double>(inside) * voxel * voxel * voxel;
+    body::SurfaceSamplingOptions sampling;
+    sampling.points_per_square_metre = 20000;
+    std::vector<Eigen::Vector3d> truth;
+    for (const auto& s : body::SampleSurface(solid, sampling))
+      if (grid.Bounds().contains(s.point_in_world)) truth.push_back(s.point_in_world);
+    const Distances to_truth = NearestDistances(mesh.vertices, truth);
+    const Distances from_truth = NearestDistances(truth, mesh.vertices);
+    std::printf("swimmer at %d ms, 1.5 cm: hull %.2f l (mesh %.2f l) vs true body %.2f l in the volume (+%.0f %%); "
+                "chamfer hull->body %.1f mm (max %.1f), body->hull %.1f mm (max %.1f); %zu components, "
+                "%zu phantom voxels, %zu voxels seen by < 6 cameras\n",
+                t_ms, report.volume_m3 * 1e3, mesh.SignedVolume() * 1e3, true_volume * 1e3,
+                100 * (report.volume_m3 / true_volume - 1), to_truth.mean * 1e3, to_truth.max * 1e3,
+                from_truth.mean * 1e3, from_truth.max * 1e3, report.components, report.phantom_component_voxels,
+                report.low_view_voxels);
+    EXPECT_GT(report.volume_m3, 0.97 * true_volume);
+    EXPECT_LT(report.volume_m3, 2.0 * true_volume);
+    EXPECT_LT(from_truth.mean, voxel);
+    EXPECT_LT(to_truth.mean, 3 * voxel);
+  }
 }
 
 }  // namespace
