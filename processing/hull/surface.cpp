@@ -409,16 +409,21 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
       step(static_cast<float>(options.mu));
     }
     // Normals (area-weighted face normals, summed in triangle order) from the
-    // single-precision positions.
+    // single-precision positions: face normals in chunks of triangles, then per vertex.
+    std::vector<Eigen::Vector3f> face(nt);
+    RunTasks(pool, n_chunks, [&](int c, int) {
+      const auto [tb, te] = Chunk(nt, c, n_chunks);
+      for (std::size_t f = tb; f < te; ++f) {
+        const Eigen::Vector3i& t = mesh.triangles[f];
+        const Eigen::Vector3f a = position[t[0]].head<3>().matrix();
+        face[f] = (position[t[1]].head<3>().matrix() - a).cross(position[t[2]].head<3>().matrix() - a);
+      }
+    });
     RunTasks(pool, n_chunks, [&](int c, int) {
       const auto [vb, ve] = Chunk(nv, c, n_chunks);
       for (std::size_t v = vb; v < ve; ++v) {
         Eigen::Vector3f normal = Eigen::Vector3f::Zero();
-        for (std::int32_t m = start[v]; m < start[v + 1]; ++m) {
-          const Eigen::Vector3i& t = mesh.triangles[incident[m] / 3];
-          const Eigen::Vector3f a = position[t[0]].head<3>().matrix();
-          normal += (position[t[1]].head<3>().matrix() - a).cross(position[t[2]].head<3>().matrix() - a);
-        }
+        for (std::int32_t m = start[v]; m < start[v + 1]; ++m) normal += face[incident[m] / 3];
         mesh.vertices[v] = position[v].head<3>().cast<double>().matrix();
         const float len = normal.norm();
         mesh.normals[v] = len > 0 ? Eigen::Vector3d((normal / len).cast<double>()) : Eigen::Vector3d::UnitZ();
@@ -426,14 +431,19 @@ body::Mesh SurfaceMesh(const Occupancy& occupancy, const VoxelGrid& grid, const 
     });
     return mesh;
   }
+  std::vector<Eigen::Vector3d> face(nt);
+  RunTasks(pool, n_chunks, [&](int c, int) {
+    const auto [tb, te] = Chunk(nt, c, n_chunks);
+    for (std::size_t f = tb; f < te; ++f) {
+      const Eigen::Vector3i& t = mesh.triangles[f];
+      face[f] = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+    }
+  });
   RunTasks(pool, n_chunks, [&](int c, int) {
     const auto [vb, ve] = Chunk(nv, c, n_chunks);
     for (std::size_t v = vb; v < ve; ++v) {
       Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-      for (std::int32_t m = start[v]; m < start[v + 1]; ++m) {
-        const Eigen::Vector3i& t = mesh.triangles[incident[m] / 3];
-        normal += (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
-      }
+      for (std::int32_t m = start[v]; m < start[v + 1]; ++m) normal += face[incident[m] / 3];
       const double len = normal.norm();
       mesh.normals[v] = len > 0 ? Eigen::Vector3d(normal / len) : Eigen::Vector3d::UnitZ();
     }
