@@ -19,6 +19,14 @@ swimcap_add_fuzzer(node_config
 set(rel_clocksync_sources ${src}/client/clocksync/local_clock.cpp ${src}/client/clocksync/udp_socket.cpp
     ${src}/client/clocksync/clock_sync_client.cpp)
 
+# server.toml (server/session_server.cpp LoadServerConfig).
+swimcap_add_fuzzer(server_config
+  SOURCES server_config_fuzzer.cpp ${src}/server/session_server.cpp ${src}/server/control_channel.cpp
+          ${src}/server/take_state.cpp ${src}/server/node_registry.cpp ${src}/server/clock_responder.cpp
+          ${rel_clocksync_sources}
+  LIBS swimcap::proto swimcap::clock nlohmann_json::nlohmann_json OpenSSL::Crypto Boost::boost
+       toml11::toml11 fmt::fmt Threads::Threads)
+
 # clock_samples.csv: the node's reader/writer and the processor's reader (frame_sets.cpp).
 swimcap_add_fuzzer(clock_samples
   SOURCES clock_samples_fuzzer.cpp ${rel_clocksync_sources} ${src}/processing/timing/frame_sets.cpp
