@@ -82,6 +82,43 @@ TEST(ClockSyncLoopback, RecoversInjectedDriftWithBackgroundThread) {
       << mapping.ToString();
 }
 
+// A node runs for days: the raw exchanges it keeps must not grow with its uptime (the soak
+// saw ~3.4 MiB/h), while absolute indices let a take copy out every exchange of its own.
+TEST(ClockSyncLoopback, RawExchangesAreARingWithAbsoluteIndices) {
+  server::ClockResponder responder(1, Key('k'), Ring('k'));
+  ASSERT_TRUE(responder.Start("127.0.0.1", 0).ok());
+  clocksync::LocalClock clock({Milliseconds(5), 0, MonotonicTime::Invalid()});
+  auto options = Options(responder.port());
+  options.burst_size = 8;
+  options.keep_exchanges = 64;
+  clocksync::ClockSyncClient client(options, &clock, 1, Key('k'), "n1", Ring('k'));
+  std::vector<clocksync::RawExchange> copied;  // what a take copies out as it goes
+  std::size_t next = 0;
+  for (int i = 0; i < 30; ++i) {
+    client.RunBurst();
+    auto fresh = client.Exchanges(next, &next);
+    copied.insert(copied.end(), fresh.begin(), fresh.end());
+    ASSERT_LE(client.Exchanges().size(), 64u) << "burst " << i;
+  }
+  const auto counters = client.counters();
+  ASSERT_GT(counters.replies_accepted, 64u) << "loopback answered too few to wrap the ring";
+  EXPECT_EQ(client.exchange_count(), counters.replies_accepted);
+  EXPECT_EQ(client.Exchanges().size(), 64u);
+  EXPECT_EQ(client.first_kept_index(), client.exchange_count() - 64);
+  // Nothing lost or repeated by the copy, in order.
+  ASSERT_EQ(copied.size(), counters.replies_accepted);
+  for (std::size_t i = 1; i < copied.size(); ++i) EXPECT_LT(copied[i - 1].sequence, copied[i].sequence) << i;
+  // Indices older than the ring give what is kept; the newest index gives the last one only.
+  EXPECT_EQ(client.Exchanges(0).front().sequence, client.Exchanges().front().sequence);
+  const auto last = client.Exchanges(client.exchange_count() - 1);
+  ASSERT_EQ(last.size(), 1u);
+  EXPECT_EQ(last[0].sequence, copied.back().sequence);
+  EXPECT_TRUE(client.Exchanges(client.exchange_count()).empty());
+  EXPECT_TRUE(client.mapping().valid());
+  options.keep_exchanges = 10;
+  EXPECT_FALSE(options.Check().ok());
+}
+
 TEST(ClockSyncLoopback, WrongKeyGetsNoAnswerAndIsCounted) {
   server::ClockResponder responder(1, Key('k'), Ring('k'));
   ASSERT_TRUE(responder.Start("127.0.0.1", 0).ok());

@@ -23,6 +23,9 @@ Status ClockSyncOptions::Check() const {
   if (server_port == 0) {
     return MakeError(ErrorCode::kInvalidArgument, "clock_sync.server_port must be set");
   }
+  if (keep_exchanges < 64) {
+    return MakeError(ErrorCode::kInvalidArgument, "clock_sync.keep_exchanges {} must be >= 64", keep_exchanges);
+  }
   return estimator.Check();
 }
 
@@ -125,15 +128,22 @@ std::optional<SessionTime> ClockSyncClient::SessionNow() const {
   return m.ToSession(clock_->Now());
 }
 
-std::vector<RawExchange> ClockSyncClient::Exchanges(std::size_t from_index) const {
+std::vector<RawExchange> ClockSyncClient::Exchanges(std::size_t from_index, std::size_t* next_index) const {
   std::lock_guard lock(mutex_);
-  if (from_index >= exchanges_.size()) return {};
-  return {exchanges_.begin() + static_cast<std::ptrdiff_t>(from_index), exchanges_.end()};
+  if (next_index) *next_index = first_kept_ + exchanges_.size();
+  const std::size_t skip = from_index > first_kept_ ? from_index - first_kept_ : 0;
+  if (skip >= exchanges_.size()) return {};
+  return {exchanges_.begin() + static_cast<std::ptrdiff_t>(skip), exchanges_.end()};
 }
 
 std::size_t ClockSyncClient::exchange_count() const {
   std::lock_guard lock(mutex_);
-  return exchanges_.size();
+  return first_kept_ + exchanges_.size();
+}
+
+std::size_t ClockSyncClient::first_kept_index() const {
+  std::lock_guard lock(mutex_);
+  return first_kept_;
 }
 
 ClockSyncCounters ClockSyncClient::counters() const {
@@ -218,6 +228,10 @@ bool ClockSyncClient::RunBurst() {
   counters_.kernel_timestamps += delta.kernel_timestamps;
   counters_.bursts++;
   exchanges_.insert(exchanges_.end(), raw.begin(), raw.end());
+  while (exchanges_.size() > options_.keep_exchanges) {
+    exchanges_.pop_front();
+    ++first_kept_;
+  }
   if (burst.empty()) return false;
   return estimator_.AddBurst(burst);
 }

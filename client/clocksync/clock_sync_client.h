@@ -1,8 +1,10 @@
 // The node side of clock sync (DESIGN.md "Time"): bursts of signed NTP-style exchanges
 // with the server's responder over UDP, the lowest-RTT exchange of each burst fed to a
 // clock::ClockEstimator (offset + drift over a sliding window, uncertainty bound), and
-// every raw exchange kept so a take folder can hold them all (clock_samples.csv) for the
-// processor's offline refit.
+// the last `keep_exchanges` raw exchanges kept (a ring: memory stays flat however long the
+// node runs). A take folder holds every exchange of its take (clock_samples.csv) for the
+// processor's offline refit: the node copies them out while the take runs (Exchanges(from)
+// with absolute indices, exchange_count() = all exchanges so far).
 //
 // t1 is read from the node's LocalClock right before sendto(); t4 is the kernel receive
 // timestamp of the reply mapped through the same LocalClock. One background thread.
@@ -13,6 +15,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <deque>
 #include <thread>
 #include <vector>
 
@@ -36,6 +39,9 @@ struct ClockSyncOptions {
   Duration fast_period = Milliseconds(200);
   Duration reply_timeout = Milliseconds(200);
   clock::EstimatorOptions estimator;
+  /// Raw exchanges kept in memory (oldest dropped first): 4096 = about 8.5 min at the
+  /// default 8 per second, far more than a node copies out between two looks (50 ms).
+  std::size_t keep_exchanges = 4096;
 
   Status Check() const;
 };
@@ -80,9 +86,14 @@ class ClockSyncClient {
   clock::ClockMapping mapping() const;
   /// Session time now per the current mapping, nullopt before the first estimate.
   std::optional<SessionTime> SessionNow() const;
-  /// Every exchange so far (or since `from_index`), in order.
-  std::vector<RawExchange> Exchanges(std::size_t from_index = 0) const;
+  /// The kept exchanges with absolute index >= `from_index` (index 0 = the first exchange
+  /// this client made), in order; older ones than first_kept_index() are gone. `next_index`
+  /// (if given) gets the index after the last one returned, read under the same lock.
+  std::vector<RawExchange> Exchanges(std::size_t from_index = 0, std::size_t* next_index = nullptr) const;
+  /// All exchanges so far (the absolute index the next one gets).
   std::size_t exchange_count() const;
+  /// Absolute index of the oldest exchange still kept.
+  std::size_t first_kept_index() const;
   ClockSyncCounters counters() const;
 
   /// Runs one burst synchronously (tests; also what the thread does). Returns false when
@@ -103,7 +114,8 @@ class ClockSyncClient {
 
   mutable std::mutex mutex_;
   clock::ClockEstimator estimator_;
-  std::vector<RawExchange> exchanges_;
+  std::deque<RawExchange> exchanges_;  ///< at most options_.keep_exchanges
+  std::size_t first_kept_ = 0;         ///< absolute index of exchanges_.front()
   ClockSyncCounters counters_;
 
   std::atomic<bool> stop_{false};
