@@ -1,5 +1,6 @@
 #include "capture/recording/take_recorder.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <filesystem>
 #include <system_error>
@@ -7,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "capture/recording/disk_space.h"
+#include "capture/recording/sidecar/frames_csv.h"
 
 #ifndef SWIMCAP_VERSION
 #define SWIMCAP_VERSION "unknown"
@@ -29,6 +31,92 @@ Status CheckFolderName(const std::string& what, const std::string& name) {
     }
   }
   return OkStatus();
+}
+
+namespace {
+
+/// "part7" -> 7; 0 for anything else.
+int PartNumber(const std::string& name) {
+  if (name.size() < 5 || name.compare(0, 4, "part") != 0 || name.size() > 12) return 0;
+  int n = 0;
+  for (std::size_t i = 4; i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return 0;
+    n = n * 10 + (name[i] - '0');
+  }
+  return n >= 2 ? n : 0;
+}
+
+}  // namespace
+
+std::vector<TakePart> ListTakeParts(const std::string& node_folder) {
+  std::vector<TakePart> parts;
+  auto add = [&](const std::string& folder, int number) {
+    auto m = ReadManifest(folder + "/manifest.json");
+    if (!m) return;
+    TakePart p;
+    p.folder = folder;
+    p.number = number;
+    p.manifest = std::move(*m);
+    parts.push_back(std::move(p));
+  };
+  add(node_folder, 1);
+  std::vector<int> numbers;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(node_folder, ec)) {
+    const int n = PartNumber(entry.path().filename().string());
+    if (n > 0 && entry.is_directory(ec)) numbers.push_back(n);
+  }
+  std::sort(numbers.begin(), numbers.end());
+  for (int n : numbers) add(fmt::format("{}/part{}", node_folder, n), n);
+  return parts;
+}
+
+Result<bool> CloseInterruptedPart(const std::string& folder, const std::string& why) {
+  const std::string path = folder + "/manifest.json";
+  SWIMCAP_ASSIGN_OR_RETURN(Manifest m, ReadManifest(path));
+  if (m.state != "recording") return false;
+  for (ManifestCamera& c : m.cameras) {
+    c.frames_written = 0;
+    c.drops = {};
+    c.first_session_ns = kInvalidTimeNs;
+    c.last_session_ns = kInvalidTimeNs;
+    c.status = "error";
+    c.error = why;
+    // Only committed lines count: the media file holds at least those frames.
+    auto csv = ReadFramesCsv(folder + "/" + c.frames_csv);
+    if (!csv) {
+      c.error += "; " + csv.error().message;
+    } else {
+      for (const FrameRecord& r : csv->records) {
+        switch (r.status) {
+          case FrameStatus::kWritten:
+          case FrameStatus::kDamaged:
+            c.frames_written++;
+            if (r.status == FrameStatus::kDamaged) c.drops.damaged++;
+            if (r.session_ns != kInvalidTimeNs) {
+              if (c.first_session_ns == kInvalidTimeNs) c.first_session_ns = r.session_ns;
+              c.last_session_ns = r.session_ns;
+            }
+            break;
+          case FrameStatus::kDroppedDevice: c.drops.device += r.count; break;
+          case FrameStatus::kDroppedQueueFull: c.drops.queue_full += r.count; break;
+        }
+      }
+    }
+    // The files that are there: the start manifest names the first; split files follow it.
+    std::vector<std::string> files;
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(folder, ec)) {
+      const std::string f = entry.path().filename().string();
+      const bool media = f.size() > 4 && (f.ends_with(".mkv") || f.ends_with(".dv"));
+      if (media && f.compare(0, c.name.size() + 1, c.name + ".") == 0 && entry.is_regular_file(ec)) files.push_back(f);
+    }
+    std::sort(files.begin(), files.end());
+    c.files = files;
+  }
+  m.state = "failed";
+  SWIMCAP_RETURN_IF_ERROR(WriteManifest(path, m));
+  return true;
 }
 
 Status TakeOptions::Check() const {
@@ -122,13 +210,36 @@ Status TakeRecorder::Arm() {
     rate += EstimateBytesPerSecond(f, codec);
   }
 
-  folder_ = options_.output_root + "/" + options_.take + "/" + options_.node;
+  node_folder_ = options_.output_root + "/" + options_.take + "/" + options_.node;
+  folder_ = node_folder_;
   std::error_code ec;
   fs::create_directories(options_.output_root + "/" + options_.take, ec);
   if (ec) return MakeError(ErrorCode::kIo, "{}/{}: cannot create take folder: {}", options_.output_root, options_.take, ec.message());
   if (!fs::create_directory(folder_, ec)) {
     if (ec) return MakeError(ErrorCode::kIo, "{}: cannot create: {}", folder_, ec.message());
-    return MakeError(ErrorCode::kAlreadyExists, "{}: take folder already exists; choose another take name", folder_);
+    if (!options_.continue_in_parts) {
+      return MakeError(ErrorCode::kAlreadyExists, "{}: take folder already exists; choose another take name", folder_);
+    }
+    // An earlier process of this node recorded this take: close what it left, go on in a new part.
+    int n = 2;
+    while (fs::exists(fmt::format("{}/part{}", node_folder_, n), ec)) ++n;
+    const std::string why =
+        fmt::format("interrupted: the node process ended during the take; the take continues in part{}", n);
+    for (const TakePart& p : ListTakeParts(node_folder_)) {
+      auto closed = CloseInterruptedPart(p.folder, why);
+      if (!closed) spdlog::warn("take {}: {}", options_.take, closed.error().ToString());
+      const bool now = closed && *closed;
+      auto reread = now ? ReadManifest(p.folder + "/manifest.json") : Result<Manifest>(p.manifest);
+      TakePart part = p;
+      part.closed_now = now;
+      if (reread) part.manifest = std::move(*reread);
+      earlier_parts_.push_back(std::move(part));
+    }
+    folder_ = fmt::format("{}/part{}", node_folder_, n);
+    if (!fs::create_directory(folder_, ec)) {
+      return MakeError(ErrorCode::kIo, "{}: cannot create: {}", folder_, ec ? ec.message() : "exists");
+    }
+    part_ = n;
   }
   const double seconds = options_.expected_seconds > 0 ? options_.expected_seconds : 60.0;
   if (Status st = CheckDiskSpace(folder_, rate, seconds, options_.reserve_bytes); !st) {
@@ -153,8 +264,16 @@ Status TakeRecorder::Arm() {
   for (std::size_t i = 0; i < cameras_.size(); ++i) {
     if (Status st = cameras_[i].camera->Start(recorders_[i].get()); !st) {
       Error e = st.error().Context(fmt::format("camera {}", cameras_[i].name));
-      auto finished = Finish();
-      (void)finished;
+      // The take ends here: its manifest says it failed and why (the recorders that kept no
+      // frame removed their empty media files).
+      if (auto finished = Finish(); finished) {
+        Manifest m = finished->manifest;
+        m.state = "failed";
+        ManifestCamera& c = m.cameras[i];
+        c.status = "error";
+        c.error = c.error.empty() ? "arm failed: " + e.message : "arm failed: " + e.message + "; " + c.error;
+        if (Status w = WriteManifest(folder_ + "/manifest.json", m); !w) spdlog::warn("{}", w.error().ToString());
+      }
       return e;
     }
     streaming_[i] = true;

@@ -14,3 +14,5 @@ set_source_files_properties(session_command.cpp PROPERTIES COMPILE_OPTIONS "-Wno
 swimcap_add_test(client/take_stats SOURCES take_stats_test.cpp LIBS swimcap::client_session LABELS parser)
 swimcap_add_test(client/observed_camera SOURCES observed_camera_test.cpp
   LIBS swimcap::client_session "$<LINK_LIBRARY:WHOLE_ARCHIVE,swimcap_capture_testpattern>" LABELS threads)
+swimcap_add_test(client/take_parts SOURCES take_parts_test.cpp
+  LIBS swimcap::client_session "$<LINK_LIBRARY:WHOLE_ARCHIVE,swimcap_capture_testpattern>" LABELS threads parser)

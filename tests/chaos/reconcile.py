@@ -31,6 +31,19 @@ PERIOD_NS_DEFAULT = 40_000_000
 COMMIT_SLACK_NS = 1_500_000_000  # sync_interval (500 ms) + one queue drain + scheduling on a loaded box
 
 
+def take_parts(node_dir):
+    """The folders one node recorded a take in: the node folder, then part2, part3, ... (a node
+    process restarted mid-take continues the take in the next part; capture/recording
+    take_recorder.h). Only those that exist, in order."""
+    if not os.path.isdir(node_dir):
+        return []
+    nums = []
+    for f in os.listdir(node_dir):
+        if re.fullmatch(r"part([2-9]|[1-9][0-9]+)", f) and os.path.isdir(os.path.join(node_dir, f)):
+            nums.append(int(f[4:]))
+    return [node_dir] + [os.path.join(node_dir, "part%d" % n) for n in sorted(nums)]
+
+
 def ffprobe_count(path):
     """(ok, frames, message): frames decoded by ffprobe -count_frames."""
     try:
