@@ -320,6 +320,17 @@ CameraRecordingSummary CameraRecorder::Finish() {
       ::close(csv_fd_);
       csv_fd_ = -1;
     }
+    if (next_index_ == 0) {
+      // Not one frame kept (an ARM that failed, a take aborted before T0, a camera that sent
+      // nothing): a media file with only a header is no recording, and readers (ffprobe)
+      // refuse it. Remove it; the manifest lists no file for this camera and says why.
+      std::lock_guard lock(summary_mutex_);
+      for (const std::string& f : summary_.files) ::unlink((options_.directory + "/" + f).c_str());
+      if (!summary_.files.empty()) {
+        summary_.files.clear();
+        summary_.media_removed = true;
+      }
+    }
   }
   std::lock_guard lock(summary_mutex_);
   CameraRecordingSummary s = summary_;
@@ -327,6 +338,10 @@ CameraRecordingSummary CameraRecorder::Finish() {
   s.unrecorded_drops = qs.unrecorded_drops;
   s.drops.queue_full += qs.unrecorded_drops;
   if (!s.failed && !camera_error_.empty()) s.error = camera_error_;
+  if (s.media_removed) {
+    const std::string note = "no frame was kept; the empty media file was removed";
+    s.error = s.error.empty() ? note : s.error + "; " + note;
+  }
   return s;
 }
 

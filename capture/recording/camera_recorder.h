@@ -8,7 +8,8 @@
 // cluster, fdatasyncs the media file, then appends the committed frames' lines to
 // frames.csv and fdatasyncs it. A write/sync error, ENOSPC or free space below
 // `low_space_bytes` stops this camera's recording loudly (status "error") and keeps what
-// is on disk valid.
+// is on disk valid. A recording that kept no frame at all (failed ARM, abort before T0)
+// removes its header-only media file at Finish(): no file is listed, the error says why.
 #pragma once
 
 #include <atomic>
@@ -56,6 +57,8 @@ struct CameraRecordingSummary {
   std::int64_t last_session_ns = kInvalidTimeNs;
   std::uint64_t media_bytes = 0;
   bool failed = false;
+  /// No frame was kept, so the header-only media file was removed (`files` is empty).
+  bool media_removed = false;
   std::string error;  ///< why the recording stopped early (failed) or the camera's last error
 };
 
