@@ -14,7 +14,7 @@ set_source_files_properties(${swimcap_proto_generated} PROPERTIES
   GENERATED TRUE COMPILE_OPTIONS "-w")
 
 swimcap_add_library(proto
-  SOURCES ${swimcap_proto_generated} messages.cpp framing.cpp datagram.cpp
+  SOURCES ${swimcap_proto_generated} messages.cpp framing.cpp datagram.cpp hello_auth.cpp
   PUBLIC_LIBS swimcap::common protobuf::libprotobuf
   PRIVATE_LIBS OpenSSL::Crypto)
 
@@ -29,7 +29,7 @@ if(SWIMCAP_BUILD_TESTS OR SWIMCAP_FUZZ)
 endif()
 
 # Tests and fuzz targets are registered as their sources land (configure never breaks).
-foreach(name messages framing datagram fuzz_seeds)
+foreach(name messages framing datagram fuzz_seeds hello_auth)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${name}_test.cpp)
     set(labels parser)
     if(name STREQUAL "framing" OR name STREQUAL "datagram")

@@ -159,6 +159,7 @@ const char* EnvelopeMessageName(const Envelope& envelope) {
     case Envelope::kClockSyncRequest: return "clock_sync_request";
     case Envelope::kClockSyncReply: return "clock_sync_reply";
     case Envelope::kTrigger: return "trigger";
+    case Envelope::kHelloChallenge: return "hello_challenge";
     case Envelope::MESSAGE_NOT_SET: return "empty";
   }
   return "unknown";
@@ -199,8 +200,19 @@ Status ValidateDevice(const Device& device, std::string_view field) {
   return OkStatus();
 }
 
+Status ValidateHelloChallenge(const HelloChallenge& challenge) {
+  if (challenge.nonce().size() < 16 || challenge.nonce().size() > 64) {
+    return Invalid("HelloChallenge.nonce", "must be 16..64 bytes");
+  }
+  if (challenge.key_id() == 0) return Invalid("HelloChallenge.key_id", "required (> 0)");
+  return OkStatus();
+}
+
 Status ValidateHello(const Hello& hello) {
   if (hello.protocol_version() == 0) return Invalid("Hello.protocol_version", "required (> 0)");
+  if (!hello.auth_mac().empty() && hello.auth_mac().size() != 32) {
+    return Invalid("Hello.auth_mac", "must be empty or 32 bytes (HMAC-SHA256)");
+  }
   SWIMCAP_RETURN_IF_ERROR(CheckId(hello.node_id(), "Hello.node_id"));
   SWIMCAP_RETURN_IF_ERROR(CheckText(hello.hostname(), "Hello.hostname", false));
   SWIMCAP_RETURN_IF_ERROR(CheckText(hello.software_version(), "Hello.software_version", false));
@@ -389,6 +401,7 @@ Status ValidateEnvelope(const Envelope& envelope) {
       return ValidateClockSyncRequest(envelope.clock_sync_request());
     case Envelope::kClockSyncReply: return ValidateClockSyncReply(envelope.clock_sync_reply());
     case Envelope::kTrigger: return ValidateTrigger(envelope.trigger());
+    case Envelope::kHelloChallenge: return ValidateHelloChallenge(envelope.hello_challenge());
     case Envelope::MESSAGE_NOT_SET: break;
   }
   return Invalid("Envelope.message", "no message set (empty or unknown message type)");

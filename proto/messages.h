@@ -46,6 +46,7 @@ const char* EnvelopeMessageName(const Envelope& envelope);
 Status ValidateError(const proto::Error& error, std::string_view field = "Error");
 Status ValidateVideoFormat(const VideoFormat& format, std::string_view field);
 Status ValidateDevice(const Device& device, std::string_view field);
+Status ValidateHelloChallenge(const HelloChallenge& challenge);
 Status ValidateHello(const Hello& hello);
 Status ValidateNodeConfig(const NodeConfig& config, std::string_view field = "NodeConfig");
 Status ValidateHelloReply(const HelloReply& reply);

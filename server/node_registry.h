@@ -30,6 +30,8 @@ struct CameraCounts {
   std::uint32_t queue_depth = 0;       ///< frames of the take not yet on disk
   std::uint32_t queue_capacity = 0;    ///< 0 = unknown
   std::string last_error;              ///< "" when healthy
+  std::string state;                   ///< "ok", "lost" (the node reopens it) or "" (not reported)
+  std::uint64_t reopens = 0;           ///< times the node reopened it after a loss
 
   std::uint64_t drops_total() const {
     return drops_device_gap + drops_queue_overflow + drops_damaged + drops_write_error;

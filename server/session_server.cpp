@@ -21,6 +21,7 @@
 #include "client/clocksync/udp_socket.h"
 #include "proto/datagram.h"
 #include "proto/framing.h"
+#include "proto/hello_auth.h"
 #include "proto/messages.h"
 #include "server/clock_responder.h"
 #include "server/control_channel.h"
@@ -78,6 +79,8 @@ CameraCounts CameraCountsFromProto(const proto::CameraStatus& cam) {
   c.queue_depth = cam.queue_depth();
   c.queue_capacity = cam.queue_capacity();
   c.last_error = cam.last_error();
+  c.state = cam.state() == proto::CAMERA_STATE_OK ? "ok" : cam.state() == proto::CAMERA_STATE_LOST ? "lost" : "";
+  c.reopens = cam.reopens();
   return c;
 }
 
@@ -87,7 +90,8 @@ json CameraJson(const CameraCounts& c) {
           {"frames_written", c.frames_written},
           {"drops", {{"device_gap", c.drops_device_gap}, {"queue_overflow", c.drops_queue_overflow},
                      {"damaged", c.drops_damaged}, {"write_error", c.drops_write_error}, {"total", c.drops_total()}}},
-          {"queue_depth", c.queue_depth}, {"queue_capacity", c.queue_capacity}, {"last_error", c.last_error}};
+          {"queue_depth", c.queue_depth}, {"queue_capacity", c.queue_capacity}, {"last_error", c.last_error},
+          {"state", c.state}, {"reopens", c.reopens}};
 }
 
 json AckJson(const AckRecord& ack) {
@@ -288,6 +292,7 @@ struct SessionServer::Impl {
     bool closed = false;
     std::string node_id;
     std::string peer;
+    proto::HelloChallenge challenge;  ///< sent on accept; the Hello must be signed for it
   };
 
   struct CtlConn : std::enable_shared_from_this<CtlConn> {
@@ -361,8 +366,18 @@ struct SessionServer::Impl {
         if (ec == asio::error::operation_aborted) return;
       } else {
         auto conn = std::make_shared<NodeConn>(this, std::move(sock));
-        pending_conns.insert(conn);
-        conn->Read();
+        auto challenge = proto::MakeHelloChallenge(options.key_id);
+        if (!challenge) {
+          Log("node_rejected", {{"peer", conn->peer}, {"error", challenge.error().message}});
+          conn->Close("no hello challenge");
+        } else {
+          conn->challenge = *challenge;
+          pending_conns.insert(conn);
+          proto::Envelope env;
+          *env.mutable_hello_challenge() = conn->challenge;
+          conn->Send(env);
+          conn->Read();
+        }
       }
       AcceptNodes();
     });
@@ -417,6 +432,16 @@ struct SessionServer::Impl {
     config.set_take_naming("{session}/{take_id}_{name}");
     proto::Envelope reply;
     *reply.mutable_hello_reply() = proto::MakeHelloReply(hello, config);
+    if (reply.hello_reply().accepted()) {
+      // Only a Hello signed with the session key for this connection's nonce names a node;
+      // anything else is refused and counted, and never replaces a live connection.
+      if (auto auth = proto::VerifyHello(hello, conn->challenge, keyring); !auth) {
+        hello_auth_rejected++;
+        reply.mutable_hello_reply()->set_accepted(false);
+        reply.mutable_hello_reply()->clear_config();
+        *reply.mutable_hello_reply()->mutable_error() = proto::ToProtoError(auth.error());
+      }
+    }
     conn->Send(reply);
     if (!reply.hello_reply().accepted()) {
       Log("node_rejected", {{"peer", conn->peer}, {"node", hello.node_id()},
@@ -635,7 +660,7 @@ struct SessionServer::Impl {
     }
     json j = {{"ok", true}, {"session", options.session_name}, {"state", TakeStateName(takes.state())},
               {"session_ns", now.ns()}, {"nodes", nodes}, {"triggers_sent", triggers_sent},
-              {"control_rejected", control_rejected}};
+              {"control_rejected", control_rejected}, {"hello_auth_rejected", hello_auth_rejected}};
     const auto rc = responder.counters();
     j["clock_sync"] = {{"replies", rc.replies}, {"kernel_timestamps", rc.kernel_timestamps},
                        {"rejected", rc.verifier.ToString()}};
@@ -1053,6 +1078,8 @@ struct SessionServer::Impl {
   std::uint64_t next_preview = 1;
   std::uint64_t triggers_sent = 0;
   std::uint64_t control_rejected = 0;
+  std::uint64_t hello_auth_rejected = 0;  ///< node Hellos refused: no, wrong or replayed MAC
+  proto::Keyring keyring = MakeKeyring();  ///< what node Hellos are verified with
   std::ofstream log;
   std::mutex wait_mutex;
   std::condition_variable wait_cv;

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "proto/framing.h"
+#include "proto/hello_auth.h"
 #include "proto/messages.h"
 #include "server/control_channel.h"
 
@@ -67,17 +68,29 @@ class ServerTest : public ::testing::Test {
     EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
     return fd;
   }
-  // Hello as node `id` with the given camera names; returns the connected fd.
-  int JoinNode(const std::string& id, const std::vector<std::string>& cameras, proto::FrameDecoder& decoder) {
-    const int fd = ConnectNode();
+  // The server's first frame on a node connection.
+  proto::HelloChallenge ReadChallenge(int fd, proto::FrameDecoder& decoder) {
+    auto env = proto::ReadFrame(fd, decoder);
+    EXPECT_TRUE(env.ok() && env->has_hello_challenge()) << (env.ok() ? proto::EnvelopeMessageName(*env) : env.error().message);
+    return env.ok() ? env->hello_challenge() : proto::HelloChallenge();
+  }
+  static proto::Envelope HelloAs(const std::string& id) {
     proto::Envelope hello;
     hello.mutable_hello()->set_protocol_version(proto::kProtocolVersion);
     hello.mutable_hello()->set_node_id(id);
+    return hello;
+  }
+  // Hello as node `id` with the given camera names, signed with the session key for the
+  // connection's challenge; returns the connected fd.
+  int JoinNode(const std::string& id, const std::vector<std::string>& cameras, proto::FrameDecoder& decoder) {
+    const int fd = ConnectNode();
+    proto::Envelope hello = HelloAs(id);
     for (const auto& c : cameras) {
       auto* d = hello.mutable_hello()->add_devices();
       d->set_backend("sim");
       d->set_id(c);
     }
+    proto::SignHello(*hello.mutable_hello(), options_.key_id, options_.key, ReadChallenge(fd, decoder));
     EXPECT_TRUE(proto::WriteFrame(fd, hello).ok());
     auto reply = proto::ReadFrame(fd, decoder);
     EXPECT_TRUE(reply.ok() && reply->has_hello_reply() && reply->hello_reply().accepted());
@@ -284,8 +297,9 @@ TEST_F(ServerTest, NodeThatSkipsHelloIsCutOff) {
   cmd->set_action(proto::TakeCommand::ACTION_START);
   cmd->set_take_id("001");
   cmd->set_session_time_ns(1);
-  ASSERT_TRUE(proto::WriteFrame(fd, env).ok());
   proto::FrameDecoder decoder;
+  (void)ReadChallenge(fd, decoder);
+  ASSERT_TRUE(proto::WriteFrame(fd, env).ok());
   auto reply = proto::ReadFrame(fd, decoder);
   ASSERT_TRUE(reply.ok()) << reply.error().ToString();
   ASSERT_TRUE(reply->has_error());
@@ -295,13 +309,57 @@ TEST_F(ServerTest, NodeThatSkipsHelloIsCutOff) {
   ::close(fd);
 }
 
+// A Hello naming a live node must be signed for its own connection: unsigned, wrong-key and
+// replayed Hellos are refused with an authentication error, counted, and the live
+// connection keeps its node (it still gets the take commands).
+TEST_F(ServerTest, UnauthenticatedHelloCannotTakeOverALiveNode) {
+  proto::FrameDecoder live_decoder;
+  const int live = JoinNode("n1", {"lat-1"}, live_decoder);
+  proto::Envelope recorded;  // a valid Hello as seen on the LAN, for its own connection only
+  auto attempt = [&](const std::string& what, auto&& sign) {
+    const int fd = ConnectNode();
+    proto::FrameDecoder decoder;
+    const proto::HelloChallenge challenge = ReadChallenge(fd, decoder);
+    proto::Envelope hello = HelloAs("n1");
+    sign(*hello.mutable_hello(), challenge);
+    EXPECT_TRUE(proto::WriteFrame(fd, hello).ok());
+    auto reply = proto::ReadFrame(fd, decoder);
+    ASSERT_TRUE(reply.ok() && reply->has_hello_reply()) << what;
+    EXPECT_FALSE(reply->hello_reply().accepted()) << what;
+    EXPECT_EQ(reply->hello_reply().error().code(), proto::ERROR_CODE_AUTHENTICATION) << what;
+    EXPECT_FALSE(proto::ReadFrame(fd, decoder).ok()) << what << ": connection not closed";
+    ::close(fd);
+  };
+  attempt("unsigned", [](proto::Hello&, const proto::HelloChallenge&) {});
+  attempt("wrong key", [&](proto::Hello& h, const proto::HelloChallenge& c) {
+    proto::SignHello(h, options_.key_id, std::vector<std::uint8_t>(32, 9), c);
+  });
+  {
+    // Signed for another connection's nonce (a replay).
+    const int other = ConnectNode();
+    proto::FrameDecoder d;
+    recorded = HelloAs("n1");
+    proto::SignHello(*recorded.mutable_hello(), options_.key_id, options_.key, ReadChallenge(other, d));
+    ::close(other);
+  }
+  attempt("replayed", [&](proto::Hello& h, const proto::HelloChallenge&) { h = recorded.hello(); });
+  auto status = Ctl({{"command", "status"}, {"token", kToken}});
+  EXPECT_EQ(status["hello_auth_rejected"], 3) << status.dump();
+  ASSERT_EQ(status["nodes"].size(), 1u);
+  EXPECT_TRUE(status["nodes"][0]["connected"].get<bool>()) << status.dump();
+  // The live connection is still n1's: it gets the ARM of the next take.
+  auto start = Ctl({{"command", "start"}, {"name", "t1"}, {"lead_ms", 50}, {"token", kToken}});
+  ASSERT_TRUE(start.value("ok", false)) << start.dump();
+  EXPECT_EQ(NextCommand(live, live_decoder).action(), proto::TakeCommand::ACTION_ARM);
+  ::close(live);
+}
+
 TEST_F(ServerTest, TakeWithSilentNodeFinishesAndReportsMissingAcks) {
   const int fd = ConnectNode();
-  proto::Envelope hello;
-  hello.mutable_hello()->set_protocol_version(proto::kProtocolVersion);
-  hello.mutable_hello()->set_node_id("quiet");
-  ASSERT_TRUE(proto::WriteFrame(fd, hello).ok());
   proto::FrameDecoder decoder;
+  proto::Envelope hello = HelloAs("quiet");
+  proto::SignHello(*hello.mutable_hello(), options_.key_id, options_.key, ReadChallenge(fd, decoder));
+  ASSERT_TRUE(proto::WriteFrame(fd, hello).ok());
   auto reply = proto::ReadFrame(fd, decoder);
   ASSERT_TRUE(reply.ok() && reply->has_hello_reply());
   EXPECT_TRUE(reply->hello_reply().accepted());

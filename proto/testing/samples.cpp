@@ -153,6 +153,11 @@ std::vector<Envelope> SampleEnvelopes() {
     reply->set_t3_ns(5'000'000'120'000);
   }
   *add().mutable_trigger() = SampleTrigger();
+  {
+    HelloChallenge& c = *add().mutable_hello_challenge();
+    c.set_nonce(std::string("0123456789abcdef"));
+    c.set_key_id(1);
+  }
   return out;
 }
 

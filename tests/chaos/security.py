@@ -45,12 +45,7 @@ NODE_SPECS = [("n1", [("lat-1", 0)], -37.0, 40.0), ("n2", [("lat-3", 7.1)], 12.0
               ("n3", [("bottom-1", 19.9)], 250.0, 65.0)]
 
 # check name -> why it fails today (product weakness, reported; not hidden).
-EXPECTED_FAILURES = {
-    "a LAN host without the key cannot take over a node's connection (Hello as n1)":
-        "the node TCP channel is not authenticated: server/session_server.cpp (Hello handling) replaces the "
-        "connection of an existing node id on any Hello, so a LAN host can disconnect a node, receive its take "
-        "commands and send status reports and TakeAcks in its name (it still cannot arm, start or stop a take)",
-}
+EXPECTED_FAILURES = {}
 
 RESULTS = []
 
@@ -291,6 +286,13 @@ def test_tcp(lab):
                 if '"node":"n1"' in line and lab.spy_addr + ":" in line and "reconnected" in line]
     check("a LAN host without the key cannot take over a node's connection (Hello as n1)", not from_spy,
           "server accepted n1 from %s" % (from_spy[0]["peer"] if from_spy else "-"))
+    replies = [wire.envelope_kind(f) for f in frames_of(out)]
+    check("the server challenges the spy first and refuses its unsigned Hello as n1",
+          replies[:1] == ["hello_challenge"] and "hello_reply_refused" in replies, "replies %s" % replies)
+    st3 = lab.ctl_json("status")
+    check("the server counted the refused Hellos (spy, n1 impersonation)",
+          st3.get("hello_auth_rejected", 0) - st0.get("hello_auth_rejected", 0) >= 2,
+          "hello_auth_rejected %s -> %s" % (st0.get("hello_auth_rejected"), st3.get("hello_auth_rejected")))
     # Whatever happened, the real n1 must be back in the registry (it reconnects with backoff).
     deadline = time.monotonic() + 10
     back = False

@@ -134,3 +134,17 @@ def envelope_hello(node_id, hostname="spy", protocol_version=1):
     # Hello: protocol_version 1, node_id 2, hostname 3, software_version 4.
     return field_bytes(1, field_varint(1, protocol_version) + field_bytes(2, node_id) + field_bytes(3, hostname)
                        + field_bytes(4, "0.1.0"))
+
+
+def envelope_kind(body):
+    """What a node-channel Envelope from the server is: hello_challenge (12), hello_reply_accepted /
+    hello_reply_refused (2, HelloReply.accepted = 1), error (3), take_command (5), or other."""
+    try:
+        f = decode_fields(body)
+    except (ValueError, IndexError):
+        return "undecodable"
+    if 12 in f:
+        return "hello_challenge"
+    if 2 in f:
+        return "hello_reply_accepted" if decode_fields(f[2][0]).get(1, [0])[0] else "hello_reply_refused"
+    return {3: "error", 5: "take_command"}.get(next(iter(f), 0), "other")
