@@ -20,6 +20,7 @@
 #include <thread>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -31,6 +32,7 @@
 #include "client/session/take_stats.h"
 #include "proto/datagram.h"
 #include "proto/framing.h"
+#include "proto/hello_auth.h"
 #include "proto/messages.h"
 
 namespace swimcap::session {
@@ -106,6 +108,15 @@ struct NodeSession::Impl {
     std::optional<std::uint64_t> start_waiting_for_sync;
     SessionTime waiting_t0;
     std::string stop_reason;
+    /// Every clock-sync exchange since the ARM (and those kept from before it), copied out of
+    /// the client's ring as they come: the take's clock_samples.csv.
+    std::vector<clocksync::RawExchange> exchanges;
+    std::size_t next_exchange = 0;
+    std::vector<std::size_t> recorded;   ///< indices into `cameras` of the recorder's cameras, in its order
+    std::vector<std::string> left_out;   ///< cameras lost and not reopened at the ARM, with why
+    int part = 1;  ///< 1 = the node folder, N >= 2 = <node folder>/partN (this process restarted mid-take)
+    std::map<std::string, CommittedCounts> earlier;  ///< per camera, what earlier parts of this take hold
+    nlohmann::json earlier_parts = nlohmann::json::array();
   };
   struct Finished {
     std::string id;
@@ -187,10 +198,21 @@ struct NodeSession::Impl {
     take_options.take = leaf;
     take_options.node = options.node_id;
     take_options.reserve_bytes = options.reserve_mib << 20;
+    // Re-armed for a take an earlier process of this node was recording (restarted mid-take):
+    // that part is closed as interrupted and this process records into <node>/partN.
+    take_options.continue_in_parts = true;
     std::error_code ec;
     std::filesystem::create_directories(take_options.output_root, ec);
+    // Cameras lost since the last take are reopened now (whatever their backoff says); one
+    // that still cannot be opened stays out of this take and the others record.
     std::vector<capture::recording::TakeCamera> cams;
+    std::vector<std::string> left_out;
     for (std::size_t i = 0; i < cameras.size(); ++i) {
+      if (!ReopenIfLost(i, true)) {
+        left_out.push_back(fmt::format("{}: {}", cameras[i]->name(), reopen[i].last_error));
+        continue;
+      }
+      t->recorded.push_back(i);
       capture::recording::TakeCamera tc;
       tc.name = cameras[i]->name();
       tc.camera = cameras[i].get();
@@ -198,12 +220,36 @@ struct NodeSession::Impl {
       cams.push_back(tc);
       cameras[i]->BeginTake(&mapping);
     }
+    if (cams.empty()) {
+      const std::string why = fmt::format("no camera of node {} can record: {}", options.node_id,
+                                          fmt::join(left_out, "; "));
+      Note(options.node_id, "arm failed: " + why);
+      return SendAck(cmd.command_id(), false, why);
+    }
+    t->left_out = left_out;
+    for (const auto& l : left_out) Note(options.node_id, fmt::format("take {}: camera left out: {}", t->id, l));
     t->recorder = std::make_unique<TakeRecorder>(take_options, std::move(cams), &mapping);
     if (auto st = t->recorder->Arm(); !st) {
       Note(options.node_id, "arm failed: " + st.error().ToString());
       return SendAck(cmd.command_id(), false, st.error().message);
     }
     t->folder = t->recorder->folder();
+    t->part = t->recorder->part();
+    // What the ring holds from before the ARM: pre-roll for the refit.
+    t->exchanges = sync.Exchanges(0, &t->next_exchange);
+    for (const auto& p : t->recorder->earlier_parts()) {
+      Note(options.node_id, fmt::format("take {}: part {} ({}) left by an earlier process: {}{}", t->id, p.number,
+                                        p.folder, p.manifest.state, p.closed_now ? ", closed now as interrupted" : ""));
+      for (const auto& mc : p.manifest.cameras) {
+        auto& e = t->earlier[mc.name];
+        e.written += mc.frames_written;
+        e.damaged += mc.drops.damaged;
+        e.device_gap += mc.drops.device;
+        e.queue_full += mc.drops.queue_full;
+      }
+      t->earlier_parts.push_back({{"part", p.number}, {"folder", p.folder}, {"state", p.manifest.state},
+                                  {"closed_as_interrupted", p.closed_now}});
+    }
     for (const auto& cam : cameras) {
       t->tails.emplace_back((std::filesystem::path(t->folder) / (cam->name() + ".frames.csv")).string());
     }
@@ -309,8 +355,14 @@ struct NodeSession::Impl {
     SendAck(cmd.command_id(), true, "", last_finished.first, last_finished.last, &last_finished.cameras);
   }
 
+  void PullExchanges() {
+    auto fresh = sync.Exchanges(take->next_exchange, &take->next_exchange);
+    take->exchanges.insert(take->exchanges.end(), fresh.begin(), fresh.end());
+  }
+
   void CheckTake() {
     if (!take) return;
+    PullExchanges();
     if (take->start_waiting_for_sync && !take->started && !take->stop_set && sync.mapping().valid()) {
       Start(take->id, take->waiting_t0, *take->start_waiting_for_sync, clock.Now(), false);
     }
@@ -335,17 +387,22 @@ struct NodeSession::Impl {
       f.error = result.error().message;
       Note(options.node_id, "finish failed: " + result.error().ToString());
     } else {
-      for (std::size_t i = 0; i < result->cameras.size() && i < cameras.size(); ++i) {
-        const auto& cam = result->cameras[i];
+      for (std::size_t j = 0; j < result->cameras.size() && j < take->recorded.size(); ++j) {
+        const std::size_t i = take->recorded[j];
+        const auto& cam = result->cameras[j];
         // The take's own counts go into the STOP ack; the node's cumulative counts grow.
+        // A take continued in a part folder: the ack counts every part of it (earlier ones from
+        // their committed frames.csv lines).
+        CommittedCounts before;
+        if (auto it = take->earlier.find(cameras[i]->name()); it != take->earlier.end()) before = it->second;
         proto::CameraStatus c;
         c.set_camera_id(cameras[i]->name());
         c.set_fps(cameras[i]->counts().fps);
-        c.set_frames_written(cam.frames_written);
-        c.set_frames_captured(cameras[i]->counts().take_frames);
-        c.mutable_drops()->set_device_gap(cam.drops.device);
-        c.mutable_drops()->set_queue_overflow(cam.drops.queue_full);
-        c.mutable_drops()->set_damaged(cam.drops.damaged);
+        c.set_frames_written(cam.frames_written + before.written);
+        c.set_frames_captured(cameras[i]->counts().take_frames + before.received());
+        c.mutable_drops()->set_device_gap(cam.drops.device + before.device_gap);
+        c.mutable_drops()->set_queue_overflow(cam.drops.queue_full + before.queue_full);
+        c.mutable_drops()->set_damaged(cam.drops.damaged + before.damaged);
         if (cam.failed) c.set_last_error(cam.error.substr(0, 4000));
         f.cameras.push_back(c);
         CommittedCounts done;
@@ -363,14 +420,16 @@ struct NodeSession::Impl {
         if (cam.last_session_ns != kInvalidTimeNs && (!f.last || cam.last_session_ns > *f.last)) f.last = cam.last_session_ns;
       }
     }
-    // Every raw clock-sync exchange so far, for the processor's offline refit.
-    const auto exchanges = sync.Exchanges();
+    // Every raw clock-sync exchange of the take, for the processor's offline refit.
+    PullExchanges();
+    const auto& exchanges = take->exchanges;
     std::ofstream(std::filesystem::path(take->folder) / "clock_samples.csv") << clocksync::FormatClockSamplesCsv(exchanges);
     WriteClockTruth(exchanges);
     nlohmann::json session_info = {{"take", take->id}, {"node", options.node_id}, {"t0_ns", take->t0.ns()},
                                    {"t1_ns", take->t1.ns()}, {"stop_reason", take->stop_reason},
                                    {"aborted", take->aborted}, {"disconnects_during_take", disconnects_in_take},
-                                   {"rejoined_during_take", rejoined_in_take},
+                                   {"rejoined_during_take", rejoined_in_take}, {"part", take->part},
+                                   {"earlier_parts", take->earlier_parts}, {"cameras_left_out", take->left_out},
                                    {"triggers", trigger_verifier.counters().ToString()}};
     std::ofstream(std::filesystem::path(take->folder) / "session.json") << session_info.dump(2) << '\n';
     Note(options.node_id, fmt::format("take {} finished ({}), {} clock samples saved", take->id,
@@ -500,7 +559,31 @@ struct NodeSession::Impl {
       c->set_queue_capacity(static_cast<std::uint32_t>(capacity));
       c->set_queue_depth(static_cast<std::uint32_t>(std::min(backlog, capacity)));
       c->set_last_error(error.substr(0, 4000));
+      c->set_state(live.lost ? proto::CAMERA_STATE_LOST : proto::CAMERA_STATE_OK);
+      c->set_reopens(live.reopens);
     }
+  }
+
+  // A lost camera (disconnected, control lost) is closed and opened again: between takes
+  // with exponential backoff (1 s .. 30 s), and at every ARM (`now` = true) whatever the
+  // backoff. True when the camera is usable. mu held.
+  bool ReopenIfLost(std::size_t i, bool now) {
+    if (!cameras[i]->lost()) return true;
+    Reopen& r = reopen[i];
+    const MonotonicTime t = NowMonotonic();
+    if (!now && r.next.valid() && t < r.next) return false;
+    r.attempts++;
+    if (Status st = cameras[i]->Reopen(); !st) {
+      r.last_error = st.error().message;
+      r.backoff = r.backoff <= Duration(0) ? Seconds(1) : std::min<Duration>(r.backoff * 2, Seconds(30));
+      r.next = t + r.backoff;
+      Note(options.node_id, fmt::format("camera {} still lost (attempt {}, next in {}): {}", cameras[i]->name(),
+                                        r.attempts, FormatDuration(r.backoff), r.last_error));
+      return false;
+    }
+    Note(options.node_id, fmt::format("camera {} reopened after {} attempt(s)", cameras[i]->name(), r.attempts));
+    r = Reopen{};
+    return true;
   }
 
   // Preview JPEG of a raw frame: gray, RGB/BGR and YUV layouts are converted; MJPEG is
@@ -633,8 +716,10 @@ struct NodeSession::Impl {
       std::lock_guard lock(write_mu);
       fd = s;
     }
-    Send(HelloEnvelope());
+    // The server speaks first: a HelloChallenge whose nonce our Hello signs (proto/hello_auth.h).
     proto::FrameDecoder decoder;
+    bool hello_sent = false;
+    const MonotonicTime challenge_deadline = NowMonotonic() + Seconds(5);
     bool hello_ok = false;
     std::vector<std::uint8_t> buf(65536);
     MonotonicTime next_status = NowMonotonic();
@@ -644,6 +729,10 @@ struct NodeSession::Impl {
         next_status = NowMonotonic() + options.status_period;
       }
       Tick();
+      if (!hello_sent && NowMonotonic() > challenge_deadline) {
+        Note(options.node_id, "server sent no hello challenge within 5 s");
+        break;
+      }
       pollfd p{s, POLLIN, 0};
       const int r = ::poll(&p, 1, 50);
       if (r < 0 && errno != EINTR) break;
@@ -670,7 +759,17 @@ struct NodeSession::Impl {
           end = true;
           break;
         }
-        if (env->has_hello_reply()) {
+        if (env->has_hello_challenge()) {
+          if (hello_sent) {
+            Note(options.node_id, "server sent a second hello challenge");
+            end = true;
+            break;
+          }
+          proto::Envelope hello = HelloEnvelope();
+          proto::SignHello(*hello.mutable_hello(), options.key_id, options.key, env->hello_challenge());
+          Send(hello);
+          hello_sent = true;
+        } else if (env->has_hello_reply()) {
           if (!env->hello_reply().accepted()) {
             Note(options.node_id, "server refused hello: " + env->hello_reply().error().message());
             end = true;
@@ -731,6 +830,7 @@ struct NodeSession::Impl {
       backends.push_back(std::move(*backend));
       finished_counts.emplace_back();
       record_errors.emplace_back();
+      reopen.emplace_back();
     }
     return OkStatus();
   }
@@ -740,6 +840,9 @@ struct NodeSession::Impl {
     mapping.Update(sync.mapping());
     std::lock_guard lock(mu);
     CheckTake();
+    if (!take) {
+      for (std::size_t i = 0; i < cameras.size(); ++i) (void)ReopenIfLost(i, false);
+    }
   }
 
   NodeOptions options;
@@ -750,6 +853,13 @@ struct NodeSession::Impl {
   std::vector<std::unique_ptr<ObservedCamera>> cameras;            // options.cameras order
   std::vector<CommittedCounts> finished_counts;  ///< per camera, takes already finished (mu)
   std::vector<std::string> record_errors;        ///< per camera, last failed recording (mu)
+  struct Reopen {
+    MonotonicTime next = MonotonicTime::Invalid();  ///< no attempt before this (between takes)
+    Duration backoff = Duration(0);
+    std::uint64_t attempts = 0;  ///< since the camera was lost
+    std::string last_error;
+  };
+  std::vector<Reopen> reopen;  ///< per camera (mu)
   clocksync::UdpSocket trigger_socket;
   proto::DatagramVerifier trigger_verifier;
   std::thread trigger_thread;

@@ -2,6 +2,8 @@
 
 #include <utility>
 
+#include <fmt/format.h>
+
 namespace swimcap::session {
 
 ObservedCamera::ObservedCamera(std::string name, std::unique_ptr<capture::Camera> camera,
@@ -13,7 +15,30 @@ ObservedCamera::~ObservedCamera() {
   camera_->Close();
 }
 
-Status ObservedCamera::Open(const capture::Format& format) { return camera_->Open(format); }
+Status ObservedCamera::Open(const capture::Format& format) {
+  Status st = camera_->Open(format);
+  if (st) {
+    open_format_ = format;
+    lost_.store(false);
+  }
+  return st;
+}
+
+Status ObservedCamera::Reopen() {
+  // The format of our last Open(), else the one the camera was opened with before it was
+  // handed to us (the node opens cameras, then wraps them).
+  const capture::Format format = open_format_ ? *open_format_ : camera_->format();
+  (void)camera_->Stop();
+  camera_->Close();
+  Status st = camera_->Open(format);
+  if (!st) return st.error().Context(fmt::format("camera '{}': reopen", name_));
+  open_format_ = format;
+  lost_.store(false);
+  reopens_.fetch_add(1);
+  std::lock_guard lock(rate_mutex_);
+  last_error_.clear();
+  return OkStatus();
+}
 
 Status ObservedCamera::Start(capture::FrameSink* sink) {
   if (sink == nullptr) return MakeError(ErrorCode::kInvalidArgument, "camera '{}': no sink", name_);
@@ -25,7 +50,10 @@ Status ObservedCamera::Start(capture::FrameSink* sink) {
     fps_ = 0;
   }
   Status st = camera_->Start(this);
-  if (!st) sink_.store(nullptr);
+  if (!st) {
+    sink_.store(nullptr);
+    if (st.error().code == ErrorCode::kUnavailable) lost_.store(true);
+  }
   return st;
 }
 
@@ -49,6 +77,8 @@ ObservedCounts ObservedCamera::counts() const {
   const bool stale = !last_frame_time_.valid() || NowMonotonic() - last_frame_time_ > Seconds(2);
   c.fps = stale ? 0 : fps_;
   c.last_error = last_error_;
+  c.lost = lost_.load();
+  c.reopens = reopens_.load();
   return c;
 }
 
@@ -112,6 +142,7 @@ void ObservedCamera::OnEvent(const capture::CameraEvent& event) {
     std::lock_guard lock(rate_mutex_);
     last_error_ = event.message;
   }
+  if (event.type == capture::CameraEventType::kDisconnected) lost_.store(true);
   if (auto* sink = sink_.load()) sink->OnEvent(event);
 }
 

@@ -34,6 +34,8 @@ struct ObservedCounts {
   /// mapping) lies in [T0, T1): what the take should hold once everything is on disk.
   std::uint64_t take_frames = 0;
   std::string last_error;             ///< last error/disconnect event of the camera ("" = none)
+  bool lost = false;                  ///< disconnected / control lost: needs Reopen()
+  std::uint64_t reopens = 0;          ///< successful Reopen()s
 };
 
 class ObservedCamera final : public capture::Camera, private capture::FrameSink {
@@ -53,6 +55,14 @@ class ObservedCamera final : public capture::Camera, private capture::FrameSink 
   void Close() override;
   capture::CameraStats stats() const override { return camera_->stats(); }
   capture::Format format() const override { return camera_->format(); }
+
+  /// Closes and opens the camera again with the format of the last Open() (or, for a camera
+  /// opened before it was wrapped, its current format) after a disconnect or a lost control
+  /// channel; clears lost() on success.
+  Status Reopen();
+  /// A disconnect/lost-control event came, or Start() failed as unavailable: the camera
+  /// cannot stream until Reopen() succeeds.
+  bool lost() const { return lost_.load(); }
 
   ObservedCounts counts() const;
   /// Take window for ObservedCounts::take_frames: counting starts at SetTakeStart(t0) and
@@ -81,6 +91,9 @@ class ObservedCamera final : public capture::Camera, private capture::FrameSink 
   std::atomic<std::int64_t> take_t0_ns_{kInvalidTimeNs};
   std::atomic<std::int64_t> take_t1_ns_{kInvalidTimeNs};
   std::atomic<std::uint64_t> take_frames_{0};
+  std::atomic<bool> lost_{false};
+  std::atomic<std::uint64_t> reopens_{0};
+  std::optional<capture::Format> open_format_;  ///< of the last successful Open()
   // Frame-rate window (grab thread writes, readers take the mutex).
   mutable std::mutex rate_mutex_;
   MonotonicTime window_start_;

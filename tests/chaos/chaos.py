@@ -30,7 +30,7 @@ import traceback
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import lab as labmod  # noqa: E402
 from lab import Lab, LabError, now_ns  # noqa: E402
-from reconcile import account_camera, account_sequence_camera, ffprobe_count  # noqa: E402
+from reconcile import account_camera, account_sequence_camera, ffprobe_count, take_parts  # noqa: E402
 
 NODE_SPECS = [  # id, cameras (pool6 camera, phase ms), injected clock offset ms, drift ppm
     ("n1", [("lat-1", 0), ("lat-2", 13.7)], -37.0, 40.0),
@@ -39,23 +39,7 @@ NODE_SPECS = [  # id, cameras (pool6 camera, phase ms), injected clock offset ms
 ]
 
 # scenario -> check name -> why it is expected to fail today (product bug, reported).
-REJOIN_BUG = ("a restarted node cannot rejoin the take it was recording: its ARM is refused with "
-              "'take folder already exists' (capture/recording/take_recorder.cpp TakeRecorder::Arm, called by "
-              "client/session/node_session.cpp Arm for the re-told take), so it records nothing until T1")
-CAMERA_BACK_BUG = ("a camera whose control was lost is never closed and reopened by the node: every later ARM "
-                   "fails with 'control of the camera was lost; Close() and Open() again' and the whole node "
-                   "(its healthy cameras too) records nothing (client/session/node_session.cpp Arm)")
-EMPTY_MKV_BUG = ("a take a node armed but never recorded a frame in (here: its ARM failed) leaves header-only "
-                 ".mkv files ffprobe cannot open ('Element ... exceeds containing master element'): "
-                 "capture/recording/media_writer.cpp writes the Matroska header and the failed Arm abandons "
-                 "the writer without a trailer")
-EXPECTED_FAILURES = {
-    "GigE camera loss": {"after the camera came back, the next take records it again": CAMERA_BACK_BUG,
-                         "the files n3 left for take 2 open (ffprobe)": EMPTY_MKV_BUG},
-    "kill -9 client": {"run %d: restarted %s rejoined the take and kept frames" % (r, n): REJOIN_BUG
-                       for r in range(1, 21) for n in ("n1", "n2", "n3")},
-    "clock step/drift": {"take %d: n2 kept frames after its clock step" % i: REJOIN_BUG for i in range(2)},
-}
+EXPECTED_FAILURES = {}
 
 OPEN_LABS = []
 
@@ -171,8 +155,11 @@ def account_take(sc, lab, folder, t0_ns, t1_ns, kills=None, extra_texts=None):
         if not os.path.isdir(d):
             sc.check("%s has a take folder" % n.id, False, d)
             continue
-        d = os.path.join(d, n.id)
-        info = session_json(d)
+        node_dir = os.path.join(d, n.id)
+        # A node process restarted mid-take records the rest of it in <node>/part2, part3, ...:
+        # the j-th incarnation that took part in the take owns the j-th part.
+        parts = take_parts(node_dir)
+        joined = 0
         for k, inc in enumerate(n.incarnations):
             if inc["started_ns"] > (t1_ns or now_ns()):
                 continue  # started after the take
@@ -184,6 +171,15 @@ def account_take(sc, lab, folder, t0_ns, t1_ns, kills=None, extra_texts=None):
                 continue  # an earlier incarnation that ended before this take
             if kill_ns is None and inc["proc"].killed_at_ns is not None and inc["proc"].killed_at_ns < t0_ns:
                 continue
+            if k > 0 and not any(os.path.exists(os.path.join(inc["truth_dir"], "%s.truth.csv" % cam))
+                                 for cam, _ in n.cameras):
+                continue  # its cameras never streamed in this take
+            d = parts[joined] if joined < len(parts) else os.path.join(node_dir, "part%d" % (joined + 1))
+            joined += 1
+            if not os.path.isdir(d):
+                sc.check("%s#%d recorded its part of the take" % (n.id, k), False, "%s missing" % d)
+                continue
+            info = session_json(d)
             w0 = t0_ns
             w1 = t1_ns
             if info and kill_ns is None:
@@ -213,16 +209,16 @@ def common_checks(sc):
 def kept_after(sc, node_id, since_ns, lab, folder):
     """Frames of node_id kept with session time >= since_ns (from frames.csv)."""
     n = lab.node(node_id)
-    d = os.path.join(lab.take_dir(n, folder), node_id)
     total = 0
-    for cam, _ in n.cameras:
-        p = os.path.join(d, "%s.frames.csv" % cam)
-        if not os.path.exists(p):
-            continue
-        for line in open(p).read().splitlines()[1:]:
-            f = line.split(",")
-            if len(f) >= 8 and f[1] == "written" and f[7] and int(f[7]) >= since_ns:
-                total += 1
+    for d in take_parts(os.path.join(lab.take_dir(n, folder), node_id)):
+        for cam, _ in n.cameras:
+            p = os.path.join(d, "%s.frames.csv" % cam)
+            if not os.path.exists(p):
+                continue
+            for line in open(p).read().splitlines()[1:]:
+                f = line.split(",")
+                if len(f) >= 8 and f[1] == "written" and f[7] and int(f[7]) >= since_ns:
+                    total += 1
     return total
 
 
@@ -571,6 +567,12 @@ def sc_camera_loss(args, rng):
             again = sum(1 for line in open(p2).read().splitlines()[1:] if line.split(",")[1] == "written")
         sc.check("after the camera came back, the next take records it again", again > 10,
                  "%d GigE frames written in take 2" % again)
+        st = lab.ctl_json("status", check=False) or {}
+        n3 = next((x for x in st.get("nodes", []) if x.get("node") == "n3"), {})
+        gcam = next((c for c in n3.get("cameras", []) if c.get("camera") == "gige"), {})
+        sc.check("the server's status shows the GigE camera reopened by n3 (state ok, reopens >= 1)",
+                 gcam.get("state") == "ok" and gcam.get("reopens", 0) >= 1,
+                 "state %r, reopens %r" % (gcam.get("state"), gcam.get("reopens")))
         # Whatever happened to take 2 on n3, what it left on disk must open.
         if stop2 is not None and os.path.isdir(d2):
             bad = []
