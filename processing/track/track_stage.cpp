@@ -19,7 +19,6 @@
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
 #include "processing/io/progress.h"
-#include "processing/track/tracker.h"
 
 namespace swimcap::processing::track {
 
@@ -285,31 +284,28 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   poses << "frame,segment,rx,ry,rz,tx,ty,tz\n";
   joints << "frame,joint,x,y,z\n";
   fits << "frame,segment,matched,rms_mm,correspondences,lost,kept\n";
-  track << "frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,low_confidence,ms\n";
+  track << "frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,low_confidence,attempts,ms\n";
 
   TrackStageSummary summary;
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
-  std::vector<body::BodyPose> history;
+  ::swimcap::track::SequenceTracker tracker(icp, options.tracker);
   double total_ms = 0, total_rms = 0;
   for (const auto& [frame, path] : frames) {
     const PointSet all = ReadPointSet(path);
     if (all.points_in_world.empty()) throw InputError(path, "", "empty hull point set (nothing to track)");
     const auto t0 = std::chrono::steady_clock::now();
     const PointSet data = ::swimcap::track::SubsampleGrid(all, options.data_spacing);
-    body::BodyPose start;
-    if (history.empty()) {
-      start = options.init_pose_path.empty() ? AutomaticStart(track_model, icp, options.chain, data, log)
-                                             : ReadPoseCsv(options.init_pose_path, model);
-    } else if (history.size() == 1) {
-      start = history.back();
+    FitResult fit;
+    if (summary.frames == 0) {
+      const body::BodyPose start = options.init_pose_path.empty()
+                                       ? AutomaticStart(track_model, icp, options.chain, data, log)
+                                       : ReadPoseCsv(options.init_pose_path, model);
+      fit = tracker.Next(data, &start);
     } else {
-      start = ::swimcap::track::PredictConstantVelocity(icp, history[history.size() - 2], history.back());
-      if (!::swimcap::track::IsFinite(start)) start = history.back();  // Fit returns finite poses only
+      fit = tracker.Next(data);
     }
-    const FitResult fit = icp.Fit(data, start);
+    if (tracker.last_attempts() > 1) ++summary.retried;
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    history.push_back(fit.pose);
-    if (history.size() > 2) history.erase(history.begin());
 
     std::string lost, kept;
     for (std::size_t s = 0; s < model.segments.size(); ++s) {
@@ -328,8 +324,9 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
                             j.point_in_world.z());
     }
     const bool low_confidence = fit.non_finite || !kept.empty();
-    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{:.2f}\n", frame, data.points_in_world.size(), fit.iterations,
-                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0, ms);
+    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{},{:.2f}\n", frame, data.points_in_world.size(), fit.iterations,
+                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0,
+                         tracker.last_attempts(), ms);
     if (low_confidence) {
       ++summary.low_confidence;
       if (log)

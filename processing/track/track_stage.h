@@ -17,9 +17,10 @@
 //                whether the segment kept its predicted pose (too few correspondences
 //                or a non-finite solve; such a segment is also lost)
 //   track.csv    frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,
-//                low_confidence,ms
+//                low_confidence,attempts,ms
 //                one row per frame; *_segments are ';'-separated names; low_confidence
-//                is 1 when a segment kept its prediction. Poses are always finite.
+//                is 1 when a segment kept its prediction; attempts = fits tried (> 1:
+//                retried, tracker.h). Poses are always finite.
 //   chain.csv    segment,joint,active,matched   the chain tracked (1/0 flags); the
 //                kinematics stage compares the joints of active segments by default
 #pragma once
@@ -30,6 +31,7 @@
 #include <string>
 
 #include "processing/track/articulated_icp.h"
+#include "processing/track/tracker.h"
 
 namespace swimcap::processing::track {
 
@@ -60,6 +62,7 @@ struct TrackStageOptions {
     return o;
   }();
   ::swimcap::track::TrackModelOptions model_sampling;  ///< model surface density
+  ::swimcap::track::TrackerOptions tracker;            ///< retries of doubtful frames
   void Check() const;  ///< throws OptionsError naming the option
 };
 
@@ -67,6 +70,7 @@ struct TrackStageSummary {
   int frames = 0;
   int diverged = 0;               ///< frames where a matched segment lost its fit
   int low_confidence = 0;         ///< frames where a segment kept its predicted pose
+  int retried = 0;                ///< frames fitted again from other starts (tracker.h)
   double mean_rms_mm = 0;         ///< mean data-to-model RMS over frames, mm
   double mean_ms_per_frame = 0;   ///< fitting time only (no file I/O)
 };

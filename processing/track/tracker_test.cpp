@@ -2,12 +2,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include <gtest/gtest.h>
 
 #include "common/body/motion.h"
 #include "common/body/rotation.h"
 #include "common/body/surface.h"
+#include "processing/track/icp_test_support.h"
 
 namespace swimcap::track {
 namespace {
@@ -100,6 +102,58 @@ TEST(Tracker, RepeatedPredictionsStayRotationsAndFinite) {
     last = next;
   }
   std::printf("80 predictions: worst |R^T R - I| %.2g\n", worst);
+}
+
+// A frame fitting clearly worse than the recent ones (here: 20 mm noise on the data) is
+// fitted again from the previous pose and from the root-only prediction, and the best
+// fit is kept; retry_rms_ratio <= 0 turns this off.
+TEST(Tracker, RetriesADoubtfulFrameAndKeepsTheBestFit) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, TrackModelOptions{.points_per_square_metre = 2000, .seed = 7});
+  const Chain chain = Chain::SwimArm(model);
+  IcpOptions options;
+  options.threads = 1;
+  ArticulatedIcp icp(track_model, chain, options);
+  std::vector<PointSet> frames;
+  std::vector<body::BodyPose> truth;
+  for (int f = 0; f < 4; ++f) {
+    truth.push_back(swim.PoseAt(Milliseconds(200 + 40 * f)));
+    body::SurfaceSamplingOptions sampling;
+    sampling.points_per_square_metre = 3000;
+    sampling.seed = 50 + f;
+    PointSet data;
+    std::mt19937 rng(f);
+    std::normal_distribution<double> noise(0, f == 3 ? 0.02 : 0.0);
+    for (const auto& p : body::SampleSurface(body::Pose(model, truth.back()), sampling)) {
+      if (!chain.matched[p.segment]) continue;
+      data.points_in_world.push_back(p.point_in_world + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      data.normals_in_world.push_back(p.normal_in_world);
+    }
+    frames.push_back(std::move(data));
+  }
+  SequenceTracker tracker(icp);
+  std::vector<FitResult> fits;
+  for (int f = 0; f < 3; ++f) {
+    fits.push_back(tracker.Next(frames[f], &truth[0]));
+    EXPECT_EQ(tracker.last_attempts(), 1) << f;
+  }
+  const body::BodyPose predicted = PredictConstantVelocity(icp, fits[1].pose, fits[2].pose);
+  const FitResult plain = icp.Fit(frames[3], predicted);
+  const FitResult retried = tracker.Next(frames[3]);
+  EXPECT_EQ(tracker.last_attempts(), 3);
+  EXPECT_GT(retried.rms, 1.2 * fits[2].rms);
+  EXPECT_LE(retried.rms, plain.rms + 1e-12);
+  EXPECT_LT(testing::MaxJointError(model, retried.pose, truth[3], testing::kArmJoints), 0.03);
+
+  TrackerOptions never;
+  never.retry_rms_ratio = 0;
+  SequenceTracker single(icp, never);
+  for (int f = 0; f < 4; ++f) {
+    single.Next(frames[f], &truth[0]);
+    EXPECT_EQ(single.last_attempts(), 1) << f;
+  }
+  EXPECT_THROW(SequenceTracker(icp).Next(frames[0]), std::invalid_argument);
 }
 
 TEST(Tracker, NearestRotationProjectsOntoSo3) {
