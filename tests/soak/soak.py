@@ -54,15 +54,14 @@ NODE_SPECS = [("n1", [("lat-1", 0), ("lat-2", 13.7)], -37.0, 40.0),
 
 # Known, reported growth (docs/reliability.md "Soak"): a capture node's RSS rises with the
 # number of takes under glibc's default per-thread malloc arenas (flat with
-# MALLOC_ARENA_MAX=1: retention by the allocator, not a leak), plus ~3.4 MiB/h because
-# client/clocksync/clock_sync_client.cpp keeps every raw clock-sync exchange for the life
-# of the process (exchanges_, 8 a second, never trimmed; every take's clock_samples.csv
-# holds all of them). Up to this slope a node's RSS trend is an expected failure; above
-# it (a new leak), a failure.
+# MALLOC_ARENA_MAX=1: retention by the allocator, not a leak; the writer threads are new
+# every take). The other cause measured before, every raw clock-sync exchange kept for the
+# life of the process (~3.4 MiB/h), is fixed: ClockSyncClient keeps a ring of the last
+# 4096. Up to this slope a node's RSS trend is an expected failure; above it (a new leak),
+# a failure.
 NODE_RSS_XFAIL_KIB_PER_H = 32 * 1024
-NODE_RSS_XFAIL_REASON = ("node RSS grows with takes under glibc's per-thread arenas (flat with MALLOC_ARENA_MAX=1) "
-                         "and ~3.4 MiB/h from ClockSyncClient::exchanges_ never being trimmed "
-                         "(client/clocksync/clock_sync_client.cpp)")
+NODE_RSS_XFAIL_REASON = ("node RSS grows with takes under glibc's per-thread arenas (flat with MALLOC_ARENA_MAX=1; "
+                         "the writer threads are new every take)")
 
 
 def proc_sample(pid):
