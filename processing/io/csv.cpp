@@ -105,13 +105,50 @@ CsvTable ParseCsv(std::string_view text, const std::string& source,
   return table;
 }
 
-CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& columns) {
+namespace {
+std::string ReadWholeFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "cannot open file for reading");
   std::ostringstream contents;
   contents << in.rdbuf();
   if (in.bad()) throw InputError(path, "", "read error");
-  return ParseCsv(contents.str(), path, columns);
+  return contents.str();
+}
+}  // namespace
+
+CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& columns) {
+  return ParseCsv(ReadWholeFile(path), path, columns);
+}
+
+CsvTable ParseCsvWithHeader(std::string_view text, const std::string& source) {
+  std::string_view rest = text;
+  while (!rest.empty()) {
+    const std::size_t eol = rest.find('\n');
+    const std::string_view line = Trim(rest.substr(0, eol));
+    rest = eol == std::string_view::npos ? std::string_view() : rest.substr(eol + 1);
+    if (line.empty() || line.front() == '#') continue;
+    std::vector<std::string> columns;
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = line.find(',', start);
+      columns.emplace_back(Trim(line.substr(start, comma == std::string_view::npos ? line.npos : comma - start)));
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    return ParseCsv(text, source, columns);
+  }
+  throw InputError(source, "", "no header line (empty file?)");
+}
+
+CsvTable ReadCsvFileWithHeader(const std::string& path) { return ParseCsvWithHeader(ReadWholeFile(path), path); }
+
+int CsvColumnIndex(const CsvTable& table, const std::vector<std::string>& names) {
+  for (const std::string& name : names) {
+    for (std::size_t i = 0; i < table.columns.size(); ++i) {
+      if (EqualsIgnoreCase(table.columns[i], name)) return static_cast<int>(i);
+    }
+  }
+  return -1;
 }
 
 }  // namespace swimcap::processing

@@ -36,4 +36,12 @@ CsvTable ParseCsv(std::string_view text, const std::string& source,
 /// Reads and parses a file. Throws InputError when it cannot be read.
 CsvTable ReadCsvFile(const std::string& path, const std::vector<std::string>& columns);
 
+/// Tables whose header names the columns (layouts that vary, e.g. a leading frame or time
+/// column): the first record that is not blank or a comment is the header (fields
+/// trimmed) and becomes `columns`. Throws InputError when there is no header line.
+CsvTable ParseCsvWithHeader(std::string_view text, const std::string& source);
+CsvTable ReadCsvFileWithHeader(const std::string& path);
+/// Index of the first of `names` in table.columns, or -1.
+int CsvColumnIndex(const CsvTable& table, const std::vector<std::string>& names);
+
 }  // namespace swimcap::processing

@@ -65,5 +65,23 @@ TEST(Csv, MissingFileIsNamed) {
   }
 }
 
+TEST(Csv, HeaderNamesTheColumns) {
+  const CsvTable t = ParseCsvWithHeader("# poses\n\n frame , segment,x\r\n3,torso,0.5\n", "p.csv");
+  ASSERT_EQ(t.columns, (std::vector<std::string>{"frame", "segment", "x"}));
+  ASSERT_EQ(t.records.size(), 1u);
+  EXPECT_EQ(t.records[0].line, 4);
+  EXPECT_EQ(t.Text(t.records[0], 1), "torso");
+  EXPECT_EQ(CsvColumnIndex(t, {"time", "FRAME"}), 0);
+  EXPECT_EQ(CsvColumnIndex(t, {"y"}), -1);
+  EXPECT_THROW(ParseCsvWithHeader("a,b\n1,2,3\n", "p.csv"), InputError);
+  try {
+    ParseCsvWithHeader("# only a comment\n\n", "e.csv");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "e.csv: no header line (empty file?)");
+  }
+  EXPECT_THROW(ReadCsvFileWithHeader("/nonexistent/x.csv"), InputError);
+}
+
 }  // namespace
 }  // namespace swimcap::processing

@@ -6,7 +6,6 @@
 #include <fstream>
 #include <numbers>
 #include <set>
-#include <sstream>
 
 #include <fmt/format.h>
 
@@ -30,44 +29,13 @@ void KinematicsStageOptions::Check() const {
 
 namespace {
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
-std::vector<std::string> HeaderOf(const std::string& text) {
-  std::string first = text.substr(0, text.find('\n'));
-  if (!first.empty() && first.back() == '\r') first.pop_back();
-  std::vector<std::string> columns;
-  std::stringstream ss(first);
-  for (std::string item; std::getline(ss, item, ',');) {
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    columns.push_back(item);
-  }
-  return columns;
-}
-
-int ColumnOf(const std::vector<std::string>& columns, std::initializer_list<const char*> names) {
-  for (const char* name : names) {
-    const auto it = std::find(columns.begin(), columns.end(), name);
-    if (it != columns.end()) return static_cast<int>(it - columns.begin());
-  }
-  return -1;
-}
-
 // frame -> instant (ns), averaged over the rows of each frame.
 std::map<std::int64_t, std::int64_t> ReadFrameTimes(const std::string& path) {
-  const std::string text = ReadText(path);
-  const std::vector<std::string> columns = HeaderOf(text);
-  const int frame_col = ColumnOf(columns, {"frame", "set"});
-  const int time_col = ColumnOf(columns, {"time_ns", "instant_ns", "scene_time_ns"});
+  const CsvTable table = ReadCsvFileWithHeader(path);
+  const int frame_col = CsvColumnIndex(table, {"frame", "set"});
+  const int time_col = CsvColumnIndex(table, {"time_ns", "instant_ns", "scene_time_ns"});
   if (frame_col < 0 || time_col < 0)
-    throw InputError(path, "line 1", "expected a header with a frame (or set) and a time_ns (instant_ns, scene_time_ns) column");
-  const CsvTable table = ParseCsv(text, path, columns);
+    throw InputError(path, "header", "expected a header with a frame (or set) and a time_ns (instant_ns, scene_time_ns) column");
   std::map<std::int64_t, std::pair<double, int>> sums;
   for (const CsvRecord& rec : table.records) {
     const double frame = table.Number(rec, static_cast<std::size_t>(frame_col));
@@ -115,11 +83,10 @@ void WriteTrajectoryCsv(const kin::TrajectorySet& set, const std::string& path, 
 
 kin::TrajectorySet ReadReferenceTrajectories(const std::string& path) {
   if (Lower(fs::path(path).extension().string()) == ".trc") return kin::ReadTrcFile(path);
-  const std::string text = ReadText(path);
-  const std::vector<std::string> columns = HeaderOf(text);
+  const CsvTable table = ReadCsvFileWithHeader(path);
+  const std::vector<std::string>& columns = table.columns;
   if (columns.size() != 5 || (columns[0] != "scene_time_ns" && columns[0] != "time_ns") || columns[1] != "joint")
-    throw InputError(path, "line 1", "expected a .trc file or a CSV with header scene_time_ns|time_ns,joint,x,y,z");
-  const CsvTable table = ParseCsv(text, path, columns);
+    throw InputError(path, "header", "expected a .trc file or a CSV with header scene_time_ns|time_ns,joint,x,y,z");
   std::map<std::int64_t, std::map<std::string, Eigen::Vector3d>> rows;
   std::set<std::string> names;
   for (const CsvRecord& rec : table.records) {

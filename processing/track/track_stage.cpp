@@ -6,7 +6,6 @@
 #include <fstream>
 #include <map>
 #include <regex>
-#include <sstream>
 #include <thread>
 
 #include <Eigen/Eigenvalues>
@@ -51,38 +50,17 @@ Chain ChainByName(const std::string& name, const body::BodyModel& model) {
 
 namespace {
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
-std::vector<std::string> HeaderOf(const std::string& text) {
-  std::string first = text.substr(0, text.find('\n'));
-  if (!first.empty() && first.back() == '\r') first.pop_back();
-  std::vector<std::string> columns;
-  std::stringstream ss(first);
-  for (std::string item; std::getline(ss, item, ',');) {
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    columns.push_back(item);
-  }
-  return columns;
-}
-
 // Rows of a pose CSV grouped by the leading key (0 when there is no key column).
 std::map<std::int64_t, body::BodyPose> ReadPoses(const std::string& path, const body::BodyModel& model,
                                                  bool first_only) {
-  const std::string text = ReadText(path);
-  const std::vector<std::string> columns = HeaderOf(text);
+  const CsvTable table = ReadCsvFileWithHeader(path);
+  const std::vector<std::string>& columns = table.columns;
   const bool keyed = columns.size() == 8;
-  if ((columns.size() != 7 && columns.size() != 8) || columns[keyed ? 1 : 0] != "segment")
-    throw InputError(path, "line 1",
-                     "expected a header [frame|time,]segment,rx,ry,rz,tx,ty,tz, got '" +
-                         text.substr(0, text.find('\n')) + "'");
-  const CsvTable table = ParseCsv(text, path, columns);
+  if ((columns.size() != 7 && columns.size() != 8) || columns[keyed ? 1 : 0] != "segment") {
+    std::string header;
+    for (const auto& c : columns) header += (header.empty() ? "" : ",") + c;
+    throw InputError(path, "header", "expected [frame|time,]segment,rx,ry,rz,tx,ty,tz, got '" + header + "'");
+  }
   const std::size_t n = model.segments.size();
   std::map<std::int64_t, body::BodyPose> poses;
   std::map<std::int64_t, std::vector<bool>> seen;
