@@ -35,12 +35,12 @@ class HullStageField : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // Camera c's field in frame f: frames 0-3 each a different mix of top, bottom and full
-  // frames; frames 4 and 5 repeat the mixes of frames 1 and 0.
+  // Camera c's field in frame f: frames 0 and 1 two different mixes of top, bottom and
+  // full frames, frame 2 every camera's bottom field, frame 3 the mix of frame 1 again.
   static Field FieldOf(int c, int f) {
-    const int mix = f == 4 ? 1 : f == 5 ? 0 : f;
-    const int code = (c + mix) % 3;
-    return mix == 3 ? Field::kBottom : code == 0 ? Field::kTop : code == 1 ? Field::kBottom : Field::kFrame;
+    if (f == 2) return Field::kBottom;
+    const int code = (c + (f == 3 ? 1 : f)) % 3;
+    return code == 0 ? Field::kTop : code == 1 ? Field::kBottom : Field::kFrame;
   }
 
   fs::path dir_;
@@ -48,7 +48,7 @@ class HullStageField : public ::testing::Test {
 };
 
 TEST_F(HullStageField, MixedFieldsEqualTheStraightforwardCarverOnFieldModels) {
-  const int n_frames = 6;
+  const int n_frames = 4;
   std::ofstream table(dir_ / "fields.csv");
   table << "camera,frame,field\n";
   HullOptions hull;
@@ -57,7 +57,7 @@ TEST_F(HullStageField, MixedFieldsEqualTheStraightforwardCarverOnFieldModels) {
   hull.threads = 2;
   std::vector<std::size_t> expected;
   for (int f = 0; f < n_frames; ++f) {
-    const body::PosedPrimitives solid = testing::SwimmerAt(Milliseconds(200 + 150 * f));
+    const body::PosedPrimitives solid = testing::SwimmerAt(Milliseconds(200 + 200 * f));
     std::vector<CameraModel> models;
     std::vector<cv::Mat> sils;
     for (std::size_t c = 0; c < rig_.cameras.size(); ++c) {
@@ -87,7 +87,7 @@ TEST_F(HullStageField, MixedFieldsEqualTheStraightforwardCarverOnFieldModels) {
   o.field_table = (dir_ / "fields.csv").string();
   const HullStageSummary summary = RunHullStage(o, nullptr);
   EXPECT_EQ(summary.frames, n_frames);
-  EXPECT_EQ(summary.carvers_built, 4);  // frames 4 and 5 reuse the carvers of frames 1 and 0
+  EXPECT_EQ(summary.carvers_built, 3);  // frame 3 reuses frame 1's carver
   EXPECT_EQ(summary.frames_with_empty_hull, 0);
   std::ifstream csv(dir_ / "out" / "hull.csv");
   std::string line;

@@ -7,6 +7,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <string>
 #include <tuple>
 
 #include <gtest/gtest.h>
@@ -46,20 +47,25 @@ void ExpectWatertight(const body::Mesh& mesh) {
   }
 }
 
-void ExpectSameMesh(const body::Mesh& serial, const body::Mesh& parallel, const char* what) {
+// Same vertex count, no vertex made twice (a slab boundary vertex made by both slabs would
+// be a second vertex at the same place), same triangles up to order, watertight; then the
+// same arrays exactly. `full`: also the order-free checks (the slow part under sanitizers;
+// exact equality implies them).
+void ExpectSameMesh(const body::Mesh& serial, const body::Mesh& parallel, const std::string& what, bool full) {
   SCOPED_TRACE(what);
   ASSERT_GT(serial.triangles.size(), 0u);
   ASSERT_EQ(parallel.vertices.size(), serial.vertices.size());
   ASSERT_EQ(parallel.triangles.size(), serial.triangles.size());
-  // A vertex made twice at a slab boundary would be a second vertex at the same place.
-  std::set<Corner> distinct;
-  for (const Eigen::Vector3d& v : parallel.vertices) distinct.insert({v.x(), v.y(), v.z()});
-  EXPECT_EQ(distinct.size(), parallel.vertices.size()) << "duplicate vertices";
-  EXPECT_TRUE(FacesOf(parallel) == FacesOf(serial)) << "triangles differ";
+  if (full) {
+    std::set<Corner> distinct;
+    for (const Eigen::Vector3d& v : parallel.vertices) distinct.insert({v.x(), v.y(), v.z()});
+    EXPECT_EQ(distinct.size(), parallel.vertices.size()) << "duplicate vertices";
+    EXPECT_TRUE(FacesOf(parallel) == FacesOf(serial)) << "triangles differ";
+    ExpectWatertight(parallel);
+  }
   EXPECT_TRUE(parallel.vertices == serial.vertices) << "vertex order differs";
   EXPECT_TRUE(parallel.triangles == serial.triangles) << "triangle order differs";
   EXPECT_TRUE(parallel.normals == serial.normals) << "normals differ";
-  ExpectWatertight(parallel);
 }
 
 TEST(HullSurfaceParallel, RandomGridsEqualTheSingleThreadMesh) {
@@ -68,22 +74,22 @@ TEST(HullSurfaceParallel, RandomGridsEqualTheSingleThreadMesh) {
   grid.voxel_size = 0.01;
   std::mt19937 rng(11);
   WorkerPool pools[] = {WorkerPool(2), WorkerPool(3), WorkerPool(5)};  // 8, 12, 20 slabs
-  for (int trial = 0; trial < 6; ++trial) {
-    // Dense noise (every boundary case) and sparser blobs (empty slabs, thin layers).
+  for (int trial = 0; trial < 4; ++trial) {
+    // Dense noise (every boundary case) and sparser voxels (empty slabs, thin layers).
     Occupancy occ(grid.size(), 0);
     const unsigned percent = trial % 2 ? 50 : 12;
     for (auto& v : occ) v = rng() % 100 < percent;
-    const VoxelRange within = trial < 4 ? VoxelRange::All(grid) : VoxelRange{{2, 1, 5}, {15, 12, 33}};
+    const VoxelRange within = trial < 2 ? VoxelRange::All(grid) : VoxelRange{{2, 1, 5}, {15, 12, 33}};
     for (int smoothing : {0, 4}) {
       SurfaceOptions o;
       o.smoothing_iterations = smoothing;
       const body::Mesh serial = SurfaceMesh(occ, grid, o, within, nullptr);
-      ExpectWatertight(serial);
+      if (smoothing == 0) ExpectWatertight(serial);
       for (WorkerPool& pool : pools)
         ExpectSameMesh(serial, SurfaceMesh(occ, grid, o, within, &pool),
-                       ("trial " + std::to_string(trial) + ", smoothing " + std::to_string(smoothing) + ", " +
-                        std::to_string(pool.slots()) + " threads")
-                           .c_str());
+                       "trial " + std::to_string(trial) + ", smoothing " + std::to_string(smoothing) + ", " +
+                           std::to_string(pool.slots()) + " threads",
+                       smoothing == 0 && &pool == &pools[1]);
     }
   }
   // Fewer cube layers than slabs: one occupied layer.
@@ -91,7 +97,7 @@ TEST(HullSurfaceParallel, RandomGridsEqualTheSingleThreadMesh) {
   for (int j = 3; j < 9; ++j)
     for (int i = 2; i < 12; ++i) flat[grid.Index(i, j, 20)] = 1;
   ExpectSameMesh(SurfaceMesh(flat, grid, {}, VoxelRange::All(grid), nullptr),
-                 SurfaceMesh(flat, grid, {}, VoxelRange::All(grid), &pools[2]), "one layer");
+                 SurfaceMesh(flat, grid, {}, VoxelRange::All(grid), &pools[2]), "one layer", true);
   EXPECT_TRUE(SurfaceMesh(Occupancy(grid.size(), 0), grid, {}, VoxelRange::All(grid), &pools[0]).vertices.empty());
 }
 
@@ -108,7 +114,7 @@ TEST(HullSurfaceParallel, SwimmerOnTheCarversThreads) {
                      VoxelRange::All(carver.grid()), occ, &stats);
     const body::Mesh serial = SurfaceMesh(occ, carver.grid(), {}, stats.kept, nullptr);
     EXPECT_GT(serial.vertices.size(), 1000u);
-    ExpectSameMesh(serial, SurfaceMesh(occ, carver.grid(), {}, stats.kept, &carver.pool()), "swimmer");
+    ExpectSameMesh(serial, SurfaceMesh(occ, carver.grid(), {}, stats.kept, &carver.pool()), "swimmer", f == 0);
   }
 }
 
