@@ -38,7 +38,7 @@ if(TARGET swimcap_process_track)
 endif()
 # h-run: swimcap-process run on a 6-camera sim take, per second of take and per stage (goal <= 3x).
 if(TARGET swimcap_process_pipeline)
-  swimcap_add_executable(bench_pipeline SOURCES bench_pipeline.cpp LIBS swimcap::process_pipeline opencv_core)
+  swimcap_add_executable(bench_pipeline SOURCES bench_pipeline.cpp LIBS swimcap::process_pipeline swimcap::process_deinterlace opencv_core)
   target_compile_definitions(bench_pipeline PRIVATE SWIMCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(bench_pipeline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()

@@ -15,7 +15,7 @@
 #include <fstream>
 #include <string>
 
-#include "processing/pipeline/frame_decoder.h"
+#include "processing/deinterlace/media_source.h"
 #include "processing/pipeline/pipeline.h"
 #include "processing/pipeline/pipeline_internal.h"
 
@@ -63,10 +63,9 @@ int Run(int argc, char** argv) {
   {
     const double t = Now();
     for (const TakeCamera& c : ListTakeCameras(take.string(), request.options.take, nullptr)) {
-      FrameDecoder decoder(c.node_dir, c.camera);
-      cv::Mat bgr;
-      std::int64_t index = 0;
-      while (decoder.Next(bgr, index)) ++pictures;
+      processing::deinterlace::MediaSource source(c.node_dir, c.camera);
+      processing::deinterlace::MediaFrame frame;
+      while (source.Next(frame)) ++pictures;
     }
     decode_s = Now() - t;
   }

@@ -13,3 +13,5 @@ if(TARGET swimcap_sim)
   swimcap_add_test(processing/deinterlace_sim SOURCES deinterlace_test.cpp
     LIBS swimcap::process_deinterlace swimcap::sim opencv_imgproc TIMEOUT 120)
 endif()
+swimcap_add_test(processing/deinterlace_stage SOURCES deinterlace_stage_test.cpp
+  LIBS swimcap::process_deinterlace swimcap::capture_sidecar fmt::fmt LABELS parser TIMEOUT 60)

@@ -46,6 +46,9 @@ void DeinterlaceStageOptions::Check() const {
     throw OptionsError("frames", fmt::format("last frame {} before the first {}", last_frame, first_frame));
   if (field_order == capture::FieldOrder::kProgressive && mode != FieldMode::kWeave)
     throw OptionsError("field-order", "progressive: there are no fields to separate (use --mode weave)");
+  if (!output_name.empty() && (output_name.find('/') != std::string::npos || output_name == "." || output_name == ".."))
+    throw OptionsError("output-name", fmt::format("'{}' is not a folder name", output_name));
+  if (!output_name.empty() && cameras.size() > 1) throw OptionsError("output-name", "needs one camera, not several");
   timing.Check();
 }
 
@@ -116,12 +119,12 @@ bool InRange(const DeinterlaceStageOptions& o, std::int64_t frame) {
 DeinterlaceCameraSummary RunCamera(const DeinterlaceStageOptions& o, const std::string& camera, std::FILE* log) {
   MediaSource source(o.input, camera, o.field_order);
   DeinterlaceCameraSummary summary;
-  summary.camera = camera;
+  summary.camera = o.output_name.empty() ? camera : o.output_name;
   summary.field_order = source.field_order();
   if (source.field_order() == capture::FieldOrder::kUnknown)
     throw InputError(source.where(), "field_order",
                      "unknown field order: the stream does not say; give it (--field-order bottom-first|top-first)");
-  const fs::path dir = fs::path(o.out_dir) / camera;
+  const fs::path dir = fs::path(o.out_dir) / summary.camera;
   fs::create_directories(dir);
   PictureWriter writer(dir, o.gray,
                        source.from_take() ? FieldTimesOf(o.input, camera, o.timing) : std::map<FieldTimeKey, std::int64_t>{});
@@ -129,11 +132,29 @@ DeinterlaceCameraSummary RunCamera(const DeinterlaceStageOptions& o, const std::
   const bool bob = fields && (o.mode == FieldMode::kYadif || o.mode == FieldMode::kBwdif);
   std::pair<Field, Field> order{Field::kFrame, Field::kFrame};
   if (fields) order = FieldsInTimeOrder(source.field_order());
+  // Selected pictures: the media frames holding them.
+  std::set<std::int64_t> wanted_frames;
+  for (std::int64_t p : o.pictures) wanted_frames.insert(fields ? p / 2 : p);
+  const bool selected = !o.pictures.empty();
+  const auto wanted = [&](std::int64_t frame, std::int64_t picture) {
+    return InRange(o, frame) && (!selected || o.pictures.count(picture) > 0);
+  };
+  const auto near_wanted = [&](std::int64_t frame) {
+    if (!selected) return true;
+    auto it = wanted_frames.lower_bound(frame - 1);
+    return it != wanted_frames.end() && *it <= frame + 1;
+  };
+  const std::int64_t last_wanted = selected ? *wanted_frames.rbegin() : -1;
+  const auto write = [&](const cv::Mat& bgr, std::int64_t frame, int field, Field parity, bool is_field) {
+    if (!wanted(frame, is_field ? 2 * frame + field : frame)) return;
+    writer.Write(bgr, frame, field, parity, is_field);
+    if (o.on_picture) o.on_picture();
+  };
 
   std::int64_t total = source.count();
   if (total > 0 && o.last_frame >= 0) total = std::min(total, o.last_frame + 1);
   if (total > 0 && o.first_frame > 0) total = std::max<std::int64_t>(1, total - o.first_frame);
-  ProgressBar bar(fmt::format("deinterlace {} ({})", camera, fields ? FieldModeName(o.mode) : "frames"),
+  ProgressBar bar(fmt::format("deinterlace {} ({})", summary.camera, fields ? FieldModeName(o.mode) : "frames"),
                   std::max<std::int64_t>(1, total), log);
   std::unique_ptr<Bobber> bobber;
   std::vector<std::int64_t> pushed;  // media index of every frame pushed into the bobber
@@ -143,7 +164,7 @@ DeinterlaceCameraSummary RunCamera(const DeinterlaceStageOptions& o, const std::
       const std::int64_t frame = pushed[fields_out / 2];
       const int k = static_cast<int>(fields_out % 2);
       ++fields_out;
-      if (InRange(o, frame)) writer.Write(f, frame, k, k == 0 ? order.first : order.second, true);
+      write(f, frame, k, k == 0 ? order.first : order.second, true);
     }
   };
   MediaFrame frame;
@@ -156,19 +177,22 @@ DeinterlaceCameraSummary RunCamera(const DeinterlaceStageOptions& o, const std::
       if (o.last_frame >= 0 && frame.index > o.last_frame + 1) break;
       continue;
     }
+    if (selected && frame.index > last_wanted + 1) break;
     if (in) ++summary.frames;
     try {
       if (bob) {
-        if (!bobber)
-          bobber = std::make_unique<Bobber>(o.mode == FieldMode::kYadif ? Filter::kYadif : Filter::kBwdif,
-                                            frame.bgr.cols, frame.bgr.rows, CV_8UC3, source.field_order());
-        pushed.push_back(frame.index);
-        take_bobbed(bobber->Push(frame.bgr));
+        if (near_wanted(frame.index)) {
+          if (!bobber)
+            bobber = std::make_unique<Bobber>(o.mode == FieldMode::kYadif ? Filter::kYadif : Filter::kBwdif,
+                                              frame.bgr.cols, frame.bgr.rows, CV_8UC3, source.field_order());
+          pushed.push_back(frame.index);
+          take_bobbed(bobber->Push(frame.bgr));
+        }
       } else if (fields) {
-        writer.Write(ExtractField(frame.bgr, order.first), frame.index, 0, order.first, true);
-        writer.Write(ExtractField(frame.bgr, order.second), frame.index, 1, order.second, true);
+        write(ExtractField(frame.bgr, order.first), frame.index, 0, order.first, true);
+        write(ExtractField(frame.bgr, order.second), frame.index, 1, order.second, true);
       } else {
-        writer.Write(frame.bgr, frame.index, 0, Field::kFrame, false);
+        write(frame.bgr, frame.index, 0, Field::kFrame, false);
       }
     } catch (const InputError&) {
       throw;
@@ -183,6 +207,10 @@ DeinterlaceCameraSummary RunCamera(const DeinterlaceStageOptions& o, const std::
   if (summary.frames == 0)
     throw InputError(source.where(), "frames",
                      o.first_frame >= 0 || o.last_frame >= 0 ? "no frame in the range" : "no frame in the media");
+  if (selected && writer.pictures() < static_cast<std::int64_t>(o.pictures.size()))
+    throw InputError(source.where(), "pictures",
+                     fmt::format("{} of the {} pictures asked for are not in the media (or not in the frame range)",
+                                 static_cast<std::int64_t>(o.pictures.size()) - writer.pictures(), o.pictures.size()));
   summary.pictures = writer.pictures();
   summary.width = writer.width();
   summary.height = writer.height();

@@ -25,6 +25,8 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -58,6 +60,15 @@ struct DeinterlaceStageOptions {
   /// How the field times in fields.csv are made (clock refit, frame clock fit, timestamp
   /// delay): give the timing stage's options so both agree.
   timing::TimingOptions timing;
+  /// With exactly one camera: the name of its output folder (default: the camera's), e.g.
+  /// its rig name when several node folders have cameras of the same name.
+  std::string output_name;
+  /// Only these pictures (the NNNNNN of the file names above); empty: every picture. A
+  /// frame is decoded but not bobbed unless it or a neighbour holds a wanted picture (the
+  /// filter sees the same neighbours either way), and reading stops after the last one.
+  std::set<std::int64_t> pictures;
+  /// Called after every picture written (progress; from the calling thread). May be empty.
+  std::function<void()> on_picture;
 
   void Check() const;  ///< throws OptionsError naming the option
 };

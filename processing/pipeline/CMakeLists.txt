@@ -21,7 +21,7 @@ if(SWIMCAP_FUZZ_ONLY)
 endif()
 
 swimcap_add_library(process_pipeline
-  SOURCES pipeline.cpp take_layout.cpp frame_decoder.cpp timing_step.cpp truth_step.cpp fields_step.cpp
+  SOURCES pipeline.cpp take_layout.cpp timing_step.cpp truth_step.cpp fields_step.cpp
     segment_step.cpp hull_step.cpp track_step.cpp evaluate_step.cpp report_step.cpp merge.cpp pipeline_commands.cpp
   PUBLIC_LIBS swimcap::process_pipeline_config swimcap::process_pipeline_core swimcap::process_timing CLI11::CLI11
   PRIVATE_LIBS swimcap::process_deinterlace swimcap::process_segment swimcap::process_hull
@@ -30,3 +30,8 @@ swimcap_add_library(process_pipeline
 
 swimcap_add_test(processing/pipeline_unit SOURCES pipeline_test.cpp
   LIBS swimcap::process_pipeline_core swimcap::process_pipeline_config LABELS parser threads TIMEOUT 60)
+
+# The stage steps' option mapping (pipeline.toml -> the stage APIs) and output rewrites.
+swimcap_add_test(processing/pipeline_stage_options SOURCES stage_options_test.cpp
+  LIBS swimcap::process_pipeline swimcap::process_hull swimcap::process_segment swimcap::process_deinterlace
+    LABELS parser TIMEOUT 60)

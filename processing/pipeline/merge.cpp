@@ -107,12 +107,7 @@ std::vector<std::string> MergeParts(const std::string& take_dir_in) {
   std::map<std::string, StageRecord> merged;  // records written into processed/
   const auto upstream_of = [&](Stage s) {
     std::vector<std::pair<std::string, std::string>> up;
-    const std::vector<Stage> deps = s == Stage::kTruth ? std::vector<Stage>{Stage::kTiming}
-                                    : s == Stage::kFields ? std::vector<Stage>{Stage::kTiming}
-                                    : s == Stage::kSegment ? std::vector<Stage>{Stage::kTiming, Stage::kFields}
-                                    : s == Stage::kHull    ? std::vector<Stage>{Stage::kSegment}
-                                                           : std::vector<Stage>{};
-    for (Stage d : deps)
+    for (Stage d : UpstreamOf(s))
       if (merged.count(StageName(d))) up.emplace_back(StageName(d), merged[StageName(d)].OutputsDigest());
     std::sort(up.begin(), up.end());
     return up;
@@ -164,7 +159,7 @@ std::vector<std::string> MergeParts(const std::string& take_dir_in) {
         for (const std::string& f : FilesUnder((p.dir / name).string())) {
           const fs::path rel = fs::path(f).lexically_relative(p.dir / name);
           fs::create_directories((target / rel).parent_path());
-          if (rel.extension() == ".csv" && rel.parent_path().empty())
+          if (rel.extension() == ".csv")
             AppendCsv(f, target / rel);
           else
             fs::rename(f, target / rel);
@@ -172,9 +167,15 @@ std::vector<std::string> MergeParts(const std::string& take_dir_in) {
       }
       out.first_set = first.first_set;
       out.last_set = expected - 1;
-      for (const std::string& f : FilesUnder(target.string()))
-        if (fs::path(f).extension() == ".csv" && fs::path(f).parent_path() == target)
-          fs::path(f).filename() == "hull.csv" ? SortCsvBy(f, 0, -1) : SortCsvBy(f, 1, 0);
+      // Per-camera tables in camera folders (the deinterlace stage's fields.csv) and
+      // hull.csv are keyed by their first column; the stage-folder tables by camera, set.
+      for (const std::string& f : FilesUnder(target.string())) {
+        if (fs::path(f).extension() != ".csv") continue;
+        if (fs::path(f).filename() == "hull.csv" || fs::path(f).parent_path() != target)
+          SortCsvBy(f, 0, -1);
+        else
+          SortCsvBy(f, 1, 0);
+      }
       lines.push_back(fmt::format("{}: frame sets {}..{} from {} parts", name, out.first_set, out.last_set,
                                   parts.size()));
     }

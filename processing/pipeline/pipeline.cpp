@@ -28,7 +28,9 @@ const std::vector<StageStep>& Steps() {
       {Stage::kTiming, false, &TimingOptionsJson, &TimingInputs, {}, &RunTiming},
       {Stage::kTruth, false, &TruthOptionsJson, &TruthInputs, {Stage::kTiming}, &RunTruth},
       {Stage::kFields, true, &FieldsOptionsJson, &FieldsInputs, {Stage::kTiming}, &RunFields},
-      {Stage::kSegment, true, &SegmentOptionsJson, &SegmentInputs, {Stage::kTiming, Stage::kFields}, &RunSegment},
+      // Segment decodes the recordings itself (one pass, no intermediate pictures): the
+      // fields stage's pictures are for the report only.
+      {Stage::kSegment, true, &SegmentOptionsJson, &SegmentInputs, {Stage::kTiming}, &RunSegment},
       {Stage::kHull, true, &HullOptionsJson, &HullInputs, {Stage::kSegment}, &RunHull},
       {Stage::kTrack, false, &TrackOptionsJson, &TrackInputs, {Stage::kHull, Stage::kTruth}, &RunTrack},
       {Stage::kKinematics, false, &KinematicsOptionsJson, &KinematicsInputs,
@@ -42,6 +44,17 @@ const std::vector<StageStep>& Steps() {
   };
   return steps;
 }
+
+}  // namespace
+
+const std::vector<Stage>& UpstreamOf(Stage stage) {
+  for (const StageStep& s : Steps())
+    if (s.stage == stage) return s.upstream;
+  static const std::vector<Stage> none;
+  return none;
+}
+
+namespace {
 
 bool StageActive(Stage s, const StageContext& ctx) {
   if (s == Stage::kTruth || s == Stage::kEvaluate) return ctx.has_truth;

@@ -106,6 +106,23 @@ nlohmann::json ReportOptionsJson(const StageContext&);
 std::vector<std::string> ReportInputs(const StageContext&);
 nlohmann::json RunReport(StageContext&);
 
+/// Stages whose outputs a stage reads (the digests its record holds).
+const std::vector<Stage>& UpstreamOf(Stage stage);
+
+/// Frame sets drawn as overlays in the report: `count` spread evenly over the whole
+/// take's sets (the timing stage's table, not a part's range, so the parts of a split run
+/// write the same pictures as a whole run).
+std::vector<std::int64_t> OverlaySets(const FrameSetTable& sets, int count);
+/// Cameras drawn in the overlays: the first and the last in rig order.
+std::vector<const TakeCamera*> OverlayCameras(const StageContext& ctx);
+
+/// Removes `columns` (per-row wall times) from the CSV file at `path`, rewriting it, and
+/// returns {column: {mean, max}} for the stage record's summary. Outputs feed the digests
+/// later stages are skipped on: a time measured per run in them would make every run of
+/// an unchanged take rerun everything after that stage. Throws InputError (file, line,
+/// column named).
+nlohmann::json MoveColumnsToSummary(const std::string& path, const std::vector<std::string>& columns);
+
 /// Frame name used by every per-frame output: frame_NNNNNN (set index).
 std::string FrameName(std::int64_t set);
 /// Every regular file under `dir` except stage.json, sorted.

@@ -40,6 +40,8 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
   o.fields.mode = fields.GetEnum("mode", o.fields.mode, {{"bob", FieldMode::kBob}, {"weave", FieldMode::kWeave}});
   o.fields.filter = fields.GetEnum<std::string>("filter", o.fields.filter, {{"yadif", "yadif"}, {"bwdif", "bwdif"}});
   o.fields.workers = fields.Get<int>("workers", o.fields.workers, {1, 64});
+  o.fields.pictures =
+      fields.GetEnum<std::string>("pictures", o.fields.pictures, {{"report", "report"}, {"all", "all"}});
 
   config::ConfigTable segment = reader.Table("segment");
   o.segment.workers = segment.Get<int>("workers", o.segment.workers, {1, 64});
@@ -62,6 +64,7 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
   o.hull.threads = hull.Get<int>("threads", o.hull.threads, {1, 64});
   o.hull.smooth = hull.Get<int>("smooth", o.hull.smooth, {0, 100});
   o.hull.keep_largest = hull.Get<bool>("keep_largest", o.hull.keep_largest);
+  o.hull.rule = hull.GetEnum<std::string>("rule", o.hull.rule, {{"centre", "centre"}, {"footprint", "footprint"}});
 
   config::ConfigTable track = reader.Table("track");
   o.track.chain = track.GetEnum<std::string>(

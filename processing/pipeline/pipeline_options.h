@@ -52,6 +52,10 @@ struct FieldsStageOptions {
   FieldMode mode = FieldMode::kBob;
   std::string filter = "yadif";  ///< bob filter: yadif or bwdif
   int workers = 2;               ///< cameras decoded in parallel
+  /// Pictures written: "report" (the frame sets and cameras the report's overlays draw;
+  /// the segment stage decodes the recordings itself) or "all" (every camera's picture of
+  /// every frame set, to look at).
+  std::string pictures = "report";
 };
 
 struct SegmentStageOptions {
@@ -73,6 +77,9 @@ struct HullStageOptions {
   int threads = 2;
   int smooth = 4;            ///< Taubin iterations
   bool keep_largest = true;  ///< mesh only the largest component (phantoms out)
+  /// Occupancy rule (processing/hull/carver.h): "centre" (the voxel centre's pixel) or
+  /// "footprint" (conservative: any silhouette pixel of the voxel's footprint keeps it).
+  std::string rule = "centre";
 };
 
 struct TrackStageOptions {

@@ -438,18 +438,29 @@ nlohmann::json RunReport(StageContext& ctx) {
   // ---- overlays
   {
     std::string h;
-    const Table hull = ReadTable(hull_dir / "hull.csv");
     const Table tj = ReadTable(track_dir / "joints.csv");  // frame,joint,x,y,z
-    std::vector<long> frames;
-    for (std::size_t r = 0; r < hull.rows.size(); ++r) frames.push_back(std::lround(hull.Num(r, 0)));
-    const int n = std::min<int>(ctx.options->report.overlays, static_cast<int>(frames.size()));
+    // The pictures the fields stage wrote for the overlay sets: fields.csv camera,set,...,picture.
+    const Table pictures = ReadTable(fields_dir / "fields.csv");
+    std::map<std::pair<std::string, long>, std::string> picture_of;
+    const int pc = pictures.Col("picture");
+    for (std::size_t r = 0; r < pictures.rows.size() && pc >= 0; ++r)
+      if (pictures.rows[r].size() > static_cast<std::size_t>(pc) && !pictures.rows[r][static_cast<std::size_t>(pc)].empty())
+        picture_of[{pictures.rows[r][0], std::lround(pictures.Num(r, 1))}] = pictures.rows[r][static_cast<std::size_t>(pc)];
+    std::vector<std::int64_t> frames;
+    try {
+      frames = OverlaySets(ReadFrameSets((timing_dir / "frame_sets.csv").string()), ctx.options->report.overlays);
+    } catch (const std::exception& e) {
+      ctx.progress->Log(std::string("report: no overlays: ") + e.what());
+    }
     h += "<div class=overlays>";
-    for (int i = 0; i < n; ++i) {
-      const long f = frames[static_cast<std::size_t>((frames.size() - 1) * (i + 1) / (n + 1))];
-      for (std::size_t c = 0; c < ctx.cameras.size() && c < 2; ++c) {
-        const TakeCamera& cam = ctx.cameras[c == 0 ? 0 : ctx.cameras.size() - 1];
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const long f = static_cast<long>(frames[i]);
+      for (const TakeCamera* overlay_camera : OverlayCameras(ctx)) {
+        const TakeCamera& cam = *overlay_camera;
         const CameraModel* model = ctx.rig.Find(cam.rig_name);
-        cv::Mat picture = cv::imread((fields_dir / cam.rig_name / (FrameName(f) + ".png")).string(), cv::IMREAD_COLOR);
+        auto file = picture_of.find({cam.rig_name, f});
+        if (file == picture_of.end()) continue;
+        cv::Mat picture = cv::imread((fields_dir / file->second).string(), cv::IMREAD_COLOR);
         const cv::Mat mask = cv::imread((seg_dir / cam.rig_name / (FrameName(f) + ".png")).string(), cv::IMREAD_GRAYSCALE);
         if (picture.empty() || mask.empty() || model == nullptr) continue;
         // Hull surface points (red), silhouette outline (green), tracked joints (yellow).

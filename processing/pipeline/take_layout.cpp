@@ -156,6 +156,92 @@ FrameSetTable ReadFrameSets(const std::string& path) {
   return table;
 }
 
+std::vector<std::int64_t> OverlaySets(const FrameSetTable& sets, int count) {
+  std::vector<std::int64_t> out;
+  const std::size_t n = sets.sets.size();
+  if (n == 0 || count <= 0) return out;
+  for (int i = 0; i < count && i < static_cast<int>(n); ++i) {
+    const std::int64_t s = sets.sets[(n - 1) * static_cast<std::size_t>(i + 1) / static_cast<std::size_t>(count + 1)].index;
+    if (out.empty() || out.back() != s) out.push_back(s);
+  }
+  return out;
+}
+
+std::vector<const TakeCamera*> OverlayCameras(const StageContext& ctx) {
+  std::vector<const TakeCamera*> out;
+  if (ctx.cameras.empty()) return out;
+  out.push_back(&ctx.cameras.front());
+  if (ctx.cameras.size() > 1) out.push_back(&ctx.cameras.back());
+  return out;
+}
+
+nlohmann::json MoveColumnsToSummary(const std::string& path, const std::vector<std::string>& columns) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "cannot read");
+  const auto split = [](const std::string& line) {
+    std::vector<std::string> v;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) v.push_back(c);
+    if (!line.empty() && line.back() == ',') v.emplace_back();
+    return v;
+  };
+  const auto join = [](const std::vector<std::string>& v, const std::vector<bool>& drop) {
+    std::string out;
+    bool first = true;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (drop[i]) continue;
+      out += (first ? "" : ",") + v[i];
+      first = false;
+    }
+    return out + "\n";
+  };
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = split(line);
+  std::vector<bool> drop(header.size(), false);
+  std::vector<std::size_t> moved;
+  for (const std::string& name : columns) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw InputError(path, "line 1", "no column '" + name + "'");
+    drop[static_cast<std::size_t>(it - header.begin())] = true;
+    moved.push_back(static_cast<std::size_t>(it - header.begin()));
+  }
+  std::string text = join(header, drop);
+  std::vector<double> sum(moved.size(), 0), max(moved.size(), 0);
+  std::int64_t rows = 0;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    const std::vector<std::string> v = split(line);
+    if (v.size() != header.size())
+      throw InputError(path, fmt::format("line {}", line_no), fmt::format("{} fields, expected {}", v.size(), header.size()));
+    for (std::size_t k = 0; k < moved.size(); ++k) {
+      double x = 0;
+      try {
+        x = std::stod(v[moved[k]]);
+      } catch (const std::exception&) {
+        throw InputError(path, fmt::format("line {}: {}", line_no, header[moved[k]]), "expected a number");
+      }
+      sum[k] += x;
+      max[k] = std::max(max[k], x);
+    }
+    text += join(v, drop);
+    ++rows;
+  }
+  in.close();
+  {
+    std::ofstream out(path, std::ios::trunc);
+    out << text;
+    if (!out.flush()) throw InputError(path, "", "write failed");
+  }
+  nlohmann::json summary = nlohmann::json::object();
+  for (std::size_t k = 0; k < moved.size(); ++k)
+    summary[header[moved[k]]] = {{"mean", rows > 0 ? sum[k] / static_cast<double>(rows) : 0.0}, {"max", max[k]}};
+  return summary;
+}
+
 std::string StageContext::StageDir(Stage stage) const {
   return (fs::path(processed_dir) / StageName(stage)).string();
 }

@@ -1,33 +1,29 @@
-// Stage "timing": every camera's frames.csv and the nodes' clock-sync samples -> frame
-// sets (the nearest field of every camera at each output instant) and the timing report.
+// Stage "timing": processing/timing RunTimingStage over every camera's frames.csv and the
+// nodes' clock-sync samples -> frame sets (the nearest field of every camera at each output
+// instant) and the timing report, cameras under their rig names in rig order.
 //
-// Outputs in processed/timing/:
+// Outputs in processed/timing/ (processing/timing/timing_stage.h):
 //   frame_sets.csv  set,instant_ns,<cam>_frame,<cam>_field,<cam>_residual_ns,... (rig names)
-//   cameras.csv     camera,node,fields,dropped_frames,phase_ms,mean_abs_residual_ms,
-//                   max_abs_residual_ms,missing_sets,displaced_sets,clock
+//   cameras.csv     camera,fields,dropped_frames,phase_ns,...,clock
 //   field_times.csv camera,frame,field,session_ns   every field's refitted session time
 //   report.txt      the table `swimcap-process timing` prints
 #include <filesystem>
-#include <fstream>
 #include <map>
 
 #include <fmt/format.h>
 
 #include "processing/io/input_error.h"
-#include "processing/pipeline/pipeline_internal.h"
+#include "processing/pipeline/stage_options.h"
+#include "processing/timing/timing_stage.h"
 
 namespace swimcap::processing::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
 
-void WriteText(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out.flush()) throw InputError(path.string(), "", "write failed");
-}
+}  // namespace
 
-timing::TimingOptions Options(const StageContext& ctx) {
+timing::TimingOptions TimingOptionsFor(const StageContext& ctx) {
   timing::TimingOptions o;
   o.field_interval = ctx.options->timing.field_interval;
   o.max_residual = ctx.options->timing.max_residual;
@@ -35,8 +31,6 @@ timing::TimingOptions Options(const StageContext& ctx) {
   o.Check();
   return o;
 }
-
-}  // namespace
 
 nlohmann::json TimingOptionsJson(const StageContext& ctx) {
   const TimingStageOptions& t = ctx.options->timing;
@@ -65,67 +59,52 @@ std::vector<std::string> TimingInputs(const StageContext& ctx) {
   return in;
 }
 
-nlohmann::json RunTiming(StageContext& ctx) {
-  const fs::path dir = ctx.StageDir(Stage::kTiming);
-  const timing::TimingOptions options = Options(ctx);
-  ctx.progress->StageStart("timing", static_cast<std::int64_t>(ctx.cameras.size()), "cameras");
+timing::TimingStageOptions TimingStageOptionsFor(const StageContext& ctx) {
+  timing::TimingStageOptions o;
+  o.take_dir = ctx.take_dir;
+  o.out_dir = ctx.StageDir(Stage::kTiming);
+  o.timing = TimingOptionsFor(ctx);
+  o.start = ctx.options->timing.start;
+  o.duration = ctx.options->timing.duration;
   // Per node, then renamed to rig names and put in rig order.
   std::map<std::string, std::vector<timing::CameraTimeline>> by_node;
   for (const TakeCamera& c : ctx.cameras)
     if (!by_node.count(c.node_dir)) by_node[c.node_dir] = timing::ReadTakeTimelines(c.node_dir);
-  std::vector<timing::CameraTimeline> timelines;
-  std::vector<std::string> nodes;
   for (const TakeCamera& c : ctx.cameras) {
     bool found = false;
     for (const timing::CameraTimeline& t : by_node[c.node_dir]) {
       if (t.name != c.camera) continue;
-      timelines.push_back(t);
-      timelines.back().name = c.rig_name;
+      o.timelines.push_back(t);
+      o.timelines.back().name = c.rig_name;
       found = true;
       break;
     }
     if (!found) throw StageFailure("timing", c.rig_name, -1, "camera " + c.camera + " has no timeline in " + c.manifest);
-    nodes.push_back(c.node);
-    ctx.progress->Advance();
   }
-  timing::TimingResult result = timing::BuildFrameSets(timelines, options);
-  // The window ([timing] start, duration), renumbered from 0.
-  const TimingStageOptions& window = ctx.options->timing;
-  if ((window.start.count() > 0 || window.duration.count() > 0) && !result.sets.empty()) {
-    const SessionTime from = result.sets.front().instant + window.start;
-    std::vector<timing::FrameSet> kept;
-    for (const timing::FrameSet& s : result.sets) {
-      if (s.instant < from) continue;
-      if (window.duration.count() > 0 && !(s.instant < from + window.duration)) break;
-      kept.push_back(s);
-      kept.back().index = static_cast<std::int64_t>(kept.size()) - 1;
-    }
-    if (kept.empty())
-      throw StageFailure("timing", "", -1,
-                         fmt::format("[timing] start {} ms is beyond the take's {} frame sets", ToMilliseconds(window.start),
-                                     result.sets.size()));
-    result.sets = std::move(kept);
-  }
+  o.Check();
+  return o;
+}
 
-  WriteText(dir / "frame_sets.csv", timing::FrameSetsCsv(timelines, result));
-  WriteText(dir / "report.txt", timing::FormatReport(result));
-  std::string cams =
-      "camera,node,fields,dropped_frames,phase_ms,mean_abs_residual_ms,max_abs_residual_ms,missing_sets,displaced_sets,"
-      "clock\n";
+nlohmann::json RunTiming(StageContext& ctx) {
+  ctx.progress->StageStart("timing", 1, "steps");
+  const timing::TimingStageOptions o = TimingStageOptionsFor(ctx);
+  timing::TimingStageSummary s;
+  try {
+    s = timing::RunTimingStage(o, nullptr);
+  } catch (const OptionsError& e) {
+    // The window is [timing] start/duration of pipeline.toml.
+    throw StageFailure("timing", "", -1, std::string("[timing] ") + e.what());
+  }
+  ctx.progress->Advance();
+  const timing::TimingResult& result = s.result;
   nlohmann::json summary;
   summary["sets"] = result.sets.size();
   summary["first_instant_ns"] = result.sets.empty() ? 0 : result.sets.front().instant.ns();
   summary["cameras"] = nlohmann::json::array();
   for (std::size_t i = 0; i < result.cameras.size(); ++i) {
     const timing::CameraTimingReport& r = result.cameras[i];
-    std::string clock = r.clock;
-    for (char& ch : clock)
-      if (ch == ',') ch = ';';
-    cams += fmt::format("{},{},{},{},{:.4f},{:.4f},{:.4f},{},{},{}\n", r.name, nodes[i], r.fields, r.dropped_frames,
-                        ToMilliseconds(r.phase), ToMilliseconds(r.mean_abs_residual),
-                        ToMilliseconds(r.max_abs_residual), r.missing_sets, r.displaced_sets, clock);
     summary["cameras"].push_back({{"camera", r.name},
-                                  {"node", nodes[i]},
+                                  {"node", i < ctx.cameras.size() ? ctx.cameras[i].node : ""},
                                   {"fields", r.fields},
                                   {"dropped_frames", r.dropped_frames},
                                   {"phase_ms", ToMilliseconds(r.phase)},
@@ -135,14 +114,8 @@ nlohmann::json RunTiming(StageContext& ctx) {
                                   {"displaced_sets", r.displaced_sets},
                                   {"clock", r.clock}});
   }
-  WriteText(dir / "cameras.csv", cams);
-  std::string fields = "camera,frame,field,session_ns\n";
-  for (const timing::CameraTimeline& t : timelines)
-    for (const timing::FieldTime& f : timing::FieldTimes(t, options))
-      fields += fmt::format("{},{},{},{}\n", t.name, f.frame, f.field, f.time.ns());
-  WriteText(dir / "field_times.csv", fields);
   ctx.progress->Log(fmt::format("{} frame sets every {} ms over {} cameras", result.sets.size(),
-                                ToMilliseconds(options.field_interval), timelines.size()));
+                                ToMilliseconds(o.timing.field_interval), s.cameras.size()));
   return summary;
 }
 

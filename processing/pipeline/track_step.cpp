@@ -73,10 +73,14 @@ nlohmann::json RunTrack(StageContext& ctx) {
                                      rest.substr(0, rest.find(',')), poses.string(), line_no));
     }
   }
+  // track.csv's per-frame wall time ("ms") would change the outputs' digest on every run
+  // (kinematics and later would never be skipped): it goes into the record instead.
+  const nlohmann::json times = MoveColumnsToSummary((fs::path(o.out_dir) / "track.csv").string(), {"ms"});
   return {{"frames", s.frames},
           {"diverged", s.diverged},
           {"mean_rms_mm", s.mean_rms_mm},
-          {"mean_ms_per_frame", s.mean_ms_per_frame}};
+          {"mean_ms_per_frame", s.mean_ms_per_frame},
+          {"max_ms_per_frame", times["ms"]["max"]}};
 }
 
 nlohmann::json KinematicsOptionsJson(const StageContext& ctx) {

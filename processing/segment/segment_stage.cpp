@@ -45,6 +45,14 @@ void SegmentStageOptions::Check() const {
   if (first_frame >= 0 && last_frame >= 0 && last_frame < first_frame)
     throw OptionsError("frames", fmt::format("last frame {} before the first {}", last_frame, first_frame));
   if (pictures == Pictures::kBob) (void)di::ParseFilter(bob_filter);
+  if (output_name.find('/') != std::string::npos || output_name == "." || output_name == "..")
+    throw OptionsError("output-name", fmt::format("'{}' is not a file name", output_name));
+  if (!select.empty() && layout != Layout::kCameraFolders)
+    throw OptionsError("select", "needs the camera-folders layout");
+  for (const auto& [picture, outputs] : select) {
+    if (picture < 0) throw OptionsError("select", fmt::format("picture {} < 0", picture));
+    if (outputs.empty()) throw OptionsError("select", fmt::format("picture {} has no output number", picture));
+  }
   segment.Check();
 }
 
@@ -142,7 +150,7 @@ SegmentStageSummary RunSegmentStage(const SegmentStageOptions& options, std::FIL
   options.Check();
   const auto t0 = std::chrono::steady_clock::now();
   SegmentStageSummary summary;
-  summary.camera = options.camera;
+  summary.camera = options.output_name.empty() ? options.camera : options.output_name;
   SegmentOptions seg = options.segment;
   if (options.mode_from_name) seg.mode = ModeFromCameraName(options.camera);
   summary.mode = seg.mode;
@@ -152,7 +160,8 @@ SegmentStageSummary RunSegmentStage(const SegmentStageOptions& options, std::FIL
   for (int i = 0; i < models; ++i) segmenters.push_back(std::make_unique<Segmenter>(seg));
 
   {  // Learn, spreading at most max_learn pictures evenly over the background source.
-    di::MediaSource empty(options.background, options.camera);
+    di::MediaSource empty(options.background,
+                          options.background_camera.empty() ? options.camera : options.background_camera);
     PictureStream stream(empty, options.pictures, options.bob_filter);
     const std::int64_t per_frame = options.pictures == Pictures::kFrames ? 1 : 2;
     const std::int64_t available = empty.count() > 0 ? empty.count() * per_frame : -1;
@@ -186,37 +195,73 @@ SegmentStageSummary RunSegmentStage(const SegmentStageOptions& options, std::FIL
   }
 
   fs::create_directories(options.out_dir);
+  const std::string name = options.output_name.empty() ? options.camera : options.output_name;
   const bool folders = options.layout == Layout::kCameraFolders;
-  const fs::path mask_dir = folders ? fs::path(options.out_dir) / options.camera : fs::path(options.out_dir);
+  const fs::path mask_dir = folders ? fs::path(options.out_dir) / name : fs::path(options.out_dir);
   fs::create_directories(mask_dir);
-  const std::string csv_path = (fs::path(options.out_dir) / (options.camera + ".area.csv")).string();
+  const std::string csv_path = (fs::path(options.out_dir) / (name + ".area.csv")).string();
   std::ofstream csv(csv_path);
   if (!csv) throw InputError(csv_path, "", "cannot write");
   const bool frames = options.pictures == Pictures::kFrames;
-  csv << (frames ? "frame,area_px\n" : "picture,frame,field,area_px\n");
+  const bool selected = !options.select.empty();
+  csv << (selected ? "output,picture,frame,field,area_px\n" : frames ? "frame,area_px\n" : "picture,frame,field,area_px\n");
 
+  // A selection narrows the frame range to the frames it needs.
+  std::int64_t first = options.first_frame, last = options.last_frame;
+  if (selected) {
+    const std::int64_t lo = frames ? options.select.begin()->first : options.select.begin()->first / 2;
+    const std::int64_t hi = frames ? options.select.rbegin()->first : options.select.rbegin()->first / 2;
+    first = std::max(first, lo);
+    last = last < 0 ? hi : std::min(last, hi);
+  }
   di::MediaSource input(options.input, options.camera);
   PictureStream stream(input, options.pictures, options.bob_filter);
   std::int64_t total = input.count();
-  if (total > 0 && options.last_frame >= 0) total = std::min(total, options.last_frame + 1);
-  if (total > 0 && options.first_frame > 0) total = std::max<std::int64_t>(1, total - options.first_frame);
-  ProgressBar bar("segment " + options.camera, std::max<std::int64_t>(1, total), log);
+  if (total > 0 && last >= 0) total = std::min(total, last + 1);
+  if (total > 0 && first > 0) total = std::max<std::int64_t>(1, total - first);
+  ProgressBar bar("segment " + name, std::max<std::int64_t>(1, total), log);
   std::vector<Picture> pictures;
   double area_sum = 0;
-  while (stream.Next(pictures, options.first_frame, options.last_frame)) {
+  std::int64_t selected_done = 0;
+  while (stream.Next(pictures, first, last)) {
     for (const Picture& p : pictures) {
+      const std::int64_t number = frames ? p.frame : 2 * p.frame + p.field;
+      const std::vector<std::int64_t>* outputs = nullptr;
+      if (selected) {
+        auto it = options.select.find(number);
+        if (it == options.select.end()) continue;
+        outputs = &it->second;
+      }
       cv::Mat mask;
       try {
         mask = segmenters[static_cast<std::size_t>(p.parity)]->Apply(p.bgr);
       } catch (const std::invalid_argument& e) {
         throw InputError(input.where(), fmt::format("frame {}", p.frame), e.what());
       }
-      const std::int64_t number = frames ? p.frame : 2 * p.frame + p.field;
-      const std::string name = folders ? fmt::format("{}_{:06}.png", frames ? "frame" : "field", number)
-                                       : fmt::format("{}_{:06}.png", options.camera, number);
-      const std::string png = (mask_dir / name).string();
-      if (!cv::imwrite(png, mask, {cv::IMWRITE_PNG_COMPRESSION, 1})) throw InputError(png, "", "cannot write");
       const int area = cv::countNonZero(mask);
+      if (selected) {
+        // PNG-encode once, write the bytes under every output number.
+        std::vector<unsigned char> bytes;
+        if (!cv::imencode(".png", mask, bytes, {cv::IMWRITE_PNG_COMPRESSION, 1}))
+          throw InputError(input.where(), fmt::format("frame {}", p.frame), "cannot encode the mask");
+        for (std::int64_t out : *outputs) {
+          const std::string png = (mask_dir / fmt::format("frame_{:06}.png", out)).string();
+          std::ofstream f(png, std::ios::binary);
+          f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+          if (!f.flush()) throw InputError(png, "", "cannot write");
+          csv << out << ',' << number << ',' << p.frame << ',' << p.field << ',' << area << '\n';
+          area_sum += area;
+          ++summary.masks;
+          summary.empty_masks += area == 0 ? 1 : 0;
+          if (options.on_mask) options.on_mask(out);
+        }
+        ++selected_done;
+        continue;
+      }
+      const std::string file = folders ? fmt::format("{}_{:06}.png", frames ? "frame" : "field", number)
+                                       : fmt::format("{}_{:06}.png", options.camera, number);
+      const std::string png = (mask_dir / file).string();
+      if (!cv::imwrite(png, mask, {cv::IMWRITE_PNG_COMPRESSION, 1})) throw InputError(png, "", "cannot write");
       if (frames)
         csv << p.frame << ',' << area << '\n';
       else
@@ -224,6 +269,7 @@ SegmentStageSummary RunSegmentStage(const SegmentStageOptions& options, std::FIL
       area_sum += area;
       ++summary.masks;
       summary.empty_masks += area == 0 ? 1 : 0;
+      if (options.on_mask) options.on_mask(number);
     }
     if (!pictures.empty()) bar.Advance();
   }
@@ -231,7 +277,11 @@ SegmentStageSummary RunSegmentStage(const SegmentStageOptions& options, std::FIL
   if (!csv.flush()) throw InputError(csv_path, "", "write failed");
   if (stream.frames_seen() == 0)
     throw InputError(input.where(), "frames",
-                     options.first_frame >= 0 || options.last_frame >= 0 ? "no frame in the range" : "no frame in the input");
+                     first >= 0 || last >= 0 ? "no frame in the range" : "no frame in the input");
+  if (selected && selected_done < static_cast<std::int64_t>(options.select.size()))
+    throw InputError(input.where(), fmt::format("picture {}", options.select.rbegin()->first),
+                     fmt::format("{} of the {} pictures asked for are not in the input",
+                                 static_cast<std::int64_t>(options.select.size()) - selected_done, options.select.size()));
   summary.mean_area_px = summary.masks > 0 ? area_sum / static_cast<double>(summary.masks) : 0;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return summary;

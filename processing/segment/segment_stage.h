@@ -10,6 +10,7 @@
 // Output (layout kCameraFolders, the one processing/hull/hull_stage.h reads):
 //   <out_dir>/<camera>/frame_NNNNNN.png  0/255 8-bit masks (or field_NNNNNN.png, below)
 //   <out_dir>/<camera>.area.csv          frame,area_px (kFrames) or picture,frame,field,area_px
+// With `select`, masks are named by output number instead (below).
 // Picture numbering: kFrames: NNNNNN = media frame index, full frame ("frame_");
 // kFields (field-native): NNNNNN = 2 x frame + 0/1 (first/second field in time), a
 // half-height mask of that field's rows ("field_"); kBob: the same numbering, full-height
@@ -19,7 +20,10 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "processing/segment/segmenter.h"
 
@@ -48,6 +52,20 @@ struct SegmentStageOptions {
   std::int64_t first_frame = -1;
   std::int64_t last_frame = -1;
   Layout layout = Layout::kCameraFolders;
+  /// Name of the outputs (folder, <name>.area.csv; default: `camera`), e.g. the rig name
+  /// when several node folders have cameras of the same name.
+  std::string output_name;
+  /// Camera of the background node folder (default: `camera`).
+  std::string background_camera;
+  /// Only these pictures (picture number as above -> output numbers): each is segmented
+  /// once and its mask written as frame_NNNNNN.png (kCameraFolders) for every output
+  /// number, e.g. the frame sets that use that field; <name>.area.csv is then
+  /// output,picture,frame,field,area_px. Reading stops after the last frame needed (and
+  /// the bob filter's look-ahead). Empty: every picture under its own number.
+  std::map<std::int64_t, std::vector<std::int64_t>> select;
+  /// Called after every mask written with its output number (progress; from the calling
+  /// thread). May be empty.
+  std::function<void(std::int64_t)> on_mask;
 
   void Check() const;  ///< throws OptionsError naming the option
 };

@@ -2,7 +2,9 @@
 // made here with ffmpeg): a dark box moving 8 px per field (filmed at 50 fields/s and
 // interlaced bottom field first, as PAL) in front of a noisy background, an empty take of
 // the same background. Frames, field-native fields and bobbed fields must put the box where
-// it was at each field's instant; a frame range writes only those frames; bad input is named.
+// it was at each field's instant; a frame range writes only those frames; a selection of
+// pictures gives the same masks under its output numbers; bad input is named.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -140,6 +142,56 @@ TEST_F(SegmentStageTest, BobbedFieldsAndFramesAndARange) {
   const auto [x, area] = Box(dir_ / "range" / "lat-1" / "frame_000004.png");
   EXPECT_NEAR(x, 20 + 8 * 8.5 + 30, 2.5);
   EXPECT_GT(area, 60 * 40);
+}
+
+std::string FileBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST_F(SegmentStageTest, ASelectionSegmentsOnlyThosePicturesUnderTheirOutputNumbers) {
+  SegmentStageOptions whole = Options("sel_whole");
+  whole.pictures = Pictures::kBob;
+  RunSegmentStage(whole, nullptr);
+  // Field 5 is used by outputs 0 and 1 (two frame sets), field 9 by output 2.
+  SegmentStageOptions o = Options("sel");
+  o.pictures = Pictures::kBob;
+  o.output_name = "side";
+  o.select = {{5, {0, 1}}, {9, {2}}};
+  std::vector<std::int64_t> reported;
+  o.on_mask = [&](std::int64_t n) { reported.push_back(n); };
+  const SegmentStageSummary s = RunSegmentStage(o, nullptr);
+  EXPECT_EQ(s.masks, 3);
+  EXPECT_EQ(reported, (std::vector<std::int64_t>{0, 1, 2}));
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir_ / "sel" / "side")) files.push_back(e.path().filename().string());
+  std::sort(files.begin(), files.end());
+  EXPECT_EQ(files, (std::vector<std::string>{"frame_000000.png", "frame_000001.png", "frame_000002.png"}));
+  // The same masks as segmenting every field (the bob filter saw the same neighbours).
+  const fs::path w = dir_ / "sel_whole" / "lat-1";
+  EXPECT_EQ(FileBytes(dir_ / "sel" / "side" / "frame_000000.png"), FileBytes(w / "field_000005.png"));
+  EXPECT_EQ(FileBytes(dir_ / "sel" / "side" / "frame_000001.png"), FileBytes(w / "field_000005.png"));
+  EXPECT_EQ(FileBytes(dir_ / "sel" / "side" / "frame_000002.png"), FileBytes(w / "field_000009.png"));
+  std::ifstream csv(dir_ / "sel" / "side.area.csv");
+  std::string header, row;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "output,picture,frame,field,area_px");
+  std::getline(csv, row);
+  EXPECT_EQ(row.rfind("0,5,2,1,", 0), 0u) << row;
+
+  // A picture the recording does not have is named.
+  o = Options("sel_bad");
+  o.pictures = Pictures::kBob;
+  o.select = {{3, {0}}, {2 * kFrames + 4, {1}}};
+  try {
+    RunSegmentStage(o, nullptr);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("1 of the 2 pictures asked for are not in the input"), std::string::npos)
+        << e.what();
+  }
+  o.select = {{3, {}}};
+  EXPECT_THROW(RunSegmentStage(o, nullptr), OptionsError);
 }
 
 TEST_F(SegmentStageTest, BadInputIsNamed) {

@@ -13,7 +13,9 @@ namespace swimcap::processing::timing {
 namespace fs = std::filesystem;
 
 void TimingStageOptions::Check() const {
-  if (take_dir.empty()) throw OptionsError("take", "required");
+  if (take_dir.empty() && timelines.empty()) throw OptionsError("take", "required");
+  if (start.count() < 0) throw OptionsError("start", "must be >= 0");
+  if (duration.count() < 0) throw OptionsError("duration", "must be >= 0");
   timing.Check();
 }
 
@@ -36,7 +38,7 @@ std::string CsvText(std::string s) {
 TimingStageSummary RunTimingStage(const TimingStageOptions& options, std::FILE* log) {
   options.Check();
   TimingStageSummary summary;
-  std::vector<CameraTimeline> all = ReadTakeTimelines(options.take_dir);
+  std::vector<CameraTimeline> all = options.timelines.empty() ? ReadTakeTimelines(options.take_dir) : options.timelines;
   if (options.cameras.empty()) {
     summary.cameras = std::move(all);
   } else {
@@ -53,6 +55,22 @@ TimingStageSummary RunTimingStage(const TimingStageOptions& options, std::FILE* 
     it->delay = delay;
   }
   summary.result = BuildFrameSets(summary.cameras, options.timing);
+  if ((options.start.count() > 0 || options.duration.count() > 0) && !summary.result.sets.empty()) {
+    const SessionTime from = summary.result.sets.front().instant + options.start;
+    std::vector<FrameSet> kept;
+    for (const FrameSet& s : summary.result.sets) {
+      if (s.instant < from) continue;
+      if (options.duration.count() > 0 && !(s.instant < from + options.duration)) break;
+      kept.push_back(s);
+      kept.back().index = static_cast<std::int64_t>(kept.size()) - 1;
+    }
+    if (kept.empty())
+      throw OptionsError("start", fmt::format("{} ms is beyond the take's {} frame sets ({} ms)",
+                                              ToMilliseconds(options.start), summary.result.sets.size(),
+                                              ToMilliseconds(summary.result.sets.back().instant -
+                                                             summary.result.sets.front().instant)));
+    summary.result.sets = std::move(kept);
+  }
   summary.report = FormatReport(summary.result);
   if (log) {
     for (const CameraTimingReport& r : summary.result.cameras)

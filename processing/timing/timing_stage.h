@@ -31,6 +31,14 @@ struct TimingStageOptions {
   /// error (OptionsError "delay").
   std::map<std::string, Duration> delays;
   TimingOptions timing;
+  /// Timelines to use instead of reading take_dir (e.g. the cameras of several node folders
+  /// renamed to their rig names, as `swimcap-process run` does); `cameras` and `delays`
+  /// apply to them by those names. take_dir is then only named in messages.
+  std::vector<CameraTimeline> timelines;
+  /// Window of the take kept: frame sets from `start` after the first one, for `duration`
+  /// (0 = to the end), renumbered from 0 (>= 0 each; a start past the end is an error).
+  Duration start{0};
+  Duration duration{0};
 
   void Check() const;  ///< throws OptionsError naming the option
 };

@@ -6,8 +6,10 @@
 # (measured over runs: sync < 0.03 ms, IoU 0.96 mean / 0.90 worst, hull volume +49..+51 %
 # with 4 views, joint-centre RMSE 13..170 mm: the tracker's path is sensitive to small
 # changes of the hull, so its bound only catches a lost track). Also:
-# a second run skips every stage (stage records), the JSON progress lines parse, and a
-# truncated media file fails naming the stage, the camera and the frame set.
+# a second run skips every stage (stage records), a whole run reproduces the merged parts'
+# outputs byte for byte and a rerun with unchanged outputs reruns nothing downstream, the
+# JSON progress lines parse, and a truncated media file fails naming the stage, the camera
+# and the frame set.
 #
 #   pipeline_e2e.sh SWIMCAP_PROCESS BUILD_DIR
 set -euo pipefail
@@ -68,23 +70,36 @@ assert len([e for e in events if e["event"] == "stage_skip"]) == 9
 print("ok: an unchanged take is not processed again")
 PY
 
-# 4. The figures against the ground truth. A whole run of the same take must give the
-#    same fields as the merged parts (the bob filter sees the same neighbours).
-"$process" run "$take" --pipeline "$work/pipeline.toml" --force --until fields --progress json >"$work/run3.jsonl"
-python3 - "$work/run3.jsonl" <<'PY' || fail "whole run vs merged parts"
+# 4. Reproducible outputs: a whole run of the same take gives the same fields and masks
+#    as the merged parts (byte for byte: the bob filter sees the same neighbours; hulls
+#    differ at a part's first set, which carves the whole volume instead of the previous
+#    hull's ROI); a hull rerun on unchanged masks gives the same outputs digest, so nothing
+#    after it reruns (hull.csv and track.csv carry no wall times).
+digest() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["outputs_digest"])' "$take/processed/$1/stage.json"; }
+merged_fields=$(digest fields); merged_segment=$(digest segment)
+"$process" run "$take" --pipeline "$work/pipeline.toml" --force --until hull --progress json >"$work/run3.jsonl"
+python3 - "$work/run3.jsonl" <<'PY' || fail "forced run until hull"
 import json, sys
 events = [json.loads(l) for l in open(sys.argv[1])]
 done = [e["stage"] for e in events if e["event"] == "stage_done"]
-assert done == ["timing", "truth", "fields"], done
+assert done == ["timing", "truth", "fields", "segment", "hull"], done
 PY
+[ "$(digest fields)" = "$merged_fields" ] || fail "fields of the whole run differ from the merged parts'"
+[ "$(digest segment)" = "$merged_segment" ] || fail "masks of the whole run differ from the merged parts'"
+"$process" run "$take" --pipeline "$work/pipeline.toml" --quiet  # track .. report on the whole run's hulls
+whole_hull=$(digest hull)
+rm "$take/processed/hull/stage.json"
 "$process" run "$take" --pipeline "$work/pipeline.toml" --progress json >"$work/run4.jsonl"
-python3 - "$work/run4.jsonl" <<'PY' || fail "fields of the whole run differ from the merged parts'"
+[ "$(digest hull)" = "$whole_hull" ] || fail "a hull rerun on the same masks gave other outputs"
+python3 - "$work/run4.jsonl" <<'PY' || fail "stages after a rerun with unchanged outputs ran again"
 import json, sys
 events = [json.loads(l) for l in open(sys.argv[1])]
-assert "segment" in {e["stage"] for e in events if e["event"] == "stage_skip"}, "segment reran: fields changed"
-print("ok: a whole run gives the same fields as the merged parts")
+done = [e["stage"] for e in events if e["event"] == "stage_done"]
+assert done == ["hull"], ("only the hull should have run", done)
+print("ok: a whole run gives the merged parts' fields and masks; a rerun with the same outputs reruns nothing after it")
 PY
 
+# The figures against the ground truth.
 python3 "$repo/deploy/demo/demo_summary.py" --take "$take" --json "$work/summary.json" \
   --check "$here/tolerances.json" || fail "figures out of tolerance"
 [ -s "$take/processed/report/report.html" ] || fail "no report"
@@ -106,10 +121,10 @@ import os, sys
 p = sys.argv[1]; n = os.path.getsize(p)
 with open(p, "r+b") as f: f.truncate(n // 3)
 PY
-if "$process" run "$bad" --pipeline "$work/pipeline.toml" --until fields --quiet 2>"$work/bad.err"; then
+if "$process" run "$bad" --pipeline "$work/pipeline.toml" --until segment --quiet 2>"$work/bad.err"; then
   fail "a truncated media file went through"
 fi
-grep -E "stage fields: camera lat-3: frame set [0-9]+: .*lat-3.mkv" "$work/bad.err" >/dev/null ||
+grep -E "stage (fields|segment): camera lat-3: frame set [0-9]+: .*lat-3.mkv" "$work/bad.err" >/dev/null ||
   { cat "$work/bad.err"; fail "the error does not name stage, camera and frame set"; }
 echo "ok: $(cat "$work/bad.err")"
 echo "e2e/pipeline: all checks passed"
