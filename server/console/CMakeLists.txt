@@ -34,7 +34,9 @@ endif()
 set_source_files_properties(console_server.cpp console_api.cpp PROPERTIES COMPILE_OPTIONS "${console_asio_opts}")
 
 swimcap_add_test(console/api SOURCES console_api_test.cpp LIBS swimcap::console_http LABELS parser TIMEOUT 60)
-swimcap_add_test(console/state SOURCES console_state_test.cpp LIBS swimcap::console_http TIMEOUT 60)
+# console/state parses the daemon's status and take replies (trusted only by shape) and has a
+# poller-vs-readers test: both sanitizer presets rerun it.
+swimcap_add_test(console/state SOURCES console_state_test.cpp LIBS swimcap::console_http LABELS parser threads TIMEOUT 60)
 swimcap_add_test(console/server SOURCES console_server_test.cpp LIBS swimcap::console LABELS parser threads TIMEOUT 120)
 set_source_files_properties(console_server_test.cpp PROPERTIES COMPILE_OPTIONS "${console_asio_opts}")
 

@@ -6,12 +6,15 @@
 // queue overflow while recording (tile red, drops alert); n2/cam0 lost 4 frames to queue
 // overflow before the console started (tile amber, no alert); n1/cam0 is clean. Start/Stop
 // behave like the daemon's control channel (take ids 001.., STOP acks with frames written).
+// Every camera reports a configured format (1920x1080 gray, 720x576 dv bottom-first,
+// 1280x720 uyvy422 at 29.97) and serves a 320x240 thumbnail.
 //   console_fake_session --token T --web-root server/web [--listen 127.0.0.1:0] [--jpeg FILE]
 // Prints "console listening on 127.0.0.1:PORT" once ready; runs until SIGINT/SIGTERM.
 #include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -47,7 +50,8 @@ class ScriptedSession final : public ConsoleBackend {
                         {"frames_captured", c.written + total}, {"frames_written", c.written},
                         {"drops", {{"device_gap", c.gap}, {"queue_overflow", c.overflow}, {"damaged", 0},
                                    {"write_error", 0}, {"total", total}}},
-                        {"queue_depth", recording() ? c.queue : 0}, {"queue_capacity", 64}, {"last_error", ""}});
+                        {"queue_depth", recording() ? c.queue : 0}, {"queue_capacity", 64}, {"last_error", ""},
+                        {"format", kFormats.at(id)}});
         written += c.written;
         dropped += total;
       }
@@ -136,6 +140,16 @@ class ScriptedSession final : public ConsoleBackend {
     }
   }
 
+  // Each camera's configured format as the daemon reports it (nodes[].cameras[].format):
+  // none is the thumbnail's 320x240, so the tiles must show both apart.
+  inline static const std::map<std::string, json> kFormats = {
+      {"n1/cam0", {{"pixel_format", "gray"}, {"width", 1920}, {"height", 1080}, {"rate_num", 25}, {"rate_den", 1},
+                   {"field_order", "progressive"}}},
+      {"n1/cam1", {{"pixel_format", "dv"}, {"width", 720}, {"height", 576}, {"rate_num", 25}, {"rate_den", 1},
+                   {"field_order", "bottom-first"}}},
+      {"n2/cam0", {{"pixel_format", "uyvy422"}, {"width", 1280}, {"height", 720}, {"rate_num", 30000},
+                   {"rate_den", 1001}, {"field_order", "progressive"}}},
+  };
   std::mutex mu_;
   const std::string jpeg_;
   const MonotonicTime start_;

@@ -62,6 +62,23 @@ std::string ReasonsText(const Counts& drops) {
   return out;
 }
 
+// A status camera's configured format ("format": pixel_format, width, height, rate_num,
+// rate_den, field_order; the negotiated VideoFormat of the node's Hello), or null when the
+// daemon does not report one or reports one that is not a usable format.
+json FormatJson(const json& c) {
+  const auto it = c.find("format");
+  if (it == c.end() || !it->is_object()) return nullptr;
+  const json& f = *it;
+  const std::string pix = Str(f, "pixel_format");
+  const std::uint64_t w = U64(f, "width"), h = U64(f, "height"), num = U64(f, "rate_num"), den = U64(f, "rate_den");
+  if (pix.empty() || pix.size() > 32 || w == 0 || h == 0 || w > 65535 || h > 65535 || num == 0 || den == 0 ||
+      num > 1000000 || den > 1000000) {
+    return nullptr;
+  }
+  return {{"pixel_format", pix}, {"width", w}, {"height", h}, {"rate_num", num}, {"rate_den", den},
+          {"fps", static_cast<double>(num) / static_cast<double>(den)}, {"field_order", Str(f, "field_order")}};
+}
+
 // The daemon's reply is trusted only as far as its shape: anything not an array is none.
 const json& Array(const json& j, const char* key) {
   static const json empty = json::array();
@@ -449,6 +466,7 @@ json ConsoleState::ToJson(MonotonicTime now) const {
       c["thumb_age_ms"] = have ? json((now - ct->second.last_ok).count() / 1000000) : json(nullptr);
       c["error"] = ct != cameras_.end() ? ct->second.last_error : "";
       const auto rep = reported.find(name);
+      c["format"] = rep != reported.end() ? FormatJson(*rep->second) : json(nullptr);
       const auto cs = camera_stats_.find(cam);
       if (rep != reported.end() && cs != camera_stats_.end()) {
         const json& r = *rep->second;

@@ -2,6 +2,10 @@
 // blockers, the take log, and tolerance of odd daemon replies.
 #include "server/console/console_state.h"
 
+#include <atomic>
+#include <thread>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 namespace swimcap::console {
@@ -269,6 +273,98 @@ TEST(ConsoleState, CamerasOnlyInTheStatusGetTilesAndNodesWithoutStatsDoNot) {
   EXPECT_TRUE(Tile(st, 0, 1)["stats"].is_null());  // cam1 not reported
   EXPECT_TRUE(Tile(st, 1, 0)["stats"].is_null());  // n2 reports no cameras[]
   EXPECT_EQ(Tile(st, 1, 0)["drop_level"], "none");
+}
+
+TEST(ConsoleState, TilesShowTheConfiguredFormatApartFromTheThumbnail) {
+  ConsoleState s(StateOptions{});
+  const MonotonicTime t = NowMonotonic();
+  json c0 = Cam("cam0", 10), c1 = Cam("cam1", 10), u = Cam("usb0", 1);
+  c0["format"] = {{"pixel_format", "dv"}, {"width", 720}, {"height", 576}, {"rate_num", 25}, {"rate_den", 1},
+                  {"field_order", "bottom-first"}};
+  c1["format"] = {{"pixel_format", "gray"}, {"width", 1280}, {"height", 1024}, {"rate_num", 30000}, {"rate_den", 1001}};
+  u["format"] = {{"pixel_format", "gray"}, {"width", 0}, {"height", 1024}, {"rate_num", 25}, {"rate_den", 1}};  // no size
+  s.UpdateStatus(Status({NodeWithCams("n1", {c0, c1, u})}), t);
+  s.UpdatePreview(Preview{"n1/cam0", 320, 256, "\xFF\xD8jpeg"}, t);
+  const json st = s.ToJson(t + Milliseconds(300));
+  const json& f = Tile(st, 0, 0)["format"];
+  ASSERT_TRUE(f.is_object()) << st.dump();
+  EXPECT_EQ(f["pixel_format"], "dv");
+  EXPECT_EQ(f["width"], 720);
+  EXPECT_EQ(f["height"], 576);
+  EXPECT_EQ(f["rate_num"], 25);
+  EXPECT_EQ(f["rate_den"], 1);
+  EXPECT_DOUBLE_EQ(f["fps"].get<double>(), 25.0);
+  EXPECT_EQ(f["field_order"], "bottom-first");
+  // The thumbnail keeps its own (scaled) size and age.
+  EXPECT_EQ(Tile(st, 0, 0)["thumb_width"], 320);
+  EXPECT_EQ(Tile(st, 0, 0)["thumb_height"], 256);
+  EXPECT_EQ(Tile(st, 0, 0)["thumb_age_ms"], 300);
+  EXPECT_NEAR(Tile(st, 0, 1)["format"]["fps"].get<double>(), 29.97, 0.001);
+  EXPECT_EQ(Tile(st, 0, 1)["format"]["field_order"], "");
+  EXPECT_TRUE(Tile(st, 0, 2)["format"].is_null());  // width 0: not a format
+  // Formats the page must not be handed: wrong types, absurd numbers, no pixel format.
+  for (const json& bad : {json("720x576"), json{{"pixel_format", 5}, {"width", 720}, {"height", 576}, {"rate_num", 25}, {"rate_den", 1}},
+                          json{{"pixel_format", "gray"}, {"width", 720.5}, {"height", 576}, {"rate_num", 25}, {"rate_den", 1}},
+                          json{{"pixel_format", "gray"}, {"width", 720}, {"height", -576}, {"rate_num", 25}, {"rate_den", 1}},
+                          json{{"pixel_format", "gray"}, {"width", 720}, {"height", 576}, {"rate_num", 25}, {"rate_den", 0}},
+                          json{{"pixel_format", "gray"}, {"width", 1u << 20}, {"height", 576}, {"rate_num", 25}, {"rate_den", 1}},
+                          json{{"pixel_format", std::string(40, 'x')}, {"width", 720}, {"height", 576}, {"rate_num", 25}, {"rate_den", 1}}}) {
+    json c = Cam("cam0", 10);
+    c["format"] = bad;
+    s.UpdateStatus(Status({NodeWithCams("n1", {c})}), t);
+    EXPECT_TRUE(Tile(s.ToJson(t), 0, 0)["format"].is_null()) << bad.dump();
+  }
+  // A node that reports no cameras[] has no format either (the Hello ids only).
+  s.UpdateStatus(Status({Node("n2", true)}), t);
+  EXPECT_TRUE(Tile(s.ToJson(t), 0, 0)["format"].is_null());
+}
+
+// The poller thread writes while HTTP workers and WebSocket pushes read (console_server.cpp):
+// every view stays whole and the counters end where the last status left them.
+TEST(ConsoleState, ConcurrentPollerAndReaders) {
+  StateOptions o;
+  o.expected_nodes = {"n1"};
+  ConsoleState s(o);
+  const MonotonicTime t0 = NowMonotonic();
+  std::atomic<bool> done{false};
+  std::atomic<int> started{0}, views{0};
+  std::vector<std::thread> readers;
+  for (int r = 0; r < 3; ++r) {
+    readers.emplace_back([&, r] {
+      started++;
+      do {  // at least one view each, however the threads get scheduled
+        const json v = s.ToJson(NowMonotonic());
+        EXPECT_TRUE(v["nodes"].is_array());
+        (void)s.StartBlockers(NowMonotonic());
+        (void)s.LatestPreview("n1/cam0");
+        (void)s.LiveNodeCameras();
+        if (r == 0) (void)s.AddNote("", "note " + std::to_string(views.load()), NowRealtime());
+        views++;
+      } while (!done);
+    });
+  }
+  std::thread poller([&] {
+    while (started.load() < 3) std::this_thread::yield();  // the readers run while it writes
+    for (std::uint64_t i = 1; i <= 300; ++i) {
+      const MonotonicTime t = t0 + Milliseconds(static_cast<std::int64_t>(i) * 10);
+      json st = Status({NodeWithCams("n1", {Cam("cam0", i * 2), Cam("cam1", i * 2, i / 10)})}, i > 100 ? "recording" : "idle");
+      if (i > 100) st["take"] = {{"id", "001"}, {"name", "crawl1"}, {"t0_ns", 5}};
+      s.UpdateStatus(st, t);
+      s.UpdatePreview(Preview{"n1/cam" + std::to_string(i % 2), 64, 48, "\xFF\xD8jpeg"}, t);
+      if (i % 7 == 0) s.UpdatePreviewError("n1/cam1", Error{ErrorCode::kUnavailable, "not streaming"}, t);
+      if (i % 50 == 0) s.UpdateTakes(json{{"takes", json::array()}});
+    }
+    done = true;
+  });
+  poller.join();
+  for (auto& th : readers) th.join();
+  EXPECT_GE(views.load(), 3);
+  const json v = s.ToJson(t0 + Seconds(3));
+  ASSERT_EQ(v["nodes"].size(), 1u);
+  EXPECT_EQ(Tile(v, 0, 1)["stats"]["frames_written"], 600);
+  EXPECT_EQ(Tile(v, 0, 1)["stats"]["drops_total"], 30);
+  // Growth while take 001 was current (reports 101..300, 2 frames each) on cam0.
+  EXPECT_EQ(v["take"]["cameras"]["n1/cam0"]["frames"], 400);
 }
 
 TEST(ConsoleState, TakeLogCountsFramesAndDropsPerCamera) {

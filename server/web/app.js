@@ -191,19 +191,32 @@ function renderNodes(st) {
   box.replaceChildren(...cards);
 }
 
-// A tile's text: name and state, then the node's own counts for the camera (StatusReport).
+// "1920×1080 uyvy422 25 fps bottom-first": the camera's configured format (from the node's Hello).
+function fmtFormat(f) {
+  const fps = Number.isInteger(f.fps) ? String(f.fps) : f.fps.toFixed(2);
+  const order = f.field_order && f.field_order !== 'progressive' ? ' ' + f.field_order : '';
+  return f.width + '×' + f.height + ' ' + f.pixel_format + ' ' + fps + ' fps' + order;
+}
+
+// A tile's text: name and state, the camera's configured format, the thumbnail's own size
+// (it is scaled down), then the node's own counts for the camera (StatusReport).
 function camMeta(c, level) {
   const head = el('div', 'meta-row');
   head.append(el('strong', '', c.camera),
     el('span', c.live ? 'state-ok' : 'state-bad', c.streaming ? 'LIVE' : c.live ? 'READY' : 'LOST'));
   const rows = [head];
+  rows.push(c.format ? el('div', 'meta-row format', fmtFormat(c.format)) : el('div', 'meta-row format muted', 'format not reported'));
+  if (c.thumb_width) {
+    const age = c.thumb_age_ms === null || c.thumb_age_ms === undefined ? '' : ', ' + (c.thumb_age_ms / 1000).toFixed(1) + ' s old';
+    rows.push(el('div', 'meta-row thumb muted', 'thumbnail ' + c.thumb_width + '×' + c.thumb_height + age));
+  }
   const s = c.stats;
   if (!s) {
-    rows.push(el('div', 'meta-row muted', c.thumb_width ? 'picture ' + c.thumb_width + '×' + c.thumb_height : 'no counts from the node'));
+    rows.push(el('div', 'meta-row muted', 'no counts from the node'));
     return rows;
   }
   const r1 = el('div', 'meta-row');
-  r1.append(el('span', 'fps', s.fps.toFixed(1) + ' fps'),
+  r1.append(el('span', 'fps', s.fps.toFixed(1) + ' fps now'),
     el('span', 'queue' + (s.queue_capacity > 0 && s.queue_depth * 4 >= s.queue_capacity * 3 ? ' rising' : ''),
       'queue ' + s.queue_depth + (s.queue_capacity > 0 ? '/' + s.queue_capacity : '')));
   const r2 = el('div', 'meta-row');

@@ -56,20 +56,24 @@ expected_nodes = ["n1", "n2"]
 notes_file = "$WORK/server/console_notes.jsonl"
 TOML
 
+# The nodes' rig (pool6 at 160x120), made while the server starts.
+RIG=$WORK/pool6_small.yaml
+python3 "$SRC/tests/net/scale_rig.py" "$SRC/deploy/rigs/pool6.yaml" "$RIG" 160 120 &
+RIG_PID=$!
 "$SERVER" --config "$WORK/server.toml" --node-output-root "$WORK/nodes" --log-dir "$WORK/server" --bind 127.0.0.1 \
   --node-port "$NODE_PORT" --clock-port "$CLOCK_PORT" --control-port "$CTL_PORT" \
   --trigger-target "127.0.0.1:$TRIG1" --trigger-target "127.0.0.1:$TRIG2" --key "$KEY" \
   --token-file "$WORK/control-token" --stop-ack-timeout-ms 4000 >"$WORK/server.log" 2>&1 &
 PIDS+=("$!")
+# (bash's /dev/tcp, not a python3 per try: each python3 start costs ~1 s on a loaded machine)
 for _ in $(seq 100); do
-  python3 -c "import socket,sys; socket.create_connection(('127.0.0.1',$CONSOLE_PORT),0.2)" 2>/dev/null && break
+  (exec 3<>"/dev/tcp/127.0.0.1/$CONSOLE_PORT") 2>/dev/null && break
   sleep 0.1
 done
 
 # Nodes take their cameras from a node config ([[cameras]], client/node_config.h): here two
 # rendered sim pool cameras each (pool6 at 160x120, cheap enough for two shared cores).
-RIG=$WORK/pool6_small.yaml
-python3 "$SRC/tests/net/scale_rig.py" "$SRC/deploy/rigs/pool6.yaml" "$RIG" 160 120
+wait "$RIG_PID" || { echo "FAIL: scale_rig.py"; exit 1; }
 start_node() {  # id trigger_port camera:phase_ms camera:phase_ms
   local cfg=$WORK/$1.toml cam name phase
   cat >"$cfg" <<CFG
@@ -102,7 +106,7 @@ field_order = "progressive"
 [cameras.options]
 rig = "$RIG"
 motion = "crawl"
-phase_ns = "$(python3 -c "print(round($phase * 1e6))")"
+phase_ns = "$(awk -v ms="$phase" 'BEGIN { printf "%d", ms * 1e6 + 0.5 }')"
 edge_samples = "1"
 CFG
   done
@@ -134,6 +138,17 @@ fi
 TAKE_DIR=$(ls -d "$WORK"/nodes/pool/001_* 2>/dev/null | head -n1)
 [ -n "$TAKE_DIR" ] || { echo "FAIL: no take folder under $WORK/nodes/pool"; ls -R "$WORK/nodes" | head -20; exit 1; }
 FAILS=0
+PROBES=()
+# Every media file decoded to the end by ffprobe, all four at once (one per core is enough).
+for nc in "n1 ${CAMS[0]}" "n1 ${CAMS[1]}" "n2 ${CAMS[2]}" "n2 ${CAMS[3]}"; do
+  read -r node cam <<<"$nc"
+  media=$(ls "$TAKE_DIR/$node/$cam".{mkv,dv} 2>/dev/null | head -n1 || true)
+  [ -n "$media" ] || continue
+  ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames \
+    -of csv=p=0 "$media" >"$WORK/probe-$node-$cam" 2>&1 &
+  PROBES+=("$!")
+done
+for pid in "${PROBES[@]}"; do wait "$pid" || true; done  # (not a bare wait: the server still runs)
 for nc in "n1 ${CAMS[0]}" "n1 ${CAMS[1]}" "n2 ${CAMS[2]}" "n2 ${CAMS[3]}"; do
   read -r node cam <<<"$nc"
   csv="$TAKE_DIR/$node/$cam.frames.csv"
@@ -142,8 +157,10 @@ for nc in "n1 ${CAMS[0]}" "n1 ${CAMS[1]}" "n2 ${CAMS[2]}" "n2 ${CAMS[3]}"; do
   if [ "$rows" -lt 25 ] || [ -z "$media" ]; then
     echo "FAIL: $node/$cam: $rows frame rows, media '${media}'"; FAILS=$((FAILS + 1)); continue
   fi
-  probed=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$media" 2>/dev/null || echo 0)
-  if [ "${probed:-0}" -lt 25 ]; then echo "FAIL: ffprobe reads ${probed:-0} frames of $media"; FAILS=$((FAILS + 1)); continue; fi
+  probed=$(cat "$WORK/probe-$node-$cam" 2>/dev/null || true)
+  if ! [[ "$probed" =~ ^[0-9]+$ ]] || [ "$probed" -lt 25 ]; then
+    echo "FAIL: ffprobe reads '${probed}' frames of $media"; FAILS=$((FAILS + 1)); continue
+  fi
   echo "ok: $node/$cam: $rows frames.csv rows, ffprobe reads $probed frames of $(basename "$media")"
 done
 grep -q '"kind":"note"' "$WORK/server/console_notes.jsonl" || { echo "FAIL: note not in console_notes.jsonl"; FAILS=$((FAILS + 1)); }

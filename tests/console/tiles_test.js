@@ -8,7 +8,8 @@ const path = require('path');
 const { chromium } = require(process.env.PLAYWRIGHT_CORE);
 
 const shots = process.env.SHOTS;
-const ok = (what) => console.log('ok: ' + what);
+const started = Date.now();  // each ok line says when (s since start): where a slow run spent its time
+const ok = (what) => console.log('ok: ' + what + ' [' + ((Date.now() - started) / 1000).toFixed(1) + ' s]');
 const tile = (id) => `.cam[data-camera="${id}"]`;
 
 (async () => {
@@ -50,11 +51,24 @@ const tile = (id) => `.cam[data-camera="${id}"]`;
       const alerts = await page.$$eval('#alerts .alert', (a) => a.map((x) => x.textContent));
       if (alerts.some((a) => a.includes('dropping'))) throw new Error('drops alert while idle: ' + alerts);
     });
+    const formats = { 'n1/cam0': '1920×1080 gray 25 fps', 'n1/cam1': '720×576 dv 25 fps bottom-first',
+      'n2/cam0': '1280×720 uyvy422 29.97 fps' };
+    const checkFormats = async () => {
+      for (const [cam, want] of Object.entries(formats)) {
+        const got = await text(tile(cam) + ' .format');
+        if (got !== want) throw new Error(cam + ' format line "' + got + '", want "' + want + '"');
+      }
+    };
+    await step('idle: each tile shows its camera\'s configured resolution, pixel format and fps; no thumbnail yet', async () => {
+      await checkFormats();
+      const thumbs = await page.$$eval('.cam .thumb', (t) => t.length);
+      if (thumbs !== 0) throw new Error(thumbs + ' thumbnail lines before any thumbnail');
+    });
     await step('recording: fps, frames captured/written growing, queue depth shown', async () => {
       await page.fill('#take-name', 'crawl1');
       await page.click('#start');
       await page.waitForFunction(() => document.getElementById('take-state').textContent === 'recording', null, { timeout: 10000 });
-      await page.waitForFunction((sel) => document.querySelector(sel + ' .fps').textContent === '25.0 fps', tile('n1/cam0'), { timeout: 5000 });
+      await page.waitForFunction((sel) => document.querySelector(sel + ' .fps').textContent === '25.0 fps now', tile('n1/cam0'), { timeout: 5000 });
       const written = async () => Number((await text(tile('n1/cam0') + ' .written')).replace('written ', ''));
       const w0 = await written();
       await page.waitForFunction((args) => Number(document.querySelector(args.sel + ' .written').textContent.replace('written ', '')) >= args.min,
@@ -77,6 +91,18 @@ const tile = (id) => `.cam[data-camera="${id}"]`;
       if ((await text(tile('n1/cam0') + ' .drops')) !== 'no drops') throw new Error('n1/cam0 shows drops');
       await page.waitForFunction(() => [...document.querySelectorAll('.cam img')].every((i) => i.complete && i.naturalWidth === 320), null, { timeout: 10000 });
       await page.screenshot({ path: path.join(shots, 'console_drops.png'), fullPage: true });
+    });
+    await step('thumbnails: their own 320x240 size shown apart from the camera format', async () => {
+      await page.waitForFunction(() => document.querySelectorAll('.cam .thumb').length === 3, null, { timeout: 5000 });
+      const lines = await page.$$eval('.cam .thumb', (t) => t.map((x) => x.textContent));
+      if (!lines.every((l) => /^thumbnail 320×240, \d+\.\d s old$/.test(l))) throw new Error('thumbnail lines ' + JSON.stringify(lines));
+      await checkFormats();
+      const api = await page.evaluate(async () => (await (await fetch('/api/state')).json()).nodes);
+      const f = api[0].cameras[1].format;
+      if (f.width !== 720 || f.height !== 576 || f.pixel_format !== 'dv' || f.rate_num !== 25 || f.rate_den !== 1 ||
+          f.field_order !== 'bottom-first' || api[0].cameras[1].thumb_width !== 320) {
+        throw new Error('API n1/cam1 ' + JSON.stringify(api[0].cameras[1]));
+      }
     });
     await step('take log: frames per node (acked) and per camera, drops with reasons', async () => {
       await page.waitForTimeout(1000);
