@@ -67,6 +67,7 @@ def helper_sniff(out_path, seconds):
     s.setsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST, 1)
     s.bind(("0.0.0.0", 7702))
     s.settimeout(0.2)
+    open(out_path + ".ready", "w").close()  # bound: the test may send now
     end = time.monotonic() + seconds
     with open(out_path, "w") as f:
         while time.monotonic() < end:
@@ -119,7 +120,10 @@ def test_triggers(lab, key):
     sniffed = os.path.join(lab.work, "sniffed.hex")
     sniffer = lab.spawn("sniffer", lab.spy_ns, [sys.executable, os.path.abspath(__file__), "--helper", "sniff",
                                                 sniffed, "12"])
-    time.sleep(0.5)
+    # Python starting in a namespace takes well over 0.5 s on a loaded box: wait until bound.
+    deadline = time.monotonic() + 10
+    while not os.path.exists(sniffed + ".ready") and time.monotonic() < deadline:
+        time.sleep(0.05)
     out_a, folder_a = lab.start_take("a")
     time.sleep(1.5)
     stop_a = lab.stop_take()
