@@ -775,23 +775,37 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     std::fill(d2m_per_segment.begin(), d2m_per_segment.end(), 0);
     total_sq = 0;
     total = 0;
-    for (const Vector3d& q : data.points_in_world) {
-      std::uint32_t i;
-      double d2;
-      if (!nearest_model(result.pose, q, i, d2) || matched_slot[i] < 0) continue;
-      const auto k = static_cast<std::uint32_t>(matched_slot[i]);
-      const int s = model_.segment[model_points[k]];
-      sum_sq[s] += d2;
+    // Nearest neighbours in parallel, sums in input order (the same for any thread count).
+    std::vector<int> segment_of(data.points_in_world.size(), -1);
+    std::vector<double> d2_of(data.points_in_world.size(), 0.0);
+    ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t j = b; j < e; ++j) {
+        std::uint32_t i;
+        double d2;
+        if (!nearest_model(result.pose, data.points_in_world[j], i, d2) || matched_slot[i] < 0) continue;
+        segment_of[j] = model_.segment[model_points[static_cast<std::uint32_t>(matched_slot[i])]];
+        d2_of[j] = d2;
+      }
+    });
+    for (std::size_t j = 0; j < segment_of.size(); ++j) {
+      const int s = segment_of[j];
+      if (s < 0) continue;
+      sum_sq[s] += d2_of[j];
       ++result.segments[s].correspondences;
       ++d2m_per_segment[s];
-      total_sq += d2;
+      total_sq += d2_of[j];
       ++total;
     }
+    std::vector<char> reached(posed.size(), 0);
+    ParallelFor(options_.threads, posed.size(), [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t k = b; k < e; ++k) {
+        std::uint32_t j;
+        double d2;
+        reached[k] = data_index.Nearest(posed[k], j, d2) && d2 <= max_sq;
+      }
+    });
     for (std::size_t k = 0; k < posed.size(); ++k) {
-      std::uint32_t j;
-      double d2;
-      if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;
-      ++result.segments[model_.segment[model_points[k]]].correspondences;
+      if (reached[k]) ++result.segments[model_.segment[model_points[k]]].correspondences;
     }
   };
   residuals();
