@@ -67,7 +67,7 @@ endif()
 # into <build>/demo-console/console.png, the take log and the files on disk checked.
 swimcap_add_script_test(console/demo
   COMMAND env DEMO_CONSOLE_OUT=${PROJECT_BINARY_DIR}/demo-console DEMO_CONSOLE_REQUIRE_SCREENSHOTS=1
-          ${PROJECT_SOURCE_DIR}/deploy/demo/console_demo.sh ${PROJECT_BINARY_DIR} --headless 4
+          ${PROJECT_SOURCE_DIR}/deploy/demo/console_demo.sh ${PROJECT_BINARY_DIR} --headless 2
   LABELS browser TIMEOUT 240)
 if(SWIMCAP_BUILD_TESTS)
   set_tests_properties(console/demo PROPERTIES SKIP_RETURN_CODE 77)
