@@ -154,6 +154,11 @@ TEST(ClockSamplesCsv, RoundTripAndErrors) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.error().message.find("f.csv:4"), std::string::npos) << bad.error().message;
   EXPECT_FALSE(clocksync::ParseClockSamplesCsv("nope\n", "g.csv").ok());
+  // A negative sequence would wrap to 2^64-1, which the writer prints and the reader then refuses.
+  auto negative = clocksync::ParseClockSamplesCsv(text + "-1,1,2,3,4,5,6,7,0\n", "n.csv");
+  ASSERT_FALSE(negative.ok());
+  EXPECT_NE(negative.error().message.find("n.csv:4: sequence -1 is negative"), std::string::npos)
+      << negative.error().message;
 }
 
 TEST(LocalClock, InverseAndInjectedOffset) {

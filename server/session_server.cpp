@@ -7,7 +7,9 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
+#include <optional>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -170,10 +172,17 @@ Status LoadServerConfig(const std::string& path, ServerOptions& o) {
         out = static_cast<std::uint16_t>(v);
       }
     };
+    // Integers are range-checked before they are narrowed: a value outside the field's type
+    // must be refused, never wrapped into a different, valid-looking setting.
+    auto get_int = [&](const char* table, const char* key, std::int64_t lo, std::int64_t hi) -> std::optional<std::int64_t> {
+      if (!root.contains(table) || !root.at(table).contains(key)) return std::nullopt;
+      const auto v = toml::find<std::int64_t>(root, table, key);
+      if (v < lo || v > hi) throw std::out_of_range(fmt::format("{}.{} {} must be {}..{}", table, key, v, lo, hi));
+      return v;
+    };
     auto get_ms = [&](const char* table, const char* key, Duration& out) {
-      if (root.contains(table) && root.at(table).contains(key)) {
-        out = Milliseconds(toml::find<std::int64_t>(root, table, key));
-      }
+      // 0..1 h: the largest any trigger lead or timeout could sensibly be, far from overflow.
+      if (const auto v = get_int(table, key, 0, 3'600'000)) out = Milliseconds(*v);
     };
     for (const auto& [table, _] : root.as_table()) {
       static const char* known[] = {"session", "network", "control", "trigger", "security",
@@ -185,8 +194,8 @@ Status LoadServerConfig(const std::string& path, ServerOptions& o) {
     get_str("session", "name", o.session_name);
     get_str("session", "node_output_root", o.node_output_root);
     get_str("session", "log_dir", o.log_dir);
-    if (root.contains("session") && root.at("session").contains("first_take_number")) {
-      o.first_take_number = static_cast<std::uint32_t>(toml::find<std::int64_t>(root, "session", "first_take_number"));
+    if (const auto v = get_int("session", "first_take_number", 0, std::numeric_limits<std::uint32_t>::max())) {
+      o.first_take_number = static_cast<std::uint32_t>(*v);
     }
     get_str("network", "bind", o.bind_host);
     get_port("network", "node_port", o.node_port);
@@ -194,17 +203,15 @@ Status LoadServerConfig(const std::string& path, ServerOptions& o) {
     if (root.contains("network") && root.at("network").contains("trigger_targets")) {
       o.trigger_targets = toml::find<std::vector<std::string>>(root, "network", "trigger_targets");
     }
-    if (root.contains("network") && root.at("network").contains("trigger_repeats")) {
-      o.trigger_repeats = static_cast<int>(toml::find<std::int64_t>(root, "network", "trigger_repeats"));
-    }
+    if (const auto v = get_int("network", "trigger_repeats", 1, 10)) o.trigger_repeats = static_cast<int>(*v);
     get_str("control", "host", o.control_host);
     get_port("control", "port", o.control_port);
     get_str("control", "token", o.control_token);
     get_ms("trigger", "start_lead_ms", o.start_lead);
     get_ms("trigger", "stop_lead_ms", o.stop_lead);
     get_ms("trigger", "stop_ack_timeout_ms", o.stop_ack_timeout);
-    if (root.contains("security") && root.at("security").contains("key_id")) {
-      o.key_id = static_cast<std::uint32_t>(toml::find<std::int64_t>(root, "security", "key_id"));
+    if (const auto v = get_int("security", "key_id", 0, std::numeric_limits<std::uint32_t>::max())) {
+      o.key_id = static_cast<std::uint32_t>(*v);
     }
     if (root.contains("security") && root.at("security").contains("key")) {
       auto key = proto::ParseKey(toml::find<std::string>(root, "security", "key"));

@@ -418,6 +418,17 @@ TEST(ServerConfig, ExampleFileLoadsAndErrorsNameTheFile) {
   EXPECT_FALSE(LoadServerConfig(bad.string(), o).ok());
   std::ofstream(bad) << "[network]\nnode_port = 70000\n";
   EXPECT_FALSE(LoadServerConfig(bad.string(), o).ok());
+  // Values outside their field's type are refused, not wrapped (found by fuzz_server_config):
+  // 4294967299 repeats would otherwise load as 3 and pass Check; huge leads overflowed int64 ns.
+  for (const char* text : {"[network]\ntrigger_repeats = 4294967299\n", "[session]\nfirst_take_number = 4294967296\n",
+                           "[security]\nkey_id = -1\n", "[trigger]\nstart_lead_ms = 9223372036854775\n",
+                           "[trigger]\nstop_ack_timeout_ms = -5\n"}) {
+    std::ofstream(bad) << text;
+    auto wrapped = LoadServerConfig(bad.string(), o);
+    ASSERT_FALSE(wrapped.ok()) << text;
+    EXPECT_NE(wrapped.error().message.find("swimcap_bad_server.toml"), std::string::npos) << text;
+    EXPECT_NE(wrapped.error().message.find("must be"), std::string::npos) << wrapped.error().message;
+  }
   std::filesystem::remove(bad);
   ServerOptions weak;
   weak.control_token = "short";

@@ -79,6 +79,10 @@ Result<std::vector<RawExchange>> ParseClockSamplesCsv(const std::string& text,
       return MakeError(ErrorCode::kInvalidArgument, "{}:{}: trailing characters", source,
                        line_no);
     }
+    if (v[0] < 0 || v[1] < 0) {
+      return MakeError(ErrorCode::kInvalidArgument, "{}:{}: {} {} is negative", source, line_no,
+                       v[0] < 0 ? "sequence" : "burst", v[0] < 0 ? v[0] : v[1]);
+    }
     RawExchange e;
     e.sequence = static_cast<std::uint64_t>(v[0]);
     e.burst = static_cast<std::uint64_t>(v[1]);
