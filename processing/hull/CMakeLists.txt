@@ -18,8 +18,11 @@ if(TARGET swimcap_sim)
     LIBS swimcap::process_hull swimcap::sim LABELS threads TIMEOUT 120)
 endif()
 if(TARGET swimcap_sim)
+  # Not labelled threads: under TSan, OpenCV's imgcodecs reports a lock-order inversion
+  # inside libgdal's own mutexes (main thread only; clean with deadlock:libgdal.so). The
+  # carver's and the mesher's threads are covered by hull_carver and hull_surface_parallel.
   swimcap_add_test(processing/hull_stage SOURCES hull_stage_test.cpp hull_test_scenes.cpp
-    LIBS swimcap::process_hull swimcap::sim fmt::fmt opencv_imgcodecs LABELS parser threads TIMEOUT 120)
+    LIBS swimcap::process_hull swimcap::sim fmt::fmt opencv_imgcodecs LABELS parser TIMEOUT 120)
 endif()
 if(TARGET swimcap-sim)
   swimcap_add_script_test(processing/hull_cli

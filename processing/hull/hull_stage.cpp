@@ -16,6 +16,7 @@
 #include "common/body/ply.h"
 #include "common/time.h"
 #include "processing/hull/phantom.h"
+#include "processing/io/csv.h"
 #include "processing/io/input_error.h"
 #include "processing/io/progress.h"
 
@@ -44,44 +45,28 @@ const char* FieldWord(Field field) {
 }  // namespace
 
 FieldTable ParseFieldTable(const std::string& text, const std::string& source) {
+  const CsvTable csv = ParseCsv(text, source, {"camera", "frame", "field"});
   FieldTable table;
-  std::size_t pos = 0;
-  int line_no = 0;
-  bool header = false;
-  while (pos < text.size()) {
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::string where = fmt::format("line {}", line_no);
-    if (!header) {
-      if (line != "camera,frame,field")
-        throw InputError(source, where, "expected the header 'camera,frame,field'");
-      header = true;
-      continue;
-    }
-    if (line.empty()) continue;
-    const std::size_t a = line.find(','), b = a == std::string::npos ? a : line.find(',', a + 1);
-    if (b == std::string::npos || line.find(',', b + 1) != std::string::npos)
-      throw InputError(source, where, "expected 3 columns camera,frame,field");
-    const std::string camera = line.substr(0, a), frame_text = line.substr(a + 1, b - a - 1),
-                      field_text = line.substr(b + 1);
-    if (camera.empty()) throw InputError(source, where + " camera", "empty camera name");
+  for (const CsvRecord& record : csv.records) {
+    const std::string& camera = csv.Text(record, 0);
+    const std::string& frame_text = csv.Text(record, 1);
+    const std::string& field_text = csv.Text(record, 2);
     int frame = -1;
     const auto [ptr, ec] = std::from_chars(frame_text.data(), frame_text.data() + frame_text.size(), frame);
     if (ec != std::errc() || ptr != frame_text.data() + frame_text.size() || frame < 0)
-      throw InputError(source, where + " frame", "expected a frame number >= 0, got '" + frame_text + "'");
+      throw InputError(source, fmt::format("line {}: column 'frame'", record.line),
+                       "expected a frame number >= 0, got '" + frame_text + "'");
     Field field;
     if (field_text == "top") field = Field::kTop;
     else if (field_text == "bottom") field = Field::kBottom;
     else if (field_text == "frame") field = Field::kFrame;
-    else throw InputError(source, where + " field", "expected top, bottom or frame, got '" + field_text + "'");
+    else
+      throw InputError(source, fmt::format("line {}: column 'field'", record.line),
+                       "expected top, bottom or frame, got '" + field_text + "'");
     if (!table.emplace(std::make_pair(camera, frame), field).second)
-      throw InputError(source, where, fmt::format("camera {} frame {} given twice", camera, frame));
+      throw InputError(source, fmt::format("line {}", record.line),
+                       fmt::format("camera {} frame {} given twice", camera, frame));
   }
-  if (!header) throw InputError(source, "line 1", "empty file (expected the header 'camera,frame,field')");
   return table;
 }
 

@@ -37,7 +37,7 @@ struct HullStageOptions {
   int last_frame = -1;
   bool keep_largest_component = false;  ///< mesh only the largest 6-connected component
   bool write_points = true;      ///< also write frame_NNNNNN.points.ply
-  /// Field-native silhouettes: a CSV (header `camera,frame,field`, field `top`, `bottom`
+  /// Field-native silhouettes: a CSV (columns `camera,frame,field`, field `top`, `bottom`
   /// or `frame`; camera = rig name) saying which field each used camera's silhouette of
   /// each frame holds. Such a silhouette has that field's size (CameraModel::ForField:
   /// the field's rows, half height) and is carved with that field's camera model, so one
@@ -57,8 +57,9 @@ inline constexpr const char* kHullCsvColumns =
 /// Field of each (rig camera name, frame) of a field table (format at
 /// HullStageOptions::field_table).
 using FieldTable = std::map<std::pair<std::string, int>, Field>;
-/// Throws InputError naming `source`, the line and the column on malformed text or a
-/// camera/frame given twice.
+/// Parsed with processing/io/csv.h ParseCsv (header optional, '#' comments, spaces
+/// trimmed). Throws InputError naming `source`, the line and the column on malformed text
+/// or a camera/frame given twice.
 FieldTable ParseFieldTable(const std::string& text, const std::string& source);
 FieldTable ReadFieldTable(const std::string& path);
 

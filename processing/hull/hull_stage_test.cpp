@@ -141,7 +141,8 @@ TEST_F(HullStageField, MixedFieldsEqualTheStraightforwardCarverOnFieldModels) {
 }
 
 TEST(HullFieldTable, ParsesAndNamesBadLines) {
-  const FieldTable table = ParseFieldTable("camera,frame,field\r\nlat1,0,top\nlat1,1,bottom\nbot,0,frame\n\n", "t.csv");
+  const FieldTable table =
+      ParseFieldTable("camera,frame,field\r\nlat1,0,top\n# comment\nlat1, 1 ,bottom\nbot,0,frame\n\n", "t.csv");
   ASSERT_EQ(table.size(), 3u);
   EXPECT_EQ(table.at({"lat1", 0}), Field::kTop);
   EXPECT_EQ(table.at({"lat1", 1}), Field::kBottom);
@@ -155,15 +156,15 @@ TEST(HullFieldTable, ParsesAndNamesBadLines) {
     }
     return std::string("accepted");
   };
-  EXPECT_EQ(field_of_error(""), "line 1");
-  EXPECT_EQ(field_of_error("camera,field,frame\n"), "line 1");
+  EXPECT_TRUE(ParseFieldTable("", "t.csv").empty());  // the stage then names every frame missing
+  EXPECT_EQ(field_of_error("camera,field,frame\n"), "line 1: column 'frame'");
   EXPECT_EQ(field_of_error("camera,frame,field\nlat1,0\n"), "line 2");
   EXPECT_EQ(field_of_error("camera,frame,field\nlat1,0,top,x\n"), "line 2");
-  EXPECT_EQ(field_of_error("camera,frame,field\n,0,top\n"), "line 2 camera");
-  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,-1,top\n"), "line 2 frame");
-  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,1x,top\n"), "line 2 frame");
-  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,99999999999,top\n"), "line 2 frame");
-  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,0,odd\n"), "line 2 field");
+  EXPECT_EQ(field_of_error("camera,frame,field\n,0,top\n"), "line 2: column 'camera'");
+  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,-1,top\n"), "line 2: column 'frame'");
+  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,1x,top\n"), "line 2: column 'frame'");
+  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,99999999999,top\n"), "line 2: column 'frame'");
+  EXPECT_EQ(field_of_error("camera,frame,field\nlat1,0,odd\n"), "line 2: column 'field'");
   EXPECT_EQ(field_of_error("camera,frame,field\nlat1,0,top\nlat1,0,bottom\n"), "line 3");
   EXPECT_THROW(ReadFieldTable("/nonexistent/fields.csv"), InputError);
 }
