@@ -35,6 +35,7 @@
 #include "client/clocksync/udp_socket.h"
 #include "proto/datagram.h"
 #include "proto/framing.h"
+#include "proto/hello_auth.h"
 #include "proto/messages.h"
 #include "server/clock_responder.h"
 
@@ -175,15 +176,32 @@ int ConnectTcp(std::uint16_t port) {
 }
 
 /// Simulated node: hello, 1 Hz status, and its own clock-sync client.
-void SimNode(int index, std::uint16_t node_port, std::uint16_t clock_port, const std::atomic<bool>& stop) {
+void SimNode(int index, std::uint16_t node_port, std::uint16_t clock_port, const std::atomic<bool>& stop,
+             std::atomic<int>& accepted) {
   const int fd = ConnectTcp(node_port);
   if (fd < 0) return;
+  // The server speaks first: a HelloChallenge whose nonce the Hello must be signed over.
+  proto::FrameDecoder decoder;
+  auto challenge = proto::ReadFrame(fd, decoder);
+  if (!challenge || !challenge->has_hello_challenge()) {
+    std::fprintf(stderr, "sim%d: no hello challenge from the server\n", index);
+    ::close(fd);
+    return;
+  }
   proto::Envelope hello;
   auto* h = hello.mutable_hello();
   h->set_protocol_version(proto::kProtocolVersion);
   h->set_node_id("sim" + std::to_string(index));
   h->set_hostname("bench");
+  proto::SignHello(*h, 1, kKey, challenge->hello_challenge());
   (void)proto::WriteFrame(fd, hello);
+  auto reply = proto::ReadFrame(fd, decoder);
+  if (!reply || !reply->has_hello_reply() || !reply->hello_reply().accepted()) {
+    std::fprintf(stderr, "sim%d: hello refused\n", index);
+    ::close(fd);
+    return;
+  }
+  ++accepted;
   clocksync::LocalClock clock;
   clocksync::ClockSyncOptions o;
   o.server_port = clock_port;
@@ -233,7 +251,10 @@ void ControlPlane(const std::string& server_exe) {
   const ProcUsage idle1 = ReadUsage(pid);
   std::atomic<bool> stop{false};
   std::vector<std::thread> nodes;
-  for (int i = 0; i < 20; ++i) nodes.emplace_back(SimNode, i, node_port, clock_port, std::cref(stop));
+  std::atomic<int> accepted{0};
+  for (int i = 0; i < 20; ++i) {
+    nodes.emplace_back(SimNode, i, node_port, clock_port, std::cref(stop), std::ref(accepted));
+  }
   std::this_thread::sleep_for(std::chrono::seconds(1));
   const ProcUsage busy0 = ReadUsage(pid);
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
@@ -246,7 +267,8 @@ void ControlPlane(const std::string& server_exe) {
   std::filesystem::remove_all(dir, ec);
   const double idle_cpu = (idle1.cpu_s - idle0.cpu_s) / seconds * 100;
   const double busy_cpu = (busy1.cpu_s - busy0.cpu_s) / seconds * 100;
-  std::printf("control plane, swimcap-server with 20 nodes (status 1 Hz + 8-exchange clock bursts 1 Hz):\n");
+  std::printf("control plane, swimcap-server with %d/20 nodes accepted (status 1 Hz + 8-exchange clock bursts 1 Hz):\n",
+              accepted.load());
   std::printf("  CPU %.2f %% of one core (idle baseline %.2f %%, +%.2f %%), RSS %ld kB (idle %ld kB, ratio %.2f)\n",
               busy_cpu, idle_cpu, busy_cpu - idle_cpu, busy1.rss_kb, idle1.rss_kb,
               idle1.rss_kb > 0 ? static_cast<double>(busy1.rss_kb) / static_cast<double>(idle1.rss_kb) : 0.0);
