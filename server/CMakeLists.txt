@@ -15,6 +15,7 @@ swimcap_add_test(server/clock_sync_loopback SOURCES clock_sync_loopback_test.cpp
 swimcap_add_library(server_daemon
   SOURCES control_channel.cpp session_server.cpp
   PUBLIC_LIBS swimcap::server_session swimcap::server_clock swimcap::proto nlohmann_json::nlohmann_json
+              swimcap::capture  # format names in status (capture/camera.h)
   PRIVATE_LIBS OpenSSL::Crypto Boost::boost toml11::toml11 fmt::fmt)
 swimcap_add_executable(swimcap-server SOURCES server_main.cpp server_check.cpp
   LIBS swimcap::server_daemon swimcap::preflight_command CLI11::CLI11 fmt::fmt)

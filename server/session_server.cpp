@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 #include <toml.hpp>
 
+#include "capture/camera.h"
 #include "client/clocksync/udp_socket.h"
 #include "proto/datagram.h"
 #include "proto/framing.h"
@@ -94,6 +95,23 @@ json CameraJson(const CameraCounts& c) {
                      {"damaged", c.drops_damaged}, {"write_error", c.drops_write_error}, {"total", c.drops_total()}}},
           {"queue_depth", c.queue_depth}, {"queue_capacity", c.queue_capacity}, {"last_error", c.last_error},
           {"state", c.state}, {"reopens", c.reopens}};
+}
+
+// A Hello's negotiated format in the names node.toml and the console use ("gray",
+// "bottom-first"); the proto enums mirror capture's, shifted by their UNSPECIFIED zero.
+json FormatJson(const proto::VideoFormat& f) {
+  auto pixel = [&]() -> std::string {
+    const int v = static_cast<int>(f.pixel_format()) - 1;
+    if (v < 0 || v > static_cast<int>(capture::PixelFormat::kDv)) return "unknown";
+    return capture::PixelFormatName(static_cast<capture::PixelFormat>(v));
+  };
+  auto order = [&]() -> std::string {
+    const int v = static_cast<int>(f.field_order()) - 1;
+    if (v < 0 || v > static_cast<int>(capture::FieldOrder::kUnknown)) return "unknown";
+    return capture::FieldOrderName(static_cast<capture::FieldOrder>(v));
+  };
+  return {{"pixel_format", pixel()}, {"width", f.width()}, {"height", f.height()},
+          {"rate_num", f.rate_num()}, {"rate_den", f.rate_den()}, {"field_order", order()}};
 }
 
 json AckJson(const AckRecord& ack) {
@@ -467,7 +485,12 @@ struct SessionServer::Impl {
     conn->node_id = hello.node_id();
     conns[conn->node_id] = conn;
     std::vector<std::string> devices;
-    for (const auto& d : hello.devices()) devices.push_back(d.id());
+    auto& formats = device_formats[hello.node_id()];
+    formats.clear();
+    for (const auto& d : hello.devices()) {
+      devices.push_back(d.id());
+      if (d.formats_size() > 0) formats[d.id()] = FormatJson(d.formats(0));
+    }
     const auto& record = registry.Connect(hello.node_id(), hello.hostname(), conn->peer,
                                           hello.software_version(), devices, now);
     Log(record.connections > 1 ? "node_reconnected" : "node_connected",
@@ -660,7 +683,14 @@ struct SessionServer::Impl {
         j["frames_written"] = n.status.frames_written;
         j["frames_dropped"] = n.status.frames_dropped;
         json cams = json::array();
-        for (const auto& c : n.status.cameras) cams.push_back(CameraJson(c));
+        const auto formats = device_formats.find(n.node_id);
+        for (const auto& c : n.status.cameras) {
+          json cam = CameraJson(c);
+          if (formats != device_formats.end()) {
+            if (const auto f = formats->second.find(c.camera_id); f != formats->second.end()) cam["format"] = f->second;
+          }
+          cams.push_back(std::move(cam));
+        }
         j["cameras"] = cams;
       }
       nodes.push_back(j);
@@ -1085,6 +1115,8 @@ struct SessionServer::Impl {
   std::uint64_t next_preview = 1;
   std::uint64_t triggers_sent = 0;
   std::uint64_t control_rejected = 0;
+  /// node id -> device id -> the format its Hello announced first (the one it records).
+  std::map<std::string, std::map<std::string, json>> device_formats;
   std::uint64_t hello_auth_rejected = 0;  ///< node Hellos refused: no, wrong or replayed MAC
   proto::Keyring keyring = MakeKeyring();  ///< what node Hellos are verified with
   std::ofstream log;

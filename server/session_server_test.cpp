@@ -89,6 +89,15 @@ class ServerTest : public ::testing::Test {
       auto* d = hello.mutable_hello()->add_devices();
       d->set_backend("sim");
       d->set_id(c);
+      if (c == "lat-1") {  // the negotiated format a node announces first
+        auto* f = d->add_formats();
+        f->set_pixel_format(proto::PIXEL_FORMAT_UYVY422);
+        f->set_width(1920);
+        f->set_height(1080);
+        f->set_rate_num(25);
+        f->set_rate_den(1);
+        f->set_field_order(proto::FIELD_ORDER_BOTTOM_FIRST);
+      }
     }
     proto::SignHello(*hello.mutable_hello(), options_.key_id, options_.key, ReadChallenge(fd, decoder));
     EXPECT_TRUE(proto::WriteFrame(fd, hello).ok());
@@ -161,6 +170,11 @@ TEST_F(ServerTest, CameraStatsAreKeptPerNodeAndTheTakeRecordsFramesWritten) {
   EXPECT_EQ(cam["drops"]["damaged"], 1);
   EXPECT_EQ(cam["drops"]["total"], 6);
   EXPECT_EQ(cam["queue_depth"], 7);
+  // The format the Hello announced, in node.toml's names, for the console's tiles.
+  EXPECT_EQ(cam["format"], json({{"pixel_format", "uyvy422"}, {"width", 1920}, {"height", 1080}, {"rate_num", 25},
+                                 {"rate_den", 1}, {"field_order", "bottom-first"}}))
+      << cam.dump();
+  EXPECT_FALSE(node["cameras"][1].contains("format")) << "lat-2 announced no format";
   EXPECT_EQ(node["frames_written"], 480);
 
   auto start = Ctl({{"command", "start"}, {"name", "stats"}, {"lead_ms", 50}, {"token", kToken}});
