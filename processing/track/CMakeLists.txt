@@ -5,8 +5,8 @@ swimcap_add_library(process_track
   PUBLIC_LIBS swimcap::common swimcap::body swimcap::process_io Eigen3::Eigen
   PRIVATE_LIBS Threads::Threads fmt::fmt CLI11::CLI11)
 
-# Still labelled `slow`: under the Debug ASan preset (unoptimized Eigen) its full-body fit
-# took 75 s and two swim-arm fits 49 s on the shared machine (load ~10), though release
+# Still labelled `slow`: under the Debug ASan preset (unoptimized Eigen) the whole test
+# took 113 s CPU / 5 min 49 s wall on the shared machine (load ~12; clean), though release
 # runs it in 1 s; the sanitizer presets leave it out (see CMakePresets.json).
 swimcap_add_test(processing/track_icp SOURCES articulated_icp_test.cpp
   LIBS swimcap::process_track LABELS threads slow TIMEOUT 120)
