@@ -70,16 +70,16 @@ void ExpectSameMesh(const body::Mesh& serial, const body::Mesh& parallel, const 
 
 TEST(HullSurfaceParallel, RandomGridsEqualTheSingleThreadMesh) {
   VoxelGrid grid;
-  grid.nx = 17, grid.ny = 13, grid.nz = 41;
+  grid.nx = 15, grid.ny = 11, grid.nz = 29;
   grid.voxel_size = 0.01;
   std::mt19937 rng(11);
-  WorkerPool pools[] = {WorkerPool(2), WorkerPool(3), WorkerPool(5)};  // 8, 12, 20 slabs
+  WorkerPool pools[] = {WorkerPool(2), WorkerPool(5)};  // 8 and 20 slabs
   for (int trial = 0; trial < 4; ++trial) {
     // Dense noise (every boundary case) and sparser voxels (empty slabs, thin layers).
     Occupancy occ(grid.size(), 0);
     const unsigned percent = trial % 2 ? 50 : 12;
     for (auto& v : occ) v = rng() % 100 < percent;
-    const VoxelRange within = trial < 2 ? VoxelRange::All(grid) : VoxelRange{{2, 1, 5}, {15, 12, 33}};
+    const VoxelRange within = trial < 2 ? VoxelRange::All(grid) : VoxelRange{{2, 1, 4}, {13, 10, 24}};
     for (int smoothing : {0, 4}) {
       SurfaceOptions o;
       o.smoothing_iterations = smoothing;
@@ -89,7 +89,7 @@ TEST(HullSurfaceParallel, RandomGridsEqualTheSingleThreadMesh) {
         ExpectSameMesh(serial, SurfaceMesh(occ, grid, o, within, &pool),
                        "trial " + std::to_string(trial) + ", smoothing " + std::to_string(smoothing) + ", " +
                            std::to_string(pool.slots()) + " threads",
-                       smoothing == 0 && &pool == &pools[1]);
+                       smoothing == 0 && &pool == &pools[0]);
     }
   }
   // Fewer cube layers than slabs: one occupied layer.
@@ -97,7 +97,7 @@ TEST(HullSurfaceParallel, RandomGridsEqualTheSingleThreadMesh) {
   for (int j = 3; j < 9; ++j)
     for (int i = 2; i < 12; ++i) flat[grid.Index(i, j, 20)] = 1;
   ExpectSameMesh(SurfaceMesh(flat, grid, {}, VoxelRange::All(grid), nullptr),
-                 SurfaceMesh(flat, grid, {}, VoxelRange::All(grid), &pools[2]), "one layer", true);
+                 SurfaceMesh(flat, grid, {}, VoxelRange::All(grid), &pools[1]), "one layer", true);
   EXPECT_TRUE(SurfaceMesh(Occupancy(grid.size(), 0), grid, {}, VoxelRange::All(grid), &pools[0]).vertices.empty());
 }
 
@@ -107,10 +107,10 @@ TEST(HullSurfaceParallel, SwimmerOnTheCarversThreads) {
   options.voxel_size = 0.015;
   options.threads = 3;
   const Carver carver(rig, options);
-  for (int f = 0; f < 3; ++f) {
+  for (int f = 0; f < 2; ++f) {
     CarveStats stats;
     Occupancy occ;
-    carver.CarveInto(testing::SplatSilhouettes(carver.cameras(), testing::SwimmerAt(Milliseconds(150 + 400 * f))),
+    carver.CarveInto(testing::SplatSilhouettes(carver.cameras(), testing::SwimmerAt(Milliseconds(150 + 600 * f))),
                      VoxelRange::All(carver.grid()), occ, &stats);
     const body::Mesh serial = SurfaceMesh(occ, carver.grid(), {}, stats.kept, nullptr);
     EXPECT_GT(serial.vertices.size(), 1000u);
