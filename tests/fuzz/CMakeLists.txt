@@ -23,7 +23,7 @@ set(rel_clocksync_sources ${src}/client/clocksync/local_clock.cpp ${src}/client/
 swimcap_add_fuzzer(server_config
   SOURCES server_config_fuzzer.cpp ${src}/server/session_server.cpp ${src}/server/control_channel.cpp
           ${src}/server/take_state.cpp ${src}/server/node_registry.cpp ${src}/server/clock_responder.cpp
-          ${rel_clocksync_sources}
+          ${src}/capture/camera.cpp ${rel_clocksync_sources}
   LIBS swimcap::proto swimcap::clock nlohmann_json::nlohmann_json OpenSSL::Crypto Boost::boost
        toml11::toml11 fmt::fmt Threads::Threads)
 
