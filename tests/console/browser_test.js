@@ -55,8 +55,12 @@ const ok = (what) => console.log('ok: ' + what + ' [' + ((Date.now() - started) 
         document.querySelectorAll('.cam.live').length === 4, null, { timeout: 30000 });
     });
     await step('Start enabled once every expected camera is live', async () => {
-      await page.waitForFunction(() => !document.getElementById('start').disabled && document.getElementById('stop').disabled, null, { timeout: 15000 });
-      await page.waitForFunction(() => document.getElementById('alerts').children.length === 0, null, { timeout: 15000 });
+      const why = async () => ' (alerts: ' + JSON.stringify(await page.$$eval('#alerts .alert', (a) => a.map((x) => x.textContent))) +
+        ', blockers: ' + JSON.stringify(await page.$$eval('#blockers li', (a) => a.map((x) => x.textContent))) + ')';
+      await page.waitForFunction(() => !document.getElementById('start').disabled && document.getElementById('stop').disabled, null, { timeout: 15000 })
+        .catch(async (e) => { throw new Error(e.message + await why()); });
+      await page.waitForFunction(() => document.getElementById('alerts').children.length === 0, null, { timeout: 15000 })
+        .catch(async (e) => { throw new Error(e.message + await why()); });
       await page.screenshot({ path: path.join(shots, 'console_live.png'), fullPage: true });
     });
     await step('take started from the page: recording, running timer, live refreshing thumbnails', async () => {
