@@ -231,7 +231,14 @@ TrajectorySet ParseTrc(const std::string& text, const std::string& source) {
       if (values[k] == "mm") unit_scale = 1e-3;
       else if (values[k] != "m") throw processing::InputError(source, "line 3", "Units: expected m or mm, got '" + values[k] + "'");
     }
-    if (keys[k] == "NumMarkers") markers = static_cast<std::size_t>(ParseNumber(values[k], source, 3, "NumMarkers"));
+    if (keys[k] == "NumMarkers") {
+      // Range-checked before the cast: a negative or huge count was undefined behaviour.
+      const double n = ParseNumber(values[k], source, 3, "NumMarkers");
+      if (!(n >= 0 && n <= 100000) || n != std::floor(n)) {
+        throw processing::InputError(source, "line 3", fmt::format("NumMarkers: expected a whole number 0..100000, got '{}'", values[k]));
+      }
+      markers = static_cast<std::size_t>(n);
+    }
   }
   TrajectorySet set;
   const auto names = SplitTabs(lines[3]);

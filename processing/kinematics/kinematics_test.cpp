@@ -139,6 +139,17 @@ TEST(Kinematics, TrcParserNamesTheLine) {
   std::string mm = good;
   mm.replace(mm.find("\tm\t"), 3, "\tmm\t");
   EXPECT_NEAR(ParseTrc(mm, "mm.trc").trajectories[0].points[0].x(), 1e-4, 1e-12);
+  // A negative marker count was cast to size_t (undefined behaviour; found by fuzz_trc).
+  for (const char* count : {"-20", "1e30", "2.5"}) {
+    const std::string text = std::string("PathFileType\t4\nNumMarkers\n") + count + "\nFrame#\tTime\n\n";
+    try {
+      ParseTrc(text, "n.trc");
+      FAIL() << count;
+    } catch (const processing::InputError& e) {
+      EXPECT_EQ(e.field(), "line 3") << count;
+      EXPECT_NE(std::string(e.what()).find("NumMarkers"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
