@@ -10,7 +10,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
-#include <climits>
 #include <cstdlib>
 #include <string>
 
@@ -42,26 +41,6 @@ bool FileInt(const toml::value& root, const char* table, const char* key, std::i
   return true;
 }
 
-// KNOWN OPEN (h-rel findings F2 and F3, /tmp/h-rel-findings.md, docs/security.md "Found
-// by fuzzing"): LoadServerConfig narrows network.trigger_repeats to int and
-// session.first_take_number / security.key_id to uint32 without a range check (a silent
-// wrap: trigger_repeats = 4294967299 loads as 3 and passes Check), and multiplies
-// trigger.*_ms by 1e6 in Milliseconds() with signed overflow (undefined behaviour) beyond
-// +-9223372036854 ms. Inputs holding such values are skipped until the reader refuses
-// them; then this filter goes, the wrap checks below fire on any regression, and the
-// inputs become regression seeds.
-bool KnownOpen(const toml::value& root) {
-  std::int64_t v = 0;
-  auto outside = [&](const char* t, const char* k, std::int64_t lo, std::int64_t hi) {
-    return FileInt(root, t, k, v) && (v < lo || v > hi);
-  };
-  constexpr std::int64_t kMaxMs = INT64_MAX / 1000000;
-  return outside("network", "trigger_repeats", INT32_MIN, INT32_MAX) ||
-         outside("session", "first_take_number", 0, UINT32_MAX) || outside("security", "key_id", 0, UINT32_MAX) ||
-         outside("trigger", "start_lead_ms", -kMaxMs, kMaxMs) || outside("trigger", "stop_lead_ms", -kMaxMs, kMaxMs) ||
-         outside("trigger", "stop_ack_timeout_ms", -kMaxMs, kMaxMs);
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -70,10 +49,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Require(ftruncate(fd, 0) == 0, "ftruncate failed");
   Require(pwrite(fd, data, size, 0) == static_cast<ssize_t>(size), "pwrite failed");
   const std::string path = "/proc/self/fd/" + std::to_string(fd);
-  try {
-    if (KnownOpen(toml::parse(path))) return 0;
-  } catch (const std::exception&) {
-  }
 
   server::ServerOptions options;
   const Status loaded = server::LoadServerConfig(path, options);
@@ -86,7 +61,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Require(!options.trigger_targets.empty(), "Check passed no trigger targets");
 
   // What the file says, read again with toml11 itself: a narrowed integer must be the same
-  // (today's wraps are filtered above, see KnownOpen).
+  // (findings F2/F3, fixed: regression seeds f2_*.toml, f3_*.toml).
   toml::value root;
   try {
     root = toml::parse(path);
