@@ -38,8 +38,8 @@ const std::vector<StageStep>& Steps() {
       {Stage::kEvaluate, false, &EvaluateOptionsJson, &EvaluateInputs,
        {Stage::kTiming, Stage::kTruth, Stage::kSegment, Stage::kHull}, &RunEvaluate},
       {Stage::kReport, false, &ReportOptionsJson, &ReportInputs,
-       {Stage::kTiming, Stage::kTruth, Stage::kSegment, Stage::kHull, Stage::kTrack, Stage::kKinematics,
-        Stage::kEvaluate},
+       {Stage::kTiming, Stage::kTruth, Stage::kFields, Stage::kSegment, Stage::kHull, Stage::kTrack,
+        Stage::kKinematics, Stage::kEvaluate},
        &RunReport},
   };
   return steps;
