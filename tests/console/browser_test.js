@@ -53,6 +53,10 @@ const ok = (what) => console.log('ok: ' + what + ' [' + ((Date.now() - started) 
     await step('four camera tiles, every camera answering (READY)', async () => {
       await page.waitForFunction(() => document.querySelectorAll('.cam').length === 4 &&
         document.querySelectorAll('.cam.live').length === 4, null, { timeout: 30000 });
+      // The format each node's Hello announced (node config: gray 160x120 at 25 fps), via the daemon's status.
+      await page.waitForFunction(() => [...document.querySelectorAll('.cam .format')].filter((f) =>
+        f.textContent === '160×120 gray 25 fps').length === 4, null, { timeout: 10000 })
+        .catch(async (e) => { throw new Error(e.message + ' ' + JSON.stringify(await page.$$eval('.cam .format', (f) => f.map((x) => x.textContent)))); });
     });
     await step('Start enabled once every expected camera is live', async () => {
       const why = async () => ' (alerts: ' + JSON.stringify(await page.$$eval('#alerts .alert', (a) => a.map((x) => x.textContent))) +
