@@ -11,7 +11,15 @@ namespace swimcap::clock {
 bool SyncSample::Plausible() const {
   if (!t1.valid() || !t2.valid() || !t3.valid() || !t4.valid()) return false;
   if (t4 < t1 || t3 < t2) return false;
-  return Rtt().count() >= 0;
+  // Rtt() and Offset() subtract and add the stamps; refuse stamps whose arithmetic would
+  // overflow int64 (only a corrupt file or forged reply gets there) before computing them.
+  std::int64_t up = 0, held = 0, a = 0, b = 0, sum = 0;
+  if (__builtin_sub_overflow(t4.ns(), t1.ns(), &up) || __builtin_sub_overflow(t3.ns(), t2.ns(), &held) ||
+      __builtin_sub_overflow(t2.ns(), t1.ns(), &a) || __builtin_sub_overflow(t3.ns(), t4.ns(), &b) ||
+      __builtin_add_overflow(a, b, &sum)) {
+    return false;
+  }
+  return up - held >= 0;
 }
 
 SessionTime ClockMapping::ToSession(MonotonicTime local) const {

@@ -53,6 +53,10 @@ TEST(ClockSyncTest, SampleArithmetic) {
   SyncSample reversed = s;
   reversed.t4 = MonotonicTime::FromNs(999'000);
   EXPECT_FALSE(reversed.Plausible());
+  // In order, but 2^63 apart: Rtt() would overflow (found by fuzz_clock_samples).
+  SyncSample huge{MonotonicTime::FromNs(-9'223'372'036'854'770'808), SessionTime::FromNs(0),
+                  SessionTime::FromNs(0), MonotonicTime::FromNs(54'775'808)};
+  EXPECT_FALSE(huge.Plausible());
 }
 
 TEST(ClockSyncTest, MappingRoundTrips) {

@@ -257,6 +257,10 @@ TrajectorySet ParseTrc(const std::string& text, const std::string& source) {
                                    fmt::format("expected {} fields, got {}", 2 + 3 * markers, fields.size()));
     }
     const double t = ParseNumber(fields[1], source, line, "Time");
+    // |t| < 2^62 ns (146 years): llround would saturate beyond, and differences of times overflow.
+    if (!(std::fabs(t) < 4.6e9)) {
+      throw processing::InputError(source, fmt::format("line {}", line), fmt::format("Time {} is out of range", fields[1]));
+    }
     set.times.push_back(Duration(static_cast<std::int64_t>(std::llround(t * 1e9))));
     for (std::size_t k = 0; k < markers; ++k) {
       Eigen::Vector3d p;

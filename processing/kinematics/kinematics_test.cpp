@@ -139,6 +139,10 @@ TEST(Kinematics, TrcParserNamesTheLine) {
   std::string mm = good;
   mm.replace(mm.find("\tm\t"), 3, "\tmm\t");
   EXPECT_NEAR(ParseTrc(mm, "mm.trc").trajectories[0].points[0].x(), 1e-4, 1e-12);
+  // A time whose nanoseconds saturate made EncodeTrc's differences overflow (fuzz_trc).
+  std::string far = good;
+  far.replace(far.find("\n1\t0.000000000"), 13, "\n1\t1e300");
+  EXPECT_THROW(ParseTrc(far, "far.trc"), processing::InputError);
   // A negative marker count was cast to size_t (undefined behaviour; found by fuzz_trc).
   for (const char* count : {"-20", "1e30", "2.5"}) {
     const std::string text = std::string("PathFileType\t4\nNumMarkers\n") + count + "\nFrame#\tTime\n\n";
