@@ -37,28 +37,11 @@ bool Writable(const swimcap::clocksync::RawExchange& e) {
   return true;
 }
 
-// KNOWN OPEN (h-rel finding F5, /tmp/h-rel-findings.md, docs/security.md "Found by
-// fuzzing"): clock::SyncSample::Plausible() (common/clock/clock_sync.cpp) computes Rtt()
-// = (t4 - t1) - (t3 - t2) before checking the order, and a difference of timestamps
-// near +-2^63 overflows int64 (undefined behaviour), reached from the processor's reader
-// (frame_sets.cpp ParseClockSamplesCsv). An overflow needs a value of at least 2^62, i.e.
-// 19 digits: inputs with such a number are skipped until Plausible() is overflow-safe;
-// then this filter goes and the input becomes a regression seed.
-bool KnownOpenHugeNumber(const std::string& text) {
-  int run = 0;
-  for (char c : text) {
-    run = (c >= '0' && c <= '9') ? run + 1 : 0;
-    if (run >= 19) return true;
-  }
-  return false;
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace swimcap;
   const std::string text(reinterpret_cast<const char*>(data), size);
-  if (KnownOpenHugeNumber(text)) return 0;
 
   try {
     (void)processing::timing::ParseClockSamplesCsv(text, "fuzz/clock_samples.csv");

@@ -29,43 +29,12 @@ void Require(bool ok, const char* what) {
   }
 }
 
-std::vector<std::string> Tabs(const std::string& line) {
-  std::vector<std::string> out;
-  std::string field;
-  std::istringstream in(line);
-  while (std::getline(in, field, '\t')) out.push_back(field);
-  return out;
-}
-
-// KNOWN OPEN (h-rel finding F1, /tmp/h-rel-findings.md, docs/security.md "Found by
-// fuzzing"): ParseTrc casts a NumMarkers value <= -1 or >= 2^64 from double to size_t,
-// which is undefined behaviour (kinematics.cpp, NumMarkers). Such inputs are skipped until
-// the reader refuses them; then this filter goes and the input becomes a regression seed.
-bool KnownOpenNumMarkers(const std::string& text) {
-  std::istringstream in(text);
-  std::string l0, l1, l2;
-  if (!std::getline(in, l0) || !std::getline(in, l1) || !std::getline(in, l2)) return false;
-  const auto keys = Tabs(l1), values = Tabs(l2);
-  for (std::size_t k = 0; k < keys.size() && k < values.size(); ++k) {
-    std::string key = keys[k];
-    while (!key.empty() && (key.back() == '\r' || key.back() == ' ')) key.pop_back();
-    while (!key.empty() && key.front() == ' ') key.erase(key.begin());
-    if (key != "NumMarkers") continue;
-    try {
-      const double v = std::stod(values[k]);
-      if (v <= -1 || v >= 18446744073709551616.0) return true;
-    } catch (const std::exception&) {
-    }
-  }
-  return false;
-}
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace swimcap;
   const std::string text(reinterpret_cast<const char*>(data), size);
-  if (KnownOpenNumMarkers(text)) return 0;
   kinematics::TrajectorySet set;
   try {
     set = kinematics::ParseTrc(text, "fuzz.trc");
@@ -73,11 +42,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     Require(e.file() == "fuzz.trc", "error does not name the file");
     return 0;
   }
-  // KNOWN OPEN (h-rel finding F7): a Time so large that llround(t * 1e9) saturates (or
-  // any time of 2^62 ns or more) makes the writer's and the checks' time differences
-  // overflow int64 (undefined behaviour); skipped until the reader refuses such times.
+  // The reader refuses times of 2^62 ns or more (F7: EncodeTrc's differences overflowed).
   for (const Duration& t : set.times) {
-    if (t.count() >= (std::int64_t{1} << 62) || t.count() <= -(std::int64_t{1} << 62)) return 0;
+    Require(t.count() < (std::int64_t{1} << 62) && t.count() > -(std::int64_t{1} << 62), "a time beyond 2^62 ns was accepted");
   }
   std::string first;
   kinematics::TrajectorySet back;
