@@ -197,12 +197,17 @@ psnr() {  # ours_pattern theirs_pattern -> average PSNR (dB), 99 if identical
   ffmpeg -v info -nostats -i "$1" -i "$2" -lavfi "[0][1]psnr" -f null - 2>&1 | \
     sed -n 's/.*PSNR.* average:\([0-9.inf]*\).*/\1/p' | sed 's/inf/99/' | tail -1
 }
+# -fps_mode passthrough: one picture per decoded field. An image sequence is otherwise written
+# at a constant rate, and a frame the sim delivered late under load (its PTS is the session
+# time) made FFmpeg duplicate pictures, misaligning every field after it (PSNR 31 dB).
 ffmpeg -v error -i "$TAKE/n1/lat-1.mkv" -vf "setfield=bff,separatefields,scale=out_range=full,format=gray" \
-  -start_number 0 "$WORK/ff_lat_%06d.png"
+  -fps_mode passthrough -start_number 0 "$WORK/ff_lat_%06d.png"
 ffmpeg -v error -i "$TAKE/n2/bottom-1.dv" -vf "separatefields,scale=out_range=full,format=gray" \
-  -start_number 0 "$WORK/ff_bottom_%06d.png"
+  -fps_mode passthrough -start_number 0 "$WORK/ff_bottom_%06d.png"
 ffmpeg -v error -i "$TAKE/n2/bottom-1.dv" -vf "bwdif=mode=send_field:parity=auto:deint=all,scale=out_range=full,format=gray" \
-  -start_number 0 "$WORK/ff_bob_%06d.png"
+  -fps_mode passthrough -start_number 0 "$WORK/ff_bob_%06d.png"
+check "field-native lat-1: as many fields as ffmpeg" \
+  test "$(ls "$WORK"/ff_lat_*.png | wc -l)" = "$(ls "$WORK"/fields/lat-1/field_*.png | wc -l)"
 p_lat=$(psnr "$WORK/fields/lat-1/field_%06d.png" "$WORK/ff_lat_%06d.png")
 p_bottom=$(psnr "$WORK/fields/bottom-1/field_%06d.png" "$WORK/ff_bottom_%06d.png")
 p_bob=$(psnr "$WORK/bob/bottom-1/field_%06d.png" "$WORK/ff_bob_%06d.png")
