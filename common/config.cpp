@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numeric>
 #include <set>
+#include <fstream>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -642,6 +643,16 @@ Status ConfigReader::Finish() {
   std::string message;
   for (const auto& error : state_->errors) message += (message.empty() ? "" : "\n") + error.text;
   return Error{ErrorCode::kInvalidArgument, message};
+}
+
+Result<std::string> ReadTomlText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return MakeError(ErrorCode::kNotFound, "{}: cannot open", path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) return MakeError(ErrorCode::kInvalidArgument, "{}: read error", path);
+  if (auto encoding = CheckUtf8(text.str(), path)) return *encoding;
+  return text.str();
 }
 
 }  // namespace swimcap::config

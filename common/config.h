@@ -59,6 +59,10 @@ Result<Duration> ParseDuration(std::string_view text);
 /// Inverse of ParseDuration for messages and written configs: the largest unit that
 /// represents d exactly ("250ms", "1500us", "2min", "0s").
 std::string FormatDurationForConfig(Duration d);
+/// Reads a TOML file's text and checks it is valid UTF-8 (toml11 3.7 reads past its buffer
+/// on invalid UTF-8 in a literal string), for readers that hand it to toml11 themselves:
+/// `toml::parse(std::istringstream(*text), path)`. Errors name the file (and line).
+Result<std::string> ReadTomlText(const std::string& path);
 
 namespace detail {
 struct State;

@@ -21,6 +21,7 @@
 #include <toml.hpp>
 
 #include "capture/camera.h"
+#include "common/config.h"
 #include "client/clocksync/udp_socket.h"
 #include "proto/datagram.h"
 #include "proto/framing.h"
@@ -179,7 +180,10 @@ Status ServerOptions::Check() const {
 
 Status LoadServerConfig(const std::string& path, ServerOptions& o) {
   try {
-    const auto root = toml::parse(path);
+    auto text = config::ReadTomlText(path);  // UTF-8 checked: toml11 overflows on invalid UTF-8
+    if (!text) return text.error();
+    std::istringstream stream(*text);
+    const auto root = toml::parse(stream, path);
     auto get_str = [&](const char* table, const char* key, std::string& out) {
       if (root.contains(table) && root.at(table).contains(key)) out = toml::find<std::string>(root, table, key);
     };

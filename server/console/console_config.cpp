@@ -5,9 +5,12 @@
 #include <array>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <openssl/rand.h>
 #include <toml.hpp>
+
+#include "common/config.h"
 
 namespace swimcap::console {
 
@@ -22,7 +25,10 @@ const toml::value* ConsoleTable(const toml::value& root) {
 
 Result<bool> ConsoleConfigured(const std::string& path) {
   try {
-    const auto root = toml::parse(path);
+    auto text = config::ReadTomlText(path);  // UTF-8 checked: toml11 overflows on invalid UTF-8
+    if (!text) return text.error();
+    std::istringstream stream(*text);
+    const auto root = toml::parse(stream, path);
     const auto* t = ConsoleTable(root);
     return t != nullptr && t->is_table() && t->contains("listen");
   } catch (const std::exception& e) {
@@ -33,7 +39,10 @@ Result<bool> ConsoleConfigured(const std::string& path) {
 Status LoadConsoleConfig(const std::string& path, ConsoleOptions& o) {
   std::string key = "?";
   try {
-    const auto root = toml::parse(path);
+    auto text = config::ReadTomlText(path);  // UTF-8 checked: toml11 overflows on invalid UTF-8
+    if (!text) return text.error();
+    std::istringstream stream(*text);
+    const auto root = toml::parse(stream, path);
     const auto* t = ConsoleTable(root);
     if (!t) return OkStatus();
     if (!t->is_table()) return MakeError(ErrorCode::kInvalidArgument, "{}: console must be a table", path);

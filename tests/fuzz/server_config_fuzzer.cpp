@@ -49,14 +49,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Require(ftruncate(fd, 0) == 0, "ftruncate failed");
   Require(pwrite(fd, data, size, 0) == static_cast<ssize_t>(size), "pwrite failed");
   const std::string path = "/proc/self/fd/" + std::to_string(fd);
-  // KNOWN OPEN (h-rel finding F6): Debian's toml11 overflows a heap buffer in
-  // parse_literal_string (toml/parser.hpp) on some malformed literal strings, reached
-  // through toml::parse in LoadServerConfig. Inputs with a ' are skipped until server.toml
-  // is read through a parser that survives them (common/config.h, fuzzed as `config`).
-  for (std::size_t i = 0; i < size; ++i) {
-    if (data[i] == '\'') return 0;
-  }
-
+  // F6 (fixed): toml11 read past its buffer on invalid UTF-8 in a literal string;
+  // LoadServerConfig now checks the encoding first (config::ReadTomlText).
   server::ServerOptions options;
   const Status loaded = server::LoadServerConfig(path, options);
   if (!loaded.ok()) {

@@ -296,6 +296,9 @@ Result<Manifest> ParseManifest(std::string_view text, const std::string& source)
     }
     return MakeError(ErrorCode::kInvalidArgument, "{}:{}:{}: invalid JSON: {}", source, line,
                      column, e.what());
+  } catch (const json::exception& e) {
+    // out_of_range 406: a number too large for a double (found by fuzz_take_manifest).
+    return MakeError(ErrorCode::kInvalidArgument, "{}: invalid JSON: {}", source, e.what());
   }
   Manifest m;
   if (auto st = ReadManifestJson(j, m); !st) return st.error().Context(source);
