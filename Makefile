@@ -5,6 +5,7 @@ SHELL := /bin/bash
 JOBS ?= $(shell nproc)
 FUZZ_SECONDS ?= 300        # per target, `make fuzz`
 CHECK_FUZZ_SECONDS ?= 20   # per target, inside `make check`
+CHECK_FUZZ_SEED ?= 1       # `make check` fuzzes reproducibly; `make fuzz` explores afresh
 
 # ccache (installed by install-deps.sh) keyed relative to the checkout, so a second clone
 # on the same machine reuses the first one's objects.
@@ -45,7 +46,7 @@ fuzz-build: deps
 	cmake --build --preset fuzz -j $(JOBS)
 
 check-fuzz: fuzz-build
-	./tests/run_fuzzers.sh build/fuzz $(CHECK_FUZZ_SECONDS)
+	FUZZ_SEED=$(CHECK_FUZZ_SEED) ./tests/run_fuzzers.sh build/fuzz $(CHECK_FUZZ_SECONDS)
 
 # make check: every unit and integration test in the release preset, then the parser and
 # threading tests again under ASan+UBSan and TSan, then each fuzzer for a bounded time.

@@ -4,6 +4,10 @@
 # (new = what the run found beyond the seeds), corpus size, crashes, and the result.
 # usage: tests/run_fuzzers.sh BUILD_DIR SECONDS_PER_TARGET
 #   FUZZ_TARGETS="datagram console_ws" runs only those (names without fuzz_).
+#   FUZZ_SEED=N fixes libFuzzer's random seed, so a run explores the same inputs in the
+#   same order every time (`make check` uses one: CI must not pass or fail by luck; a
+#   longer run with the same seed covers a shorter one's inputs). Unset, every run
+#   explores differently (`make fuzz`).
 # Seeds come from tests/fuzz/corpus/<target>/ (checked in); the working corpus is a
 # temporary copy so a run never rewrites the repository. Every target runs even after one
 # failed; a crash, leak, sanitizer report, timeout or out-of-memory fails the run, and
@@ -36,10 +40,12 @@ for target in $(cat "$list"); do
   log="$artifacts/$name.log"
   # Inputs saved by an earlier run of this target would be taken for this run's.
   rm -f "$artifacts/$name-"crash-* "$artifacts/$name-"leak-* "$artifacts/$name-"timeout-* "$artifacts/$name-"oom-*
-  echo "== fuzz $name for ${seconds}s ($seeds seeds)"
+  seed_arg=()
+  [ -n "${FUZZ_SEED:-}" ] && seed_arg=("-seed=$FUZZ_SEED")
+  echo "== fuzz $name for ${seconds}s ($seeds seeds${FUZZ_SEED:+, random seed $FUZZ_SEED})"
   rc=0
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-    "$exe" "$work" "${dict[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+    "$exe" "$work" "${dict[@]}" "${seed_arg[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
       -print_final_stats=1 -artifact_prefix="$artifacts/$name-" >"$log" 2>&1 || rc=$?
   execs=$(awk '/stat::number_of_executed_units/ {print $2}' "$log" | tail -n1)
   cov0=$( (grep -E '#[0-9]+[[:space:]]+INITED' "$log" || true) | (grep -oE 'cov: [0-9]+' || true) | tail -n1 | awk '{print $2}')

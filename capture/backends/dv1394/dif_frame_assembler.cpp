@@ -193,9 +193,16 @@ void DifFrameAssembler::FinishFrame(std::vector<AssembledDvFrame>* out) {
     current_.damaged = true;
     for (std::size_t i = 0; i < total; ++i) {
       if (filled_[i]) continue;
-      WriteFillerBlock(current_.data.data() + i * kDifBlockBytes,
-                       ExpectedBlockId(static_cast<int>(i % kDifBlocksPerSequence),
-                                       static_cast<int>(i / kDifBlocksPerSequence)));
+      std::uint8_t* block = current_.data.data() + i * kDifBlockBytes;
+      const DifBlockId id = ExpectedBlockId(static_cast<int>(i % kDifBlocksPerSequence),
+                                            static_cast<int>(i / kDifBlocksPerSequence));
+      WriteFillerBlock(block, id);
+      if (id.section == DifSection::kHeader) {
+        // A filler header must say the frame's own system (0xFF would say 625/50 in a
+        // 525/60 frame) and carry its application IDs: copy them from DIF sequence 0's
+        // header, which every frame has (it is what started the frame).
+        std::memcpy(block + 3, current_.data.data() + 3, kDifBlockBytes - 3);
+      }
     }
   }
   current_.blocks_missing = static_cast<std::uint32_t>(missing);

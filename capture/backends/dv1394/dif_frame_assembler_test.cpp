@@ -262,6 +262,25 @@ TEST_F(DvFrames, LostPacketMarksOnlyThatFrameDamaged) {
   std::filesystem::remove(path);
 }
 
+TEST_F(DvFrames, LostHeaderOfALaterSequenceIsFilledWithTheFramesOwnSystem) {
+  // Found by fuzz_dif_frame_assembler: an NTSC frame missing the header of DIF sequence 1
+  // got a filler header of 0xFF bytes, whose DSF bit says 625/50.
+  auto packets = Packetize(*ntsc_, DvSystem::k525_60);
+  // Packet 25 carries blocks 150..155: the header, subcodes and VAUX of DIF sequence 1.
+  std::erase_if(packets, [](const Packet& p) { return p.frame == 1 && p.index == 25; });
+  DifFrameAssembler assembler;
+  const auto frames = Feed(packets, &assembler);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_TRUE(frames[1].damaged);
+  EXPECT_EQ(frames[1].blocks_missing, 6u);
+  EXPECT_NE(frames[1].damage.find("first: header block 0 of DIF sequence 1"), std::string::npos)
+      << frames[1].damage;
+  EXPECT_EQ(CheckDvFrame(frames[1].data), "");
+  const std::string path = WriteDv(frames, "swimcap-dif-ntsc-header");
+  EXPECT_EQ(Probe(path), "720,480,3");
+  std::filesystem::remove(path);
+}
+
 TEST_F(DvFrames, BusReportedDropIsAReason) {
   auto packets = Packetize(*pal_, DvSystem::k625_50);
   DifFrameAssembler assembler;
