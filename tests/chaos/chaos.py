@@ -599,10 +599,10 @@ SCENARIOS = {
     "clock": sc_clock,
     "camera-loss": sc_camera_loss,
 }
-# camera-loss is left out of the short mode (make check) until its 1-frame accounting flake
-# is understood: one short run in three counted a frame next to a fake-GigE device drop as
-# unexplained (docs/reliability.md, "Known problems"). `make chaos` still runs it.
-SHORT = ["kill-client", "kill-server", "link-down", "disk-full", "clock", "slow-disk"]
+# camera-loss (about 25 s) is in the short mode since its 1-frame flake was fixed in the
+# aravis backend (a buffer whose leader packet was lost came back with the id of the frame it
+# held 16 frames earlier: docs/reliability.md, "Product bugs the matrix found").
+SHORT = ["kill-client", "kill-server", "link-down", "disk-full", "camera-loss", "clock", "slow-disk"]
 LONG = ["kill-client", "kill-server", "link-down", "link-down-60", "disk-full", "camera-loss", "clock", "slow-disk"]
 
 

@@ -196,7 +196,7 @@ class AravisCamera final : public Camera {
     for (int i = 0; i < options_.buffers; ++i) {
       arv_stream_push_buffer(stream_, arv_buffer_new_allocate(payload_));
     }
-    accounting_ = BufferAccounting(extended_ids_);
+    accounting_ = BufferAccounting(extended_ids_, arv_camera_is_gv_device(camera_));
     arv_camera_start_acquisition(camera_, &error);
     if (error != nullptr) {
       g_clear_object(&stream_);
@@ -362,6 +362,17 @@ class AravisCamera final : public Camera {
     sink_->OnEvent(event);
   }
 
+  // Aravis 0.8 writes a buffer's frame id and timestamps only when the frame's leader
+  // packet arrives; zeroed here, a buffer whose next frame loses its leader comes back with
+  // id 0 (BufferAccounting discards it as no-leader) instead of the id and times of the
+  // frame it held before (seen under packet loss: a 16-buffers-old id between two frames).
+  void Requeue(ArvBuffer* buffer) {
+    arv_buffer_set_frame_id(buffer, 0);
+    arv_buffer_set_timestamp(buffer, 0);
+    arv_buffer_set_system_timestamp(buffer, 0);
+    arv_stream_push_buffer(stream_, buffer);
+  }
+
   void GrabLoop() {
     const Duration stall_after = Milliseconds(options_.stall_timeout_ms);
     const std::size_t frame_bytes = FrameBytes(format_);
@@ -392,7 +403,7 @@ class AravisCamera final : public Camera {
                                          arv_buffer_get_timestamp(buffer),
                                          arv_buffer_get_system_timestamp(buffer), now);
       if (outcome.disposition == BufferDisposition::kDiscard) {
-        arv_stream_push_buffer(stream_, buffer);
+        Requeue(buffer);
         continue;
       }
       Frame frame;
@@ -410,7 +421,7 @@ class AravisCamera final : public Camera {
           damaged_.fetch_add(1);
         }
       }
-      arv_stream_push_buffer(stream_, buffer);
+      Requeue(buffer);
       if (outcome.discontinuity) {
         Emit(CameraEventType::kError,
              fmt::format("frame id {} is out of order (stale or corrupt id, or the camera "

@@ -191,6 +191,14 @@ BufferAccounting::Outcome BufferAccounting::Account(ArvBufferStatus status,
     ++discarded_;
     return out;
   }
+  if (gige_ && frame_id == 0) {
+    // No leader arrived: which frame this is and when it was taken are unknown. Left to
+    // the next frame's id gap (one dropped-device line), never filed under a neighbour.
+    out.disposition = BufferDisposition::kDiscard;
+    ++discarded_;
+    ++no_leader_;
+    return out;
+  }
   const auto step = tracker_.Next(frame_id);
   FrameMetadata& m = out.metadata;
   m.sequence = step.sequence;
@@ -230,6 +238,7 @@ std::string BufferAccounting::Summary() const {
     if (!s.empty()) s += ' ';
     s += fmt::format("{}={}", BufferStatusName(static_cast<ArvBufferStatus>(i - 1)), by_status_[i]);
   }
+  if (no_leader_ > 0) s += fmt::format("{}no-leader={}", s.empty() ? "" : " ", no_leader_);
   s += fmt::format("{}frame-id-gaps={}", s.empty() ? "" : " ", dropped());
   return s;
 }

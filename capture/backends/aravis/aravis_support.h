@@ -66,8 +66,9 @@ BufferDisposition ClassifyBufferStatus(ArvBufferStatus status);
 class BufferAccounting {
  public:
   /// GigE Vision 1.x block ids are 16 bits and skip 0; extended ids are 64 bits.
-  explicit BufferAccounting(bool extended_ids)
-      : tracker_(extended_ids ? 0 : 65535, extended_ids ? 0 : 1) {}
+  /// `gige`: the stream is GigE Vision, where frame id 0 is never a real frame's id.
+  explicit BufferAccounting(bool extended_ids, bool gige = true)
+      : tracker_(extended_ids ? 0 : 65535, extended_ids ? 0 : 1), gige_(gige) {}
 
   struct Outcome {
     BufferDisposition disposition = BufferDisposition::kComplete;
@@ -77,6 +78,13 @@ class BufferAccounting {
     bool discontinuity = false;
   };
 
+  /// A GigE buffer with frame id 0 never got its leader packet: Aravis 0.8 sets a buffer's
+  /// frame id and both timestamps only from the leader (arvgvstream.c
+  /// _process_data_leader), so such a buffer carries no identity or time of its own (the
+  /// grab loop zeroes them before it re-queues a buffer, or it would carry the values of
+  /// the frame the buffer held before). It is discarded and counted (`no-leader`); the
+  /// next frame's id gap counts it as a frame the device lost (dropped_before), so it has
+  /// exactly one frames.csv line, never a second line under its neighbour's sequence.
   /// device_timestamp_ns: arv_buffer_get_timestamp (0 = camera has none).
   /// system_timestamp_ns: arv_buffer_get_system_timestamp, CLOCK_REALTIME (Aravis 0.8
   /// stamps it with g_get_real_time() when the leader arrives); `now` converts it.
@@ -89,6 +97,8 @@ class BufferAccounting {
   std::uint64_t damaged() const { return damaged_; }
   std::uint64_t dropped() const { return tracker_.total_dropped(); }
   std::uint64_t discarded() const { return discarded_; }
+  /// GigE buffers that came back without a leader (frame id 0), among discarded().
+  std::uint64_t no_leader() const { return no_leader_; }
   /// "success=98 missing-packets=2 ..." (non-zero counters only).
   std::string Summary() const;
 
@@ -98,7 +108,9 @@ class BufferAccounting {
   std::uint64_t delivered_ = 0;
   std::uint64_t damaged_ = 0;
   std::uint64_t discarded_ = 0;
+  std::uint64_t no_leader_ = 0;
   std::uint64_t tracker_last_sequence_ = 0;
+  bool gige_ = true;
 };
 
 /// Result of sizing a UDP receive buffer the way Aravis does (SO_RCVBUF, no FORCE).

@@ -131,6 +131,43 @@ TEST(BufferAccounting, StaleIdIsFlaggedAndDoesNotShiftTheCount) {
   EXPECT_EQ(acc.delivered(), 4u);
 }
 
+TEST(BufferAccounting, LeaderlessBufferIsOneDeviceDropNotADuplicate) {
+  // chaos camera-loss (-r 5, 16 buffers): frame 65430's leader was lost; its buffer came
+  // back with the id and times of the frame it held 16 frames before (65414), which used
+  // to be filed as a damaged duplicate of 65429 *and* counted in the gap before 65431:
+  // two lines for one sequence, none right. The grab loop zeroes a buffer's id before
+  // re-queueing it, so a leaderless frame comes back with id 0: discarded, and counted
+  // once, as the gap the next frame shows.
+  BufferAccounting acc(false);
+  backends::ClockPair now{1, 1, 0};
+  acc.Account(ARV_BUFFER_STATUS_SUCCESS, 65428, 0, 0, now);
+  acc.Account(ARV_BUFFER_STATUS_SUCCESS, 65429, 0, 0, now);
+  auto o = acc.Account(ARV_BUFFER_STATUS_TIMEOUT, 0, 0, 0, now);
+  EXPECT_EQ(o.disposition, BufferDisposition::kDiscard);
+  EXPECT_FALSE(o.discontinuity);
+  o = acc.Account(ARV_BUFFER_STATUS_MISSING_PACKETS, 65431, 0, 0, now);
+  EXPECT_EQ(o.disposition, BufferDisposition::kDamaged);
+  EXPECT_FALSE(o.discontinuity);
+  EXPECT_EQ(o.metadata.sequence, 3u);
+  EXPECT_EQ(o.metadata.dropped_before, 1u);
+  EXPECT_EQ(acc.no_leader(), 1u);
+  EXPECT_EQ(acc.discarded(), 1u);
+  EXPECT_EQ(acc.delivered(), 3u);
+  EXPECT_EQ(acc.dropped(), 1u);
+  EXPECT_EQ(acc.Summary(), "success=2 timeout=1 missing-packets=1 no-leader=1 frame-id-gaps=1");
+  // A fresh buffer (never filled) whose first frame loses its leader: the same.
+  BufferAccounting first(false);
+  EXPECT_EQ(first.Account(ARV_BUFFER_STATUS_MISSING_PACKETS, 0, 0, 0, now).disposition,
+            BufferDisposition::kDiscard);
+  o = first.Account(ARV_BUFFER_STATUS_SUCCESS, 7, 0, 0, now);
+  EXPECT_EQ(o.metadata.sequence, 0u);
+  EXPECT_EQ(first.no_leader(), 1u);
+  // Not GigE (USB3 Vision block ids start at 0): id 0 is a frame.
+  BufferAccounting u3v(false, /*gige=*/false);
+  EXPECT_NE(u3v.Account(ARV_BUFFER_STATUS_SUCCESS, 0, 0, 0, now).disposition, BufferDisposition::kDiscard);
+  EXPECT_EQ(u3v.no_leader(), 0u);
+}
+
 TEST(SocketBuffer, JudgeWarnsWithTheSysctl) {
   auto ok = JudgeSocketBuffer(4 << 20, 8 << 20, 4 << 20);
   EXPECT_EQ(ok.granted, 4 << 20);
