@@ -86,6 +86,7 @@ Result<NodeConfig> Read(config::ConfigReader reader) {
     sc.clock_offset = t.Get<Duration>("clock_offset", sc.clock_offset, {-Seconds(86400), Seconds(86400)});
     sc.clock_drift_ppm = t.Get<double>("clock_drift_ppm", sc.clock_drift_ppm, {-1000.0, 1000.0});
     sc.truth_dir = t.Get<std::string>("truth_dir", sc.truth_dir);
+    sc.clock_step_file = t.Get<std::string>("clock_step_file", sc.clock_step_file);
     sc.trigger_key = t.Get<std::string>("trigger_key", sc.trigger_key);
     sc.no_trigger = t.Get<bool>("no_trigger", sc.no_trigger);
   }

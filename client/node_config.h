@@ -37,6 +37,7 @@ struct SessionConfig {
   Duration clock_offset{0};           ///< injected node clock offset
   double clock_drift_ppm = 0;         ///< injected node clock drift
   std::string truth_dir;              ///< clock ground truth per take ("" = none)
+  std::string clock_step_file;        ///< test hook: +-N ms in this file steps the node clock
   std::string trigger_key;            ///< verify trigger datagrams with this key instead
   bool no_trigger = false;            ///< never listen for trigger datagrams
 };

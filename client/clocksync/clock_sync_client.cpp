@@ -1,5 +1,6 @@
 #include "client/clocksync/clock_sync_client.h"
 
+#include <algorithm>
 #include <charconv>
 #include <sstream>
 
@@ -22,6 +23,10 @@ Status ClockSyncOptions::Check() const {
   }
   if (server_port == 0) {
     return MakeError(ErrorCode::kInvalidArgument, "clock_sync.server_port must be set");
+  }
+  if (step_threshold <= Duration(0) || !(step_factor >= 1) || step_doubt_margin < Duration(0)) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "clock_sync.step_threshold must be > 0, step_factor >= 1 and step_doubt_margin >= 0");
   }
   if (keep_exchanges < 64) {
     return MakeError(ErrorCode::kInvalidArgument, "clock_sync.keep_exchanges {} must be >= 64", keep_exchanges);
@@ -217,14 +222,9 @@ bool ClockSyncClient::RunBurst() {
     if (!done) delta.timeouts++;
   }
   // Mark the burst's best (lowest RTT) exchange: the one the estimator keeps.
-  if (!raw.empty()) {
-    std::size_t best = 0;
-    for (std::size_t i = 1; i < raw.size(); ++i) {
-      if (raw[i].sample.Rtt() < raw[best].sample.Rtt()) best = i;
-    }
-    raw[best].burst_best = true;
-  }
+  if (!raw.empty()) raw[best_index(raw)].burst_best = true;
   std::lock_guard lock(mutex_);
+  if (!raw.empty()) DetectStep(raw[best_index(raw)].sample, burst_id);
   counters_.requests_sent += delta.requests_sent;
   counters_.replies_accepted += delta.replies_accepted;
   counters_.replies_rejected += delta.replies_rejected;
@@ -237,7 +237,53 @@ bool ClockSyncClient::RunBurst() {
     ++first_kept_;
   }
   if (burst.empty()) return false;
-  return estimator_.AddBurst(burst);
+  if (!estimator_.AddBurst(burst)) return false;
+  last_good_ = raw[best_index(raw)].sample;
+  return true;
+}
+
+std::size_t ClockSyncClient::best_index(const std::vector<RawExchange>& raw) {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < raw.size(); ++i) {
+    if (raw[i].sample.Rtt() < raw[best].sample.Rtt()) best = i;
+  }
+  return best;
+}
+
+void ClockSyncClient::DetectStep(const clock::SyncSample& best, std::uint64_t burst_id) {
+  const clock::ClockMapping m = estimator_.mapping();
+  if (!m.valid() || !last_good_ || !best.Plausible()) return;
+  const MonotonicTime mid = best.Midpoint();
+  const Duration predicted(m.ToSession(mid).ns() - mid.ns());
+  const Duration jump = best.Offset() - predicted;
+  const auto scaled = static_cast<std::int64_t>(
+      options_.step_factor * static_cast<double>((m.uncertainty + best.Rtt() / 2).count()));
+  const Duration bound = std::max(options_.step_threshold, Nanoseconds(scaled));
+  if (jump <= bound && jump >= -bound) return;
+  ClockStep step;
+  step.burst = burst_id;
+  step.jump = jump;
+  step.bound = bound;
+  step.uncertainty_before = m.uncertainty;
+  step.last_good_local = last_good_->Midpoint();
+  step.last_good_session = last_good_->t2;
+  step.detected_local = mid;
+  step.detected_session = best.t2;
+  const Duration elapsed = step.detected_session - step.last_good_session;
+  step.doubt_from = std::min(step.last_good_local, step.detected_local - elapsed) - options_.step_doubt_margin;
+  step.doubt_to = std::max(step.detected_local, step.last_good_local + elapsed) + options_.step_doubt_margin;
+  steps_.push_back(step);
+  if (steps_.size() > kMaxSteps) steps_.pop_front();
+  counters_.clock_steps++;
+  // Everything fitted so far describes the clock before the step: start over from this burst.
+  estimator_ = clock::ClockEstimator(options_.estimator);
+  last_good_.reset();
+  resync_ = true;
+}
+
+std::vector<ClockStep> ClockSyncClient::steps() const {
+  std::lock_guard lock(mutex_);
+  return {steps_.begin(), steps_.end()};
 }
 
 void ClockSyncClient::Loop() {
@@ -245,6 +291,7 @@ void ClockSyncClient::Loop() {
   while (!stop_) {
     RunBurst();
     ++bursts;
+    if (resync_.exchange(false)) bursts = 1;  // a fresh estimate after a step: fast bursts again
     const Duration period = bursts < options_.fast_bursts ? options_.fast_period
                                                           : options_.burst_period;
     const MonotonicTime next = NowMonotonic() + period;

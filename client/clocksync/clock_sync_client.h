@@ -42,6 +42,15 @@ struct ClockSyncOptions {
   /// Raw exchanges kept in memory (oldest dropped first): 4096 = about 8.5 min at the
   /// default 8 per second, far more than a node copies out between two looks (50 ms).
   std::size_t keep_exchanges = 4096;
+  /// Step detection: a burst whose best exchange puts the offset more than
+  /// max(step_threshold, step_factor * (uncertainty + rtt/2)) away from what the current
+  /// mapping predicts is a step of the local clock (or of the server's): the estimate is
+  /// dropped and refitted from that burst on (fast bursts again), and the step recorded.
+  Duration step_threshold = Milliseconds(20);
+  double step_factor = 10;
+  /// Widens each step's doubt window on both sides (ClockStep): the node's recorder picks
+  /// up a new mapping at its next tick (50 ms), and frames wait in the writer queue.
+  Duration step_doubt_margin = Milliseconds(300);
 
   Status Check() const;
 };
@@ -53,6 +62,26 @@ struct ClockSyncCounters {
   std::uint64_t timeouts = 0;
   std::uint64_t bursts = 0;
   std::uint64_t kernel_timestamps = 0;  ///< replies stamped by the kernel
+  std::uint64_t clock_steps = 0;        ///< offset steps detected (estimate reset each time)
+};
+
+/// A step of the offset seen by the clock sync (ClockSyncClient::steps()).
+struct ClockStep {
+  std::uint64_t burst = 0;       ///< the burst that saw it
+  Duration jump{0};              ///< measured offset (session - local) minus the predicted one
+  Duration bound{0};             ///< what |jump| exceeded
+  Duration uncertainty_before{0};  ///< the mapping's stated uncertainty before the step
+  MonotonicTime last_good_local;   ///< midpoint of the last exchange that agreed (local clock)
+  SessionTime last_good_session;   ///< its server receive time
+  MonotonicTime detected_local;    ///< midpoint of the exchange that saw the step (local clock)
+  SessionTime detected_session;    ///< its server receive time
+  /// Local readings in [doubt_from, doubt_to] may have been taken on either side of the step
+  /// and mapped with the mapping of the other side: their session times can be off by up to
+  /// |jump|. Readings outside it are mapped by the mapping of their own side. Between the
+  /// two exchanges `E` = detected_session - last_good_session passed; a reading taken then
+  /// lies in [min(last_good, detected - E), max(detected, last_good + E)] whichever the
+  /// sign of the step, widened by step_doubt_margin.
+  MonotonicTime doubt_from, doubt_to;
 };
 
 /// A raw exchange as saved in clock_samples.csv.
@@ -95,6 +124,10 @@ class ClockSyncClient {
   /// Absolute index of the oldest exchange still kept.
   std::size_t first_kept_index() const;
   ClockSyncCounters counters() const;
+  /// Offset steps detected so far, oldest first (the last kMaxSteps; counters().clock_steps
+  /// counts them all).
+  std::vector<ClockStep> steps() const;
+  static constexpr std::size_t kMaxSteps = 256;
 
   /// Runs one burst synchronously (tests; also what the thread does). Returns false when
   /// no exchange of the burst succeeded.
@@ -102,6 +135,9 @@ class ClockSyncClient {
 
  private:
   void Loop();
+  static std::size_t best_index(const std::vector<RawExchange>& raw);
+  /// mutex_ held. Compares the burst's best exchange with the current estimate.
+  void DetectStep(const clock::SyncSample& best, std::uint64_t burst_id);
 
   ClockSyncOptions options_;
   const LocalClock* clock_;
@@ -117,6 +153,9 @@ class ClockSyncClient {
   std::deque<RawExchange> exchanges_;  ///< at most options_.keep_exchanges
   std::size_t first_kept_ = 0;         ///< absolute index of exchanges_.front()
   ClockSyncCounters counters_;
+  std::optional<clock::SyncSample> last_good_;  ///< best exchange of the last burst the estimate took
+  std::deque<ClockStep> steps_;
+  std::atomic<bool> resync_{false};    ///< a step was seen: fast bursts again
 
   std::atomic<bool> stop_{false};
   std::thread thread_;

@@ -8,8 +8,15 @@
 // With no injection it is the identity, which is what production nodes use. Everything a
 // node stamps (clock-sync t1/t4, sim frame host times, trigger cut decisions) goes through
 // the same LocalClock, exactly as a real laptop's crystal would affect all of them.
+//
+// Test hook: Step() jumps the clock at run time (readings taken after it are off by the
+// step, as a clock set by hand would be), for the fault matrix's clock step inside a running
+// node (`[session] clock_step_file`, client/session/node_session.h). The node's clock sync
+// must notice it (ClockSyncClient::steps()).
 #pragma once
 
+#include <atomic>
+#include <cstdint>
 #include <string>
 
 #include "common/result.h"
@@ -44,11 +51,20 @@ class LocalClock {
     return FromMonotonic(monotonic) - monotonic;
   }
 
-  bool is_identity() const { return options_.offset.count() == 0 && options_.drift_ppm == 0; }
+  bool is_identity() const {
+    return options_.offset.count() == 0 && options_.drift_ppm == 0 && stepped_ns_.load() == 0;
+  }
   const LocalClockOptions& options() const { return options_; }
+
+  /// Test hook: every reading from now on is `delta` later (negative: earlier) than before.
+  /// Thread-safe against concurrent readers. Steps add up; |total| <= 1 day.
+  Status Step(Duration delta);
+  /// The sum of all Step()s so far.
+  Duration stepped() const { return Nanoseconds(stepped_ns_.load()); }
 
  private:
   LocalClockOptions options_;
+  std::atomic<std::int64_t> stepped_ns_{0};
 };
 
 }  // namespace swimcap::clocksync

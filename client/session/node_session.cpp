@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -117,6 +118,10 @@ struct NodeSession::Impl {
     int part = 1;  ///< 1 = the node folder, N >= 2 = <node folder>/partN (this process restarted mid-take)
     std::map<std::string, CommittedCounts> earlier;  ///< per camera, what earlier parts of this take hold
     nlohmann::json earlier_parts = nlohmann::json::array();
+    /// Offset steps the clock sync detected during the take, with the local host-time window
+    /// whose frames may carry session times off by the step (session.json "clock_steps").
+    nlohmann::json clock_steps = nlohmann::json::array();
+    nlohmann::json clock_steps_injected = nlohmann::json::array();  ///< by the test hook
   };
   struct Finished {
     std::string id;
@@ -430,7 +435,9 @@ struct NodeSession::Impl {
                                    {"aborted", take->aborted}, {"disconnects_during_take", disconnects_in_take},
                                    {"rejoined_during_take", rejoined_in_take}, {"part", take->part},
                                    {"earlier_parts", take->earlier_parts}, {"cameras_left_out", take->left_out},
+                                   {"clock_steps", take->clock_steps},
                                    {"triggers", trigger_verifier.counters().ToString()}};
+    if (!take->clock_steps_injected.empty()) session_info["clock_steps_injected"] = take->clock_steps_injected;
     std::ofstream(std::filesystem::path(take->folder) / "session.json") << session_info.dump(2) << '\n';
     Note(options.node_id, fmt::format("take {} finished ({}), {} clock samples saved", take->id,
                                       f.ok ? "ok" : f.error, exchanges.size()));
@@ -456,6 +463,7 @@ struct NodeSession::Impl {
     nlohmann::json j = {
         {"node", options.node_id}, {"take", take->id},
         {"injected_offset_ns", options.clock.offset.count()}, {"injected_drift_ppm", options.clock.drift_ppm},
+        {"injected_step_ns", clock.stepped().count()},
         {"true_session_minus_local_ns", (truth_now - local).count()},
         {"true_drift_ppm", true_drift_ppm},
         {"online", {{"session_minus_local_ns", (online.ToSession(local).ns() - local.ns())},
@@ -835,10 +843,74 @@ struct NodeSession::Impl {
     return OkStatus();
   }
 
+  /// The clock-step test hook (NodeOptions::clock_step_file): the step applied, if any.
+  std::optional<Duration> ApplyClockStepHook() {
+    if (options.clock_step_file.empty()) return std::nullopt;
+    std::error_code ec;
+    if (!std::filesystem::exists(options.clock_step_file, ec)) return std::nullopt;
+    std::string text;
+    std::getline(std::ifstream(options.clock_step_file), text);
+    std::filesystem::remove(options.clock_step_file, ec);
+    const char* b = text.data();
+    const char* e = text.data() + text.size();
+    while (b < e && (*b == ' ' || *b == '+')) ++b;
+    while (e > b && (e[-1] == ' ' || e[-1] == '\r')) --e;
+    std::int64_t ms = 0;
+    const auto [end, err] = std::from_chars(b, e, ms);
+    if (err != std::errc() || end != e || ms == 0 || ms > 86400000 || ms < -86400000) {
+      Note(options.node_id, fmt::format("test hook {}: '{}' is not a clock step in ms (e.g. +1000); ignored",
+                                        options.clock_step_file, text));
+      return std::nullopt;
+    }
+    if (auto st = clock.Step(Milliseconds(ms)); !st) {
+      Note(options.node_id, fmt::format("test hook {}: {}", options.clock_step_file, st.error().message));
+      return std::nullopt;
+    }
+    Note(options.node_id, fmt::format("test hook: node clock stepped by {:+} ms (now {:+} ms in all)", ms,
+                                      clock.stepped().count() / 1000000));
+    return Milliseconds(ms);
+  }
+
+  /// mu held. Logs the offset steps the clock sync detected since the last look and files
+  /// those of the current take.
+  void NoteClockSteps() {
+    const std::uint64_t count = sync.counters().clock_steps;
+    if (count == steps_noted) return;
+    const auto steps = sync.steps();
+    const std::size_t fresh = std::min<std::size_t>(count - steps_noted, steps.size());
+    steps_noted = count;
+    const auto now = sync.mapping();
+    for (std::size_t i = steps.size() - fresh; i < steps.size(); ++i) {
+      const auto& st = steps[i];
+      Note(options.node_id,
+           fmt::format("clock step detected by the clock sync: offset jumped by {} (beyond +-{}; uncertainty was "
+                       "+-{}); estimate dropped and refitted from burst {}: {}; frames with local host times in "
+                       "[{}, {}] ns may be off by up to {}",
+                       FormatDuration(st.jump), FormatDuration(st.bound), FormatDuration(st.uncertainty_before),
+                       st.burst, now.ToString(), st.doubt_from.ns(), st.doubt_to.ns(),
+                       FormatDuration(st.jump < Duration(0) ? -st.jump : st.jump)));
+      if (take) {
+        take->clock_steps.push_back({{"jump_ns", st.jump.count()}, {"bound_ns", st.bound.count()},
+                                     {"uncertainty_before_ns", st.uncertainty_before.count()},
+                                     {"last_good_local_ns", st.last_good_local.ns()},
+                                     {"detected_local_ns", st.detected_local.ns()},
+                                     {"detected_session_ns", st.detected_session.ns()},
+                                     {"doubt_from_local_ns", st.doubt_from.ns()},
+                                     {"doubt_to_local_ns", st.doubt_to.ns()}});
+      }
+    }
+  }
+
   void Tick() {
     last_tick_ns.store(NowMonotonic().ns());
+    const auto hooked = ApplyClockStepHook();
     mapping.Update(sync.mapping());
     std::lock_guard lock(mu);
+    if (hooked && take) {
+      take->clock_steps_injected.push_back({{"step_ns", hooked->count()}, {"at_local_ns", clock.Now().ns()},
+                                            {"at_true_monotonic_ns", NowMonotonic().ns()}});
+    }
+    NoteClockSteps();
     CheckTake();
     if (!take) {
       for (std::size_t i = 0; i < cameras.size(); ++i) (void)ReopenIfLost(i, false);
@@ -879,6 +951,7 @@ struct NodeSession::Impl {
   std::map<std::string, MonotonicTime> last_preview;
   NodeCounters counters;
   std::atomic<std::int64_t> last_tick_ns{0};
+  std::uint64_t steps_noted = 0;  ///< clock steps already logged (mu)
 };
 
 NodeSession::NodeSession(NodeOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}

@@ -55,6 +55,10 @@ struct NodeOptions {
   Duration orphan_timeout = Seconds(60);  ///< stop a take this long after losing the server
   Duration status_period = Seconds(1);
   std::string truth_dir;                ///< clock ground truth per take, "" = none
+  /// Test hook (fault matrix): while the node runs, a file here holding a signed number of
+  /// milliseconds ("+1000", "-1000") steps the node's LocalClock by it at the next tick
+  /// (every 50 ms) and is removed. "" = no hook. The clock sync must then detect the step.
+  std::string clock_step_file;
   clocksync::ClockSyncOptions sync;     ///< server_host/port are filled from the above
 
   Status Check() const;

@@ -36,7 +36,7 @@ bool ReadKeyFile(const std::string& path, std::string& key) {
 int swimcap::session::RunSessionCommand(int argc, char** argv) {
   using namespace swimcap;
   CLI::App app{"swimcap-client session: capture node in a networked session"};
-  std::string config_path, node_id, server_host, key, key_file, trigger_key, output_root, truth_dir;
+  std::string config_path, node_id, server_host, key, key_file, trigger_key, output_root, truth_dir, clock_step_file;
   int server_port = -1, clock_port = -1, trigger_port = -1, orphan_ms = -1;
   double offset_ms = 0, drift_ppm = 0;
   bool offset_given = false, drift_given = false, no_trigger = false, open_only = false;
@@ -56,6 +56,8 @@ int swimcap::session::RunSessionCommand(int argc, char** argv) {
   app.add_option("--clock-drift-ppm", drift_ppm, "test: inject a node clock drift ([session] clock_drift_ppm)")
       ->each([&](const std::string&) { drift_given = true; });
   app.add_option("--truth-dir", truth_dir, "test: write clock ground truth here ([session] truth_dir)");
+  app.add_option("--clock-step-file", clock_step_file,
+                 "test hook: a file here holding +-N (ms) steps the node clock by it ([session] clock_step_file)");
   app.add_option("--orphan-timeout-ms", orphan_ms, "stop a take this long after losing the server");
   app.add_flag("--open-and-exit", open_only,
                "open every camera and exit (checks the cameras; builds the sim's pre-render cache)");
@@ -85,6 +87,7 @@ int swimcap::session::RunSessionCommand(int argc, char** argv) {
   o.clock.offset = offset_given ? Nanoseconds(static_cast<std::int64_t>(offset_ms * 1e6)) : sc.clock_offset;
   o.clock.drift_ppm = drift_given ? drift_ppm : sc.clock_drift_ppm;
   o.truth_dir = truth_dir.empty() ? sc.truth_dir : truth_dir;
+  o.clock_step_file = clock_step_file.empty() ? sc.clock_step_file : clock_step_file;
 
   if (key.empty() && key_file.empty()) {
     key = sc.key;

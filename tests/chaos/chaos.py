@@ -30,7 +30,8 @@ import traceback
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import lab as labmod  # noqa: E402
 from lab import Lab, LabError, now_ns  # noqa: E402
-from reconcile import account_camera, account_sequence_camera, ffprobe_count, take_parts  # noqa: E402
+from reconcile import (account_camera, account_sequence_camera, clock_step_windows, ffprobe_count,  # noqa: E402
+                       take_parts)
 
 NODE_SPECS = [  # id, cameras (pool6 camera, phase ms), injected clock offset ms, drift ppm
     ("n1", [("lat-1", 0), ("lat-2", 13.7)], -37.0, 40.0),
@@ -71,7 +72,8 @@ class Scenario:
 
     def totals(self):
         t = {"captured": 0, "written": 0, "damaged": 0, "dropped": {}, "lost": {}, "unexplained": 0,
-             "files_total": 0, "files_valid": 0, "wrong_side": 0, "edge": 0, "ts_error_max_us": 0.0}
+             "files_total": 0, "files_valid": 0, "wrong_side": 0, "edge": 0, "ts_error_max_us": 0.0,
+             "time_flagged": 0, "flagged_error_max_us": 0.0}
         for a in self.accounts:
             t["captured"] += a.captured
             t["written"] += a.written
@@ -87,6 +89,10 @@ class Scenario:
                 t["lost"][k] = t["lost"].get(k, 0) + v
             if a.ts_errors:
                 t["ts_error_max_us"] = max(t["ts_error_max_us"], max(abs(e) for e in a.ts_errors) / 1000)
+            t["time_flagged"] += a.time_flagged
+            if a.flagged_errors:
+                t["flagged_error_max_us"] = max(t["flagged_error_max_us"],
+                                                max(abs(e) for e in a.flagged_errors) / 1000)
         return t
 
 
@@ -190,7 +196,7 @@ def account_take(sc, lab, folder, t0_ns, t1_ns, kills=None, extra_texts=None):
                 if k > 0 and not os.path.exists(os.path.join(inc["truth_dir"], "%s.truth.csv" % cam)):
                     continue
                 acc = account_camera(n.id, cam, k, d, inc["truth_dir"], (w0, w1), kill_ns=kill_ns,
-                                     extra_reason_texts=texts)
+                                     extra_reason_texts=texts, doubt_windows=clock_step_windows(info))
                 sc.accounts.append(acc)
                 for note in acc.notes:
                     print("      %s/%s#%d: %s" % (n.id, cam, k, note))
@@ -463,50 +469,127 @@ def node_offset_ns(lab, node_id):
     return None
 
 
+def wait_log(node, text, since, timeout):
+    """True once `text` appears in the node's log after character `since`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in node.log_text()[since:]:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def clock_step_take(sc, lab, i, step, take_s):
+    """One take during which the running n2's clock is stepped by `step` ms (test hook)."""
+    victim = lab.node("n2")
+    out, folder = lab.start_take("clock%d" % i)
+    t0 = out["t0_ns"]
+    time.sleep(take_s / 3)
+    before = node_offset_ns(lab, "n2")
+    log_at = len(victim.log_text())
+    at = victim.step_clock(step)
+    sc.check("take %d: running n2 took the clock step of %+d ms (clock_step_file hook)" % (i, step), at is not None)
+    detected = wait_log(victim, "clock step detected", log_at, 6.0)
+    sc.check("take %d: n2's clock sync detected the step and said so (node log)" % i, detected)
+    time.sleep(1.5)  # a status report with the refitted offset
+    after = node_offset_ns(lab, "n2")
+    if before is not None and after is not None:
+        # offset = session - node clock: a node clock stepped by +step moves it by -step.
+        moved_ms = (after - before) / 1e6
+        sc.check("take %d: n2's clock-sync offset followed the step (%+.0f ms)" % (i, -step),
+                 abs(moved_ms + step) < 2.0, "moved %+.3f ms" % moved_ms)
+    resynced_from = now_ns()
+    time.sleep(take_s / 3)
+    stop = lab.stop_take()
+    sm = server_manifest(stop)
+    t1 = sm["take"]["t1_ns"] if sm else now_ns()
+    time.sleep(1.0)
+    first = len(sc.accounts)
+    account_take(sc, lab, folder, t0, t1)
+    mine = [a for a in sc.accounts[first:] if a.node == "n2"]
+    node_dir = os.path.join(lab.take_dir(victim, folder), "n2")
+    info = session_json(node_dir) or {}
+    seen = info.get("clock_steps") or []
+    jumps = ", ".join("%+.3f ms" % (x.get("jump_ns", 0) / 1e6) for x in seen)
+    sc.check("take %d: n2's session.json names one clock step of %+.0f ms (offset jump)" % (i, -step),
+             len(seen) == 1 and abs(seen[0].get("jump_ns", 0) / 1e6 + step) < 20.0, jumps or "none")
+    sc.check("take %d: n2 recorded through the step in one process (one part) and after it" % i,
+             len(take_parts(node_dir)) == 1 and kept_after(sc, "n2", resynced_from, lab, folder) > 0)
+    lost = {}
+    for a in mine:
+        for k, v in a.lost.items():
+            lost[k] = lost.get(k, 0) + v
+    sc.check("take %d: n2 lost no frame across its clock step" % i,
+             not lost and sum(a.unexplained for a in mine) == 0, fmt_reasons(lost))
+    flagged = sum(a.time_flagged for a in mine)
+    worst = max((abs(e) for a in mine for e in a.flagged_errors), default=0) / 1e6
+    sc.check("take %d: n2 flagged the frames around the step (host time in its stated doubt window)" % i,
+             flagged > 0, "%d frames flagged, their max |error| %.1f ms" % (flagged, worst))
+    sc.notes.append("take %d: n2 stepped %+d ms while recording: detected (%s), %d frames flagged (max |error| "
+                    "%.1f ms), %d kept" % (i, step, jumps or "not detected", flagged, worst,
+                                           sum(a.written for a in mine)))
+    sc.runs += 1
+
+
+def clock_restart_take(sc, lab, i, step, take_s):
+    """One take during which n2 is restarted (kill -9) with its clock stepped by `step` ms."""
+    out, folder = lab.start_take("clock%d" % i)
+    t0 = out["t0_ns"]
+    time.sleep(take_s / 3)
+    victim = lab.node("n2")
+    k = len(victim.incarnations) - 1
+    before = node_offset_ns(lab, "n2")
+    kill_ns = victim.proc.kill9()
+    victim.start(offset_ms=victim.offset_ms + step)
+    ok = wait_node_synced(lab, "n2", timeout=20)
+    time.sleep(1.0)
+    after = node_offset_ns(lab, "n2")
+    if before is not None and after is not None:
+        # The restarted process's drift term starts from its own start: the drift accumulated
+        # by the old one (-80 ppm x its lifetime) goes with it.
+        lived_ms = (victim.incarnations[-1]["started_ns"] - victim.incarnations[k]["started_ns"]) / 1e6
+        expected_ms = -step + victim.drift_ppm * 1e-6 * lived_ms
+        moved_ms = (after - before) / 1e6
+        sc.check("take %d: restarted n2's clock-sync offset followed the step (%+.0f ms, %+.3f ms of drift "
+                 "reset)" % (i, -step, expected_ms + step), abs(moved_ms - expected_ms) < 2.0,
+                 "moved %+.3f ms" % moved_ms)
+    rejoin_from = now_ns()
+    time.sleep(take_s / 3)
+    stop = lab.stop_take()
+    sm = server_manifest(stop)
+    t1 = sm["take"]["t1_ns"] if sm else now_ns()
+    time.sleep(1.0)
+    sc.check("take %d: n2 back after its restart with the clock stepped %+.0f ms" % (i, step), ok)
+    account_take(sc, lab, folder, t0, t1, kills={"n2": (k, kill_ns)})
+    sc.check("take %d: restarted n2 kept frames after its clock step" % i,
+             kept_after(sc, "n2", rejoin_from, lab, folder) > 0)
+    sc.runs += 1
+
+
 def sc_clock(args, rng):
     specs = [(NODE_SPECS[0][0], NODE_SPECS[0][1], -37.0, 200.0), NODE_SPECS[1],
              (NODE_SPECS[2][0], NODE_SPECS[2][1], 250.0, -200.0)]
     take_s = 20.0 if args.mode == "long" else 5.0
-    sc = Scenario("clock step/drift", "n1 drifts +200 ppm and n3 -200 ppm all along; mid-take n2 restarts with "
-                  "its clock stepped +1 s (and -1 s in long mode)")
+    sc = Scenario("clock step/drift", "n1 drifts +200 ppm and n3 -200 ppm all along; mid-take the running n2's "
+                  "clock is stepped +1 s (long mode: then -1 s in a second take, and a third take restarts n2 "
+                  "with its clock stepped +1 s)")
     lab = new_lab(args, specs=specs, orphan_timeout_ms=5000)
     try:
         start_session(lab, 3.0)
-        steps = [1000.0, -1000.0] if args.mode == "long" else [1000.0]
+        steps = [1000, -1000] if args.mode == "long" else [1000]
         for i, step in enumerate(steps):
-            out, folder = lab.start_take("clock%d" % i)
-            t0 = out["t0_ns"]
-            time.sleep(take_s / 3)
-            victim = lab.node("n2")
-            k = len(victim.incarnations) - 1
-            before = node_offset_ns(lab, "n2")
-            kill_ns = victim.proc.kill9()
-            victim.start(offset_ms=victim.offset_ms + step)
-            ok = wait_node_synced(lab, "n2", timeout=20)
-            time.sleep(1.0)
-            after = node_offset_ns(lab, "n2")
-            if before is not None and after is not None:
-                # offset = session - node clock: a node clock stepped by +step moves it by -step.
-                moved_ms = (after - before) / 1e6
-                sc.check("take %d: n2's clock-sync offset followed the step (%+.0f ms)" % (i, -step),
-                         abs(moved_ms + step) < 2.0, "moved %+.3f ms" % moved_ms)
-            rejoin_from = now_ns()
-            time.sleep(take_s / 3)
-            stop = lab.stop_take()
-            sm = server_manifest(stop)
-            t1 = sm["take"]["t1_ns"] if sm else now_ns()
-            time.sleep(1.0)
-            sc.check("take %d: n2 back after its clock step of %+.0f ms" % (i, step), ok)
-            account_take(sc, lab, folder, t0, t1, kills={"n2": (k, kill_ns)})
-            sc.check("take %d: n2 kept frames after its clock step" % i,
-                     kept_after(sc, "n2", rejoin_from, lab, folder) > 0)
-            sc.runs += 1
+            clock_step_take(sc, lab, i, step, take_s)
+        if args.mode == "long":
+            clock_restart_take(sc, lab, len(steps), 1000, take_s)
         t = common_checks(sc)
         # The promise: within the node's stated uncertainty; 2 ms is the floor on a loaded box.
+        # Frames the node flagged (host time inside a clock step's doubt window) are apart.
         bound_us = max(2000.0, max((a.max_uncertainty_ns for a in sc.accounts), default=0) / 1000)
-        sc.check("kept frames' session time within max(2 ms, stated uncertainty) of the truth (drift 200 ppm, "
-                 "step 1 s)", t["ts_error_max_us"] <= bound_us,
-                 "max |error| %.0f us, bound %.0f us" % (t["ts_error_max_us"], bound_us))
+        sc.check("kept frames' session time within max(2 ms, stated uncertainty) of the truth, unless flagged "
+                 "(drift 200 ppm, step 1 s)", t["ts_error_max_us"] <= bound_us,
+                 "max |error| %.0f us, bound %.0f us; %d flagged" % (t["ts_error_max_us"], bound_us, t["time_flagged"]))
+        sc.check("flagged frames off by at most the step (1 s) + that bound",
+                 t["flagged_error_max_us"] <= 1_000_000 + bound_us, "max |error| %.0f us" % t["flagged_error_max_us"])
     finally:
         close_lab(lab)
     return sc

@@ -103,6 +103,8 @@ class Node:
         self.output_root = os.path.join(lab.work, "nodes", node_id)
         self.incarnations = []  # [{"proc", "truth_dir", "started_ns", "offset_ms", "drift_ppm"}]
         self.extra_args = []
+        # The node's clock-step test hook ([session] clock_step_file): step_clock() writes it.
+        self.clock_step_file = os.path.join(lab.work, "%s.clockstep" % node_id)
 
     @property
     def proc(self):
@@ -120,7 +122,8 @@ class Node:
                  'clock_port = 7701', 'trigger_port = 7702', 'key = "%s"' % self.lab.key,
                  'orphan_timeout = "%dms"' % self.lab.orphan_timeout_ms,
                  'clock_offset = "%dus"' % round(self.offset_ms * 1000),
-                 'clock_drift_ppm = %s' % self.drift_ppm, 'truth_dir = "%s"' % truth]
+                 'clock_drift_ppm = %s' % self.drift_ppm, 'truth_dir = "%s"' % truth,
+                 'clock_step_file = "%s"' % self.clock_step_file]
         for cam, phase in self.cameras:
             lines += ['[[cameras]]', 'name = "%s"' % cam, 'backend = "sim"', 'device = "%s"' % cam,
                       'pixel_format = "gray"', 'width = 120', 'height = 96', 'fps = 25',
@@ -151,6 +154,21 @@ class Node:
         self.incarnations.append({"proc": proc, "truth_dir": truth, "config": cfg, "started_ns": now_ns(),
                                   "offset_ms": self.offset_ms, "drift_ppm": self.drift_ppm})
         return proc
+
+    def step_clock(self, ms, timeout=5.0):
+        """Steps the running node's clock by `ms` (its clock_step_file hook, applied at the
+        node's next 50 ms tick). Returns the true instant (ns) the node took it, or None."""
+        tmp = self.clock_step_file + ".tmp"
+        with open(tmp, "w") as f:
+            f.write("%+d\n" % ms)
+        written = now_ns()
+        os.rename(tmp, self.clock_step_file)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if not os.path.exists(self.clock_step_file):
+                return written
+            time.sleep(0.01)
+        return None
 
     def link(self, up):
         run(["ip", "-n", self.ns, "link", "set", self.veth, "up" if up else "down"])

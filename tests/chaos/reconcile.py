@@ -73,6 +73,7 @@ def read_frames_csv(path):
         for r in csv.DictReader(complete.splitlines()):
             rows.append({"index": int(r["index"]), "status": r["status"], "count": int(r["count"] or 1),
                          "sequence": int(r["sequence"]),
+                         "host_ns": int(r["host_ns"]) if r.get("host_ns") else None,
                          "session_ns": int(r["session_ns"]) if r["session_ns"] else None,
                          "uncertainty_ns": int(r["uncertainty_ns"]) if r["uncertainty_ns"] else None})
     except (KeyError, ValueError) as e:
@@ -115,6 +116,11 @@ class CameraAccount:
         self.media_frames = 0
         self.media_extra = 0  # frames in the media beyond the last frames.csv line (after kill -9)
         self.ts_errors = []
+        # Kept frames whose host time lies in a clock-step doubt window the node stated
+        # (session.json clock_steps): their session time may be off by the step, and the node
+        # said so. Their errors are kept apart from ts_errors.
+        self.time_flagged = 0
+        self.flagged_errors = []
         self.max_uncertainty_ns = 0  # largest +- bound the node stated for a kept frame
         self.notes = []
 
@@ -122,8 +128,9 @@ class CameraAccount:
         bucket[reason] = bucket.get(reason, 0) + n
 
     def to_json(self):
-        return {k: v for k, v in self.__dict__.items() if k != "ts_errors"} | {
-            "ts_error_max_us": max((abs(e) for e in self.ts_errors), default=0) / 1000}
+        return {k: v for k, v in self.__dict__.items() if k not in ("ts_errors", "flagged_errors")} | {
+            "ts_error_max_us": max((abs(e) for e in self.ts_errors), default=0) / 1000,
+            "flagged_error_max_us": max((abs(e) for e in self.flagged_errors), default=0) / 1000}
 
 
 def stop_reasons(texts):
@@ -148,9 +155,23 @@ def stop_reasons(texts):
     return [s for s, _ in found] and [found[0][0]] + [f[1] for f in found[:3]]
 
 
+def clock_step_windows(session_info):
+    """The local host-time windows [from, to] a node stated for the clock steps its clock
+    sync detected during the take (session.json clock_steps)."""
+    out = []
+    for st in (session_info or {}).get("clock_steps") or []:
+        try:
+            out.append((int(st["doubt_from_local_ns"]), int(st["doubt_to_local_ns"])))
+        except (KeyError, TypeError, ValueError):
+            continue
+    return out
+
+
 def account_camera(node_id, camera, incarnation, take_dir, truth_dir, window, kill_ns=None,
-                   period_ns=PERIOD_NS_DEFAULT, extra_reason_texts=(), edge_floor_ns=1_000_000):
-    """Accounts one camera of one node incarnation. `window` = (t0_ns, t1_ns or None)."""
+                   period_ns=PERIOD_NS_DEFAULT, extra_reason_texts=(), edge_floor_ns=1_000_000,
+                   doubt_windows=()):
+    """Accounts one camera of one node incarnation. `window` = (t0_ns, t1_ns or None).
+    doubt_windows: clock_step_windows() of the node's session.json."""
     acc = CameraAccount(node_id, camera, incarnation)
     manifest = None
     mpath = os.path.join(take_dir, "manifest.json")
@@ -217,7 +238,9 @@ def account_camera(node_id, camera, incarnation, take_dir, truth_dir, window, ki
         inside = inst >= t0 and (end is None or inst < end)
         near = abs(inst - t0) <= margin or (end is not None and abs(inst - end) <= margin)
         if s in kept:
-            if not inside and not near:
+            host = kept[s].get("host_ns")
+            flagged = host is not None and any(a <= host <= b for a, b in doubt_windows)
+            if not inside and not near and not flagged:
                 acc.wrong_side += 1
                 continue
             acc.captured += 1
@@ -225,7 +248,11 @@ def account_camera(node_id, camera, incarnation, take_dir, truth_dir, window, ki
             if kept[s]["status"] == "damaged":
                 acc.damaged += 1
             if kept[s]["session_ns"] is not None:
-                acc.ts_errors.append(kept[s]["session_ns"] - inst)
+                if flagged:
+                    acc.time_flagged += 1
+                    acc.flagged_errors.append(kept[s]["session_ns"] - inst)
+                else:
+                    acc.ts_errors.append(kept[s]["session_ns"] - inst)
             continue
         if not inside:
             continue

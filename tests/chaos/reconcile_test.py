@@ -3,7 +3,9 @@
 folders: a real Matroska file made by ffmpeg, a frames.csv and a sim truth file written
 here. Proves the reconciler notices what the fault matrix relies on it to notice: a frame
 with no line, a line pointing past the media, a corrupt media file, a frame kept outside
-[T0, T1), and that kill -9 losses are only excused close to the kill. No root needed.
+[T0, T1), that kill -9 losses are only excused close to the kill, that a session time off
+by a clock step is excused only inside the doubt window the node stated, and that a GigE
+frame filed twice (under its neighbour's sequence) is caught. No root needed.
 """
 import os
 import shutil
@@ -30,7 +32,7 @@ def make_mkv(path, frames):
                     "-frames:v", str(frames), "-c:v", "ffv1", path], check=True, timeout=60)
 
 
-def write_take(folder, kept, dropped=(), frames_in_media=None, truth_range=(0, 50), undelivered=()):
+def write_take(folder, kept, dropped=(), frames_in_media=None, truth_range=(0, 50), undelivered=(), time_error=None):
     """Truth for sequences in truth_range (delivery = T0 + (s - 5) * PERIOD + 1 ms); frames.csv
     written lines for `kept` (media indices in order), dropped-queue-full lines for `dropped`."""
     os.makedirs(folder, exist_ok=True)
@@ -50,7 +52,8 @@ def write_take(folder, kept, dropped=(), frames_in_media=None, truth_range=(0, 5
         i = 0
         for s, kind in lines:
             if kind == "w":
-                f.write("%d,written,1,0,%d,0,%d,%d,20000,0\n" % (i, s, inst(s), inst(s) + 300_000))
+                err = (time_error or {}).get(s, 300_000)
+                f.write("%d,written,1,0,%d,0,%d,%d,20000,0\n" % (i, s, inst(s), inst(s) + err))
                 i += 1
             else:
                 f.write("-1,dropped-queue-full,1,0,%d,0,%d,%d,20000,0\n" % (s, inst(s), inst(s)))
@@ -127,6 +130,35 @@ def main():
         truth = write_take(d, [s for s in range(5, 28) if s != 8])
         a = account_camera("n1", "cam", 0, d, truth, (T0, None), kill_ns=kill)
         check(a.unexplained == 1, "a hole long before the kill is not excused (%d)" % a.unexplained)
+
+        print("-- a clock step: session times off by 1 s, excused only inside the node's doubt window")
+        d = os.path.join(tmp, "clock_step")
+        stepped = {s: 1_000_000_000 for s in range(20, 31)}  # frames 20..30 mapped with the pre-step map
+        truth = write_take(d, inside, time_error=stepped)
+        inst = lambda s: T0 + (s - 5) * PERIOD + 1_000_000  # noqa: E731  (host_ns = true instant here)
+        window = [(inst(18), inst(32))]
+        a = account_camera("n1", "cam", 0, d, truth, (T0, t1), doubt_windows=window)
+        check(a.time_flagged == 15 and max(abs(e) for e in a.ts_errors) == 300_000 and a.unexplained == 0,
+              "15 frames in the window (18..32) flagged, the others within 300 us (%d flagged, max %d ns)"
+              % (a.time_flagged, max(abs(e) for e in a.ts_errors)))
+        check(max(abs(e) for e in a.flagged_errors) == 1_000_000_000, "the flagged frames' 1 s error is kept apart")
+        a = account_camera("n1", "cam", 0, d, truth, (T0, t1), doubt_windows=[(inst(18), inst(25))])
+        check(max(abs(e) for e in a.ts_errors) == 1_000_000_000,
+              "a frame off by the step outside the stated window counts as a timestamp error")
+        a = account_camera("n1", "cam", 0, d, truth, (T0, t1))
+        check(a.time_flagged == 0 and max(abs(e) for e in a.ts_errors) == 1_000_000_000, "no window, no excuse")
+
+        print("-- a GigE frame filed under its neighbour's sequence and also counted as a device drop")
+        d = os.path.join(tmp, "gige_twice")
+        os.makedirs(d, exist_ok=True)
+        with open(os.path.join(d, "cam.frames.csv"), "w") as f:
+            f.write("index,status,count,segment,sequence,device_ns,host_ns,session_ns,uncertainty_ns,flags\n")
+            f.write("0,written,1,0,5,,1,1,0,0\n1,written,1,0,6,,2,2,0,0\n2,damaged,1,0,6,,3,3,0,6\n"
+                    "-1,dropped-device,1,0,7,,,,,0\n3,written,1,0,8,,4,4,0,0\n")
+        make_mkv(os.path.join(d, "cam.mkv"), 4)
+        a = account_sequence_camera("n1", "cam", d)
+        check(a.unexplained == 1 and any("two lines" in n for n in a.notes),
+              "sequence 6 with two lines is unexplained (%d, %s)" % (a.unexplained, a.notes))
 
         print("-- a camera without ground truth: its device sequence")
         d = os.path.join(tmp, "gige")
