@@ -99,6 +99,7 @@ struct NodeSession::Impl {
     std::unique_ptr<TakeRecorder> recorder;
     std::vector<FramesCsvTail> tails;  ///< per camera: committed frames.csv lines
     SessionTime t0, t1;
+    SessionTime t0_scheduled;  ///< the server's T0 (t0 is later when the START was applied after it)
     /// Lost the server this take belongs to at this instant (invalid: it is with us). Cleared
     /// only when a server tells us this take again (a reconnect, or a restarted server that
     /// resumed it); a server that does not know the take leaves it running out.
@@ -298,10 +299,16 @@ struct NodeSession::Impl {
       return;  // acked when applied
     }
     take->start_waiting_for_sync.reset();
-    // Frames before the arrival are already gone (pre-roll): a START arriving after T0
-    // (late join, immediate mode) keeps frames from its arrival on.
+    // Frames the writers processed before the recorder's Start() are already gone (pre-roll):
+    // a START applied after T0 keeps frames from the moment it is applied, and says so. It
+    // can arrive after T0 (late join, immediate mode), or arrive in time and wait for this
+    // node's lock while an ARM is still starting its cameras (the UDP START overtakes the
+    // TCP ARM; a GigE camera can take longer than the 250 ms lead to start on a loaded
+    // machine): taking only its arrival, the frames in between were cut without a line
+    // (chaos camera-loss, 2 frames per sim camera of n3 once).
     const SessionTime arrival = ToSession(arrival_local);
-    const SessionTime effective = std::max(t0, arrival);
+    const SessionTime applied = SessionNow();
+    const SessionTime effective = std::max(t0, applied);
     if (auto st = take->recorder->Start(effective); !st) {
       Note(options.node_id, "start failed: " + st.error().ToString());
       return SendAck(cmd, false, st.error().message);
@@ -309,10 +316,14 @@ struct NodeSession::Impl {
     take->started = true;
     take->start_cmd = cmd;
     take->t0 = effective;
+    take->t0_scheduled = t0;
     for (auto& cam : cameras) cam->SetTakeStart(effective);
     counters.triggers_applied++;
-    Note(options.node_id, fmt::format("take {} start at T0 {} via {} (arrived {} before T0)", take->id, effective.ns(),
-                                      from_udp ? "udp" : "tcp", FormatDuration(t0 - arrival)));
+    Note(options.node_id, fmt::format("take {} start at T0 {} via {} (arrived {} before T0{})", take->id, effective.ns(),
+                                      from_udp ? "udp" : "tcp", FormatDuration(t0 - arrival),
+                                      effective > t0 ? fmt::format("; applied {} after T0: frames kept from then on",
+                                                                   FormatDuration(effective - t0))
+                                                     : ""));
     SendAck(cmd, true, "");
   }
 
@@ -436,6 +447,8 @@ struct NodeSession::Impl {
                                    {"rejoined_during_take", rejoined_in_take}, {"part", take->part},
                                    {"earlier_parts", take->earlier_parts}, {"cameras_left_out", take->left_out},
                                    {"clock_steps", take->clock_steps},
+                                   {"t0_scheduled_ns", take->t0_scheduled.valid() ? nlohmann::json(take->t0_scheduled.ns())
+                                                                                  : nlohmann::json()},
                                    {"triggers", trigger_verifier.counters().ToString()}};
     if (!take->clock_steps_injected.empty()) session_info["clock_steps_injected"] = take->clock_steps_injected;
     std::ofstream(std::filesystem::path(take->folder) / "session.json") << session_info.dump(2) << '\n';
