@@ -114,6 +114,7 @@ orphan_timeout = "2s"
 clock_offset = "-37ms"
 clock_drift_ppm = 40.5
 truth_dir = "/tmp/truth"
+clock_step_file = "/tmp/n1.clockstep"
 no_trigger = true
 )", "node.toml");
   ASSERT_TRUE(node.ok()) << node.error().ToString();
@@ -128,6 +129,7 @@ no_trigger = true
   EXPECT_EQ(s.clock_offset, Milliseconds(-37));
   EXPECT_DOUBLE_EQ(s.clock_drift_ppm, 40.5);
   EXPECT_EQ(s.truth_dir, "/tmp/truth");
+  EXPECT_EQ(s.clock_step_file, "/tmp/n1.clockstep");
   EXPECT_TRUE(s.no_trigger);
   // Errors name the file, line and key: typos, both key forms, out of range.
   auto typo = ParseNodeConfig(base + "[session]\nsever = \"10.0.0.1\"\n", "node.toml");
