@@ -8,7 +8,8 @@
 //       arrival); sync_ms = mean_ms minus the mean over all cameras: the misalignment
 //       between cameras that matters for carving (0 = perfectly synchronized).
 //   nodes.csv          node,cameras,clock_offset_error_ms   mean sync_ms of the node's cameras
-//   iou.csv            set,camera,iou       our silhouette vs the true one (every iou_every-th set)
+//   iou.csv            set,camera,iou       our silhouette vs the true one (every iou_every-th set;
+//                      a field-native mask against the true silhouette's rows of that field)
 //   volume.csv         set,hull_m3,true_m3,error_pct   hull volume vs the true body inside
 //                      the carving volume (the hull over-approximates: few views)
 #include <cmath>
@@ -23,6 +24,7 @@
 #include "capture/sim/scene.h"
 #include "capture/sim/world.h"
 #include "processing/hull/carver.h"
+#include "processing/hull/hull_stage.h"
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
 #include "processing/pipeline/pipeline_internal.h"
@@ -191,6 +193,9 @@ nlohmann::json RunEvaluate(StageContext& ctx) {
   };
   std::vector<Row> rows(sampled.size());
   const fs::path seg_dir = ctx.StageDir(Stage::kSegment);
+  // The field each mask holds (segment/fields.csv; none: full frames).
+  hull::FieldTable mask_fields;
+  if (fs::exists(seg_dir / "fields.csv")) mask_fields = hull::ReadFieldTable((seg_dir / "fields.csv").string());
   RunJobs(static_cast<int>(sampled.size()), 2, [&](int i) {
     const timing::FrameSet& s = *sampled[static_cast<std::size_t>(i)];
     Row& row = rows[static_cast<std::size_t>(i)];
@@ -207,8 +212,10 @@ nlohmann::json RunEvaluate(StageContext& ctx) {
       state.scene_time = Duration(it->second);
       state.body = (*motion)->Pose(state.scene_time);
       sim::RenderTarget target;
-      renderers[c]->Render(scene, state, Field::kFrame, &target);
-      const cv::Mat truth_mask = sim::SilhouetteFromCoverage(target.coverage);
+      auto mf = mask_fields.find({cam, static_cast<int>(s.index)});
+      const Field field = mf != mask_fields.end() ? mf->second : Field::kFrame;
+      renderers[c]->Render(scene, state, field, &target);
+      const cv::Mat truth_mask = hull::FieldRows(sim::SilhouetteFromCoverage(target.coverage), field);
       const std::string path = (seg_dir / cam / (FrameName(s.index) + ".png")).string();
       const cv::Mat ours = cv::imread(path, cv::IMREAD_GRAYSCALE);
       if (ours.empty()) throw StageFailure("evaluate", cam, s.index, path + ": cannot read the silhouette");

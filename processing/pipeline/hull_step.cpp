@@ -1,5 +1,6 @@
 // Stage "hull": processing/hull RunHullStage over the segment stage's masks (frame number =
-// frame set). Outputs in processed/hull/: frame_NNNNNN.ply, frame_NNNNNN.points.ply,
+// frame set; with [segment] field_native its fields.csv is the field table: each mask is
+// carved with the camera model of the field it holds). Outputs in processed/hull/: frame_NNNNNN.ply, frame_NNNNNN.points.ply,
 // hull.csv (docs/processing.md "hull") without its carve_ms/mesh_ms columns: those are
 // wall times, different on every run, and the hull's outputs are what the digests of
 // track and later stages hold; they go into the stage record's summary instead.
@@ -41,6 +42,9 @@ hull::HullStageOptions HullStageOptionsFor(const StageContext& ctx) {
     for (const TakeCamera& c : ctx.cameras) in_take = in_take || c.rig_name == m.name;
     if (!in_take) o.hull.exclude_cameras.push_back(m.name);
   }
+  // Field-native masks: carved with each field's camera model (segment/fields.csv).
+  if (ctx.options->segment.field_native)
+    o.field_table = (std::filesystem::path(o.silhouettes_dir) / "fields.csv").string();
   o.first_frame = static_cast<int>(ctx.first_set);
   o.last_frame = static_cast<int>(ctx.last_set);
   o.Check();

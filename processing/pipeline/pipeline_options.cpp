@@ -45,6 +45,7 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
 
   config::ConfigTable segment = reader.Table("segment");
   o.segment.workers = segment.Get<int>("workers", o.segment.workers, {1, 64});
+  o.segment.field_native = segment.Get<bool>("field_native", o.segment.field_native);
   o.segment.empty_frames = segment.Get<int>("empty_frames", o.segment.empty_frames, {1, 100000});
   o.segment.var_threshold = segment.Get<double>("var_threshold", o.segment.var_threshold, {1.0, 1000.0});
   o.segment.closing_radius = segment.Get<int>("closing_radius", o.segment.closing_radius, {0, 50});

@@ -60,6 +60,11 @@ struct FieldsStageOptions {
 
 struct SegmentStageOptions {
   int workers = 2;             ///< cameras segmented in parallel
+  /// Interlaced cameras segmented field-native: each field the frame sets use as its own
+  /// half-height picture (no bob; a model per field parity), its mask carved with that
+  /// field's camera model through the field table processed/segment/fields.csv. false:
+  /// the pictures [fields] mode says (bobbed fields, or woven frames).
+  bool field_native = true;
   int empty_frames = 50;       ///< frames of the empty take learned at most (spread over it)
   double var_threshold = 25;   ///< MOG2 threshold (SegmentOptions)
   int closing_radius = 2;      ///< px

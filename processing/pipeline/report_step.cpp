@@ -24,6 +24,7 @@
 #include "processing/io/input_error.h"
 #include "processing/pipeline/pipeline_internal.h"
 #include "processing/pipeline/report_html.h"
+#include "processing/pipeline/stage_options.h"
 
 namespace swimcap::processing::pipeline {
 namespace {
@@ -446,6 +447,8 @@ nlohmann::json RunReport(StageContext& ctx) {
     for (std::size_t r = 0; r < pictures.rows.size() && pc >= 0; ++r)
       if (pictures.rows[r].size() > static_cast<std::size_t>(pc) && !pictures.rows[r][static_cast<std::size_t>(pc)].empty())
         picture_of[{pictures.rows[r][0], std::lround(pictures.Num(r, 1))}] = pictures.rows[r][static_cast<std::size_t>(pc)];
+    hull::FieldTable mask_fields;  // field-native masks: the field each holds
+    if (fs::exists(seg_dir / "fields.csv")) mask_fields = hull::ReadFieldTable((seg_dir / "fields.csv").string());
     std::vector<std::int64_t> frames;
     try {
       frames = OverlaySets(ReadFrameSets((timing_dir / "frame_sets.csv").string()), ctx.options->report.overlays);
@@ -461,8 +464,10 @@ nlohmann::json RunReport(StageContext& ctx) {
         auto file = picture_of.find({cam.rig_name, f});
         if (file == picture_of.end()) continue;
         cv::Mat picture = cv::imread((fields_dir / file->second).string(), cv::IMREAD_COLOR);
-        const cv::Mat mask = cv::imread((seg_dir / cam.rig_name / (FrameName(f) + ".png")).string(), cv::IMREAD_GRAYSCALE);
+        cv::Mat mask = cv::imread((seg_dir / cam.rig_name / (FrameName(f) + ".png")).string(), cv::IMREAD_GRAYSCALE);
         if (picture.empty() || mask.empty() || model == nullptr) continue;
+        auto mf = mask_fields.find({cam.rig_name, static_cast<int>(f)});
+        if (mf != mask_fields.end()) mask = FieldMaskToFrame(mask, mf->second, picture.rows);
         // Hull surface points (red), silhouette outline (green), tracked joints (yellow).
         const std::string points = (hull_dir / (FrameName(f) + ".points.ply")).string();
         if (fs::exists(points)) {

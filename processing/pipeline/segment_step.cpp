@@ -2,16 +2,21 @@
 // segment RunSegmentStage per camera (cameras in parallel, [segment] workers).
 //
 // Per camera the background model (frozen MOG2 + foam + bottom-camera brightness rule, or
-// plain difference for IR) is learned on the empty take's same camera, deinterlaced the
-// way [fields] says, and applied to the field each frame set uses: the recording is
-// decoded and deinterlaced once, in memory, and only the fields the frame sets use are
+// plain difference for IR) is learned on the empty take's same camera and applied to the
+// field each frame set uses. Interlaced cameras are segmented field-native by default
+// ([segment] field_native): each field is its own half-height picture (its frame rows; no
+// bob, a model per field parity) and its mask is carved with that field's camera model;
+// otherwise the pictures are deinterlaced the way [fields] says (bob or weave). The
+// recording is decoded once, in memory, and only the fields the frame sets use are
 // segmented (a field two sets share is segmented once).
 //
 // Outputs in processed/segment/: <rig camera>/frame_NNNNNN.png (0/255, NNNNNN = frame set,
-// the layout the hull stage reads), <rig camera>.area.csv (the segment stage's table:
+// the layout the hull stage reads; half height for a field-native field), fields.csv:
+// camera,frame,field (frame = frame set; field top, bottom or frame: the field the mask
+// holds, the hull stage's field table), <rig camera>.area.csv (the segment stage's table:
 // output = frame set, picture, frame, field, area_px) and areas.csv: camera,set,area_px
-// (-1: the camera had no field in that set; its mask is then all inside, so it does not
-// carve that set).
+// (-1: the camera had no field in that set; its mask is then a full frame all inside, so
+// it does not carve that set).
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +24,7 @@
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "processing/deinterlace/deinterlace.h"
 #include "processing/deinterlace/media_source.h"
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
@@ -43,6 +49,11 @@ segment::SegmentOptions SegmentOptionsOf(const StageContext& ctx, const std::str
   return o;
 }
 
+/// The hull stage's field table names (processing/hull/hull_stage.h field_table).
+const char* FieldTableName(Field field) {
+  return field == Field::kTop ? "top" : field == Field::kBottom ? "bottom" : "frame";
+}
+
 std::vector<TakeCamera> EmptyCameras(const StageContext& ctx) {
   return ListTakeCameras(ctx.options->take.empty, ctx.options->take, &ctx.rig);
 }
@@ -55,10 +66,34 @@ std::size_t Column(const FrameSetTable& sets, const std::string& rig_name) {
 
 }  // namespace
 
+bool SegmentsFieldNative(const StageContext& ctx, capture::FieldOrder order) {
+  return ctx.options->segment.field_native &&
+         (order == capture::FieldOrder::kBottomFirst || order == capture::FieldOrder::kTopFirst);
+}
+
+Field MaskField(const timing::FieldRef& ref, capture::FieldOrder order, bool field_native) {
+  if (!field_native || ref.frame < 0) return Field::kFrame;
+  const std::pair<Field, Field> fields = deinterlace::FieldsInTimeOrder(order);
+  return ref.field == 0 ? fields.first : fields.second;
+}
+
+cv::Mat FieldMaskToFrame(const cv::Mat& mask, Field field, int height) {
+  if (field == Field::kFrame || mask.empty()) return mask;
+  const int offset = field == Field::kBottom ? 1 : 0;
+  cv::Mat frame(height, mask.cols, mask.type());
+  for (int y = 0; y < height; ++y) {
+    const int r = std::clamp(std::max(0, y - offset) / 2, 0, mask.rows - 1);
+    mask.row(r).copyTo(frame.row(y));
+  }
+  return frame;
+}
+
 segment::SegmentStageOptions SegmentStageOptionsFor(const StageContext& ctx, const TakeCamera& camera,
-                                                    const TakeCamera& empty, bool interlaced,
+                                                    const TakeCamera& empty, capture::FieldOrder order,
                                                     const FrameSetTable& sets) {
-  const bool bob = interlaced && ctx.options->fields.mode == FieldMode::kBob;
+  const bool interlaced = order == capture::FieldOrder::kBottomFirst || order == capture::FieldOrder::kTopFirst;
+  const bool native = SegmentsFieldNative(ctx, order);
+  const bool bob = !native && interlaced && ctx.options->fields.mode == FieldMode::kBob;
   segment::SegmentStageOptions o;
   o.input = camera.node_dir;
   o.camera = camera.camera;
@@ -69,12 +104,12 @@ segment::SegmentStageOptions SegmentStageOptionsFor(const StageContext& ctx, con
   o.segment = SegmentOptionsOf(ctx, camera.rig_name);
   o.mode_from_name = false;
   o.max_learn = ctx.options->segment.empty_frames;
-  o.pictures = bob ? segment::Pictures::kBob : segment::Pictures::kFrames;
+  o.pictures = native ? segment::Pictures::kFields : bob ? segment::Pictures::kBob : segment::Pictures::kFrames;
   o.bob_filter = ctx.options->fields.filter;
   const std::size_t k = Column(sets, camera.rig_name);
   for (const timing::FrameSet& s : sets.sets) {
     if (s.index < ctx.first_set || s.index > ctx.last_set || s.cameras[k].frame < 0) continue;
-    o.select[PictureNumber(s.cameras[k], bob)].push_back(s.index);
+    o.select[PictureNumber(s.cameras[k], bob || native)].push_back(s.index);
   }
   o.Check();
   return o;
@@ -84,7 +119,7 @@ nlohmann::json SegmentOptionsJson(const StageContext& ctx) {
   const SegmentStageOptions& s = ctx.options->segment;
   nlohmann::json modes = nlohmann::json::object();
   for (const TakeCamera& c : ctx.cameras) modes[c.rig_name] = segment::CameraModeName(SegmentOptionsOf(ctx, c.rig_name).mode);
-  return {{"empty_frames", s.empty_frames}, {"var_threshold", s.var_threshold}, {"closing_radius", s.closing_radius},
+  return {{"field_native", s.field_native}, {"empty_frames", s.empty_frames}, {"var_threshold", s.var_threshold}, {"closing_radius", s.closing_radius},
           {"min_blob_area", s.min_blob_area}, {"edge_refine", s.edge_refine}, {"modes", modes},
           {"empty", ctx.options->take.empty}, {"fields_mode", ctx.options->fields.mode == FieldMode::kBob ? "bob" : "weave"},
           {"fields_filter", ctx.options->fields.filter}};
@@ -114,6 +149,7 @@ nlohmann::json RunSegment(StageContext& ctx) {
     std::vector<std::int64_t> sets;       ///< frame sets with a field, sorted
     std::vector<std::int64_t> abstained;  ///< frame sets without one
     std::int64_t done = 0;                ///< masks written so far
+    capture::FieldOrder order = capture::FieldOrder::kProgressive;
     segment::SegmentStageSummary summary;
   };
   std::vector<Job> jobs(static_cast<std::size_t>(n_cams));
@@ -128,8 +164,8 @@ nlohmann::json RunSegment(StageContext& ctx) {
                          "the empty take " + ctx.options->take.empty + " has no camera '" + cam.rig_name + "'");
     Job& job = jobs[static_cast<std::size_t>(c)];
     try {
-      job.options = SegmentStageOptionsFor(ctx, cam, *empty, deinterlace::MediaSource(cam.node_dir, cam.camera).interlaced(),
-                                           sets);
+      job.order = deinterlace::MediaSource(cam.node_dir, cam.camera).field_order();
+      job.options = SegmentStageOptionsFor(ctx, cam, *empty, job.order, sets);
     } catch (const std::exception& e) {
       throw StageFailure("segment", cam.rig_name, -1, e.what());
     }
@@ -168,6 +204,24 @@ nlohmann::json RunSegment(StageContext& ctx) {
       throw StageFailure("segment", cam.rig_name, set, e.what());
     }
   });
+
+  // fields.csv: the field each mask holds (the hull stage's field table).
+  {
+    std::string table = "camera,frame,field\n";
+    for (int c = 0; c < n_cams; ++c) {
+      const TakeCamera& cam = ctx.cameras[static_cast<std::size_t>(c)];
+      const Job& job = jobs[static_cast<std::size_t>(c)];
+      const bool native = job.options.pictures == segment::Pictures::kFields;
+      const std::size_t k = Column(sets, cam.rig_name);
+      for (const timing::FrameSet& s : sets.sets) {
+        if (s.index < ctx.first_set || s.index > ctx.last_set) continue;
+        table += fmt::format("{},{},{}\n", cam.rig_name, s.index, FieldTableName(MaskField(s.cameras[k], job.order, native)));
+      }
+    }
+    std::ofstream out(dir / "fields.csv");
+    out << table;
+    if (!out.flush()) throw InputError((dir / "fields.csv").string(), "", "write failed");
+  }
 
   // areas.csv from the per-camera tables, camera by camera in set order.
   std::ofstream csv(dir / "areas.csv");

@@ -6,6 +6,10 @@
 #include <cstdint>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
+#include "capture/camera.h"
+#include "common/camera.h"
 #include "processing/deinterlace/deinterlace_stage.h"
 #include "processing/hull/hull_stage.h"
 #include "processing/pipeline/pipeline_internal.h"
@@ -29,14 +33,29 @@ std::int64_t PictureNumber(const timing::FieldRef& ref, bool fields_separated);
 deinterlace::DeinterlaceStageOptions DeinterlaceStageOptionsFor(const StageContext& ctx, const TakeCamera& camera,
                                                                std::set<std::int64_t> pictures);
 
+/// True if the segment stage segments a camera recorded with `order` field-native:
+/// [segment] field_native and an interlaced recording.
+bool SegmentsFieldNative(const StageContext& ctx, capture::FieldOrder order);
+
 /// The segment stage for one camera: [segment] options and the camera's mode, background
-/// from the empty take's camera `empty`, [fields] pictures (bobbed fields, or frames for
-/// weave and progressive cameras), and a selection of the pictures the frame sets of
-/// `sets` in the context's range use (picture -> sets), masks named by frame set.
-/// `interlaced`: the camera's recording is.
+/// from the empty take's camera `empty`, pictures: the fields at half height when
+/// SegmentsFieldNative, else [fields] pictures (bobbed fields, or frames for weave and
+/// progressive cameras); a selection of the pictures the frame sets of `sets` in the
+/// context's range use (picture -> sets), masks named by frame set. `order`: the field
+/// order of the camera's recording.
 segment::SegmentStageOptions SegmentStageOptionsFor(const StageContext& ctx, const TakeCamera& camera,
-                                                    const TakeCamera& empty, bool interlaced,
+                                                    const TakeCamera& empty, capture::FieldOrder order,
                                                     const FrameSetTable& sets);
+
+/// The field a camera's mask of a frame set holds (the hull's field table, segment/
+/// fields.csv): top or bottom for a field-native camera's field, kFrame for full-frame
+/// masks (progressive, bobbed or woven pictures, and a set without a field of the camera).
+Field MaskField(const timing::FieldRef& ref, capture::FieldOrder order, bool field_native);
+
+/// A mask holding one field's rows (MaskField top/bottom, half height) spread back over
+/// the frame's `height` rows (each frame row takes its field row's value, the other
+/// field's rows the nearest field row), for drawing on full-height pictures.
+cv::Mat FieldMaskToFrame(const cv::Mat& mask, Field field, int height);
 
 /// The hull stage's options from [hull] and the take: every [hull] key, the rig, the
 /// segment stage's masks, the frame range; rig cameras the take lacks are left out.

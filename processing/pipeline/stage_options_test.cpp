@@ -110,6 +110,84 @@ TEST(HullStageOptionsFor, DefaultsAndBadRule) {
   }
 }
 
+/// Frame sets 0..5 over lat-1 and bottom-1: lat-1 alternates fields, bottom-1 misses set 4.
+FrameSetTable Sets() {
+  FrameSetTable t;
+  t.cameras = {"lat-1", "bottom-1"};
+  for (int i = 0; i < 6; ++i) {
+    timing::FrameSet s;
+    s.index = i;
+    s.cameras.push_back({10 + i, i % 2, Duration(0)});
+    s.cameras.push_back({i == 4 ? -1 : 20 + i / 2, 1, Duration(0)});
+    t.sets.push_back(s);
+  }
+  return t;
+}
+
+TEST(SegmentStageOptionsFor, InterlacedCamerasAreSegmentedFieldNativeByDefault) {
+  const PipelineOptions options = ParsePipelineConfig(kBase, "pipeline.toml", "/data");
+  StageContext ctx = Context(options);
+  ctx.first_set = 1;
+  ctx.last_set = 5;
+  for (TakeCamera& c : ctx.cameras) c.node_dir = "/data/take/n1";
+  EXPECT_TRUE(SegmentsFieldNative(ctx, capture::FieldOrder::kBottomFirst));
+  EXPECT_TRUE(SegmentsFieldNative(ctx, capture::FieldOrder::kTopFirst));
+  EXPECT_FALSE(SegmentsFieldNative(ctx, capture::FieldOrder::kProgressive));
+  const segment::SegmentStageOptions o =
+      SegmentStageOptionsFor(ctx, ctx.cameras[1], ctx.cameras[1], capture::FieldOrder::kBottomFirst, Sets());
+  EXPECT_EQ(o.pictures, segment::Pictures::kFields);
+  // Picture 2 x frame + field -> the sets in range that use it; set 4 has no field.
+  const std::map<std::int64_t, std::vector<std::int64_t>> want{{41, {1}}, {43, {2, 3}}, {45, {5}}};
+  EXPECT_EQ(o.select, want);
+  EXPECT_EQ(SegmentOptionsJson(ctx).at("field_native"), true);
+  // Progressive: whole frames.
+  const segment::SegmentStageOptions p =
+      SegmentStageOptionsFor(ctx, ctx.cameras[0], ctx.cameras[0], capture::FieldOrder::kProgressive, Sets());
+  EXPECT_EQ(p.pictures, segment::Pictures::kFrames);
+  EXPECT_EQ(p.select.begin()->first, 11);
+  // The hull carves each field with its own camera model: the field table is segment's.
+  EXPECT_EQ(HullStageOptionsFor(ctx).field_table, "/data/take/processed/segment/fields.csv");
+}
+
+TEST(SegmentStageOptionsFor, FieldNativeOffSegmentsBobbedFieldsAndTheHullFullFrames) {
+  const PipelineOptions options =
+      ParsePipelineConfig(std::string(kBase) + "[segment]\nfield_native = false\n", "pipeline.toml", "/data");
+  StageContext ctx = Context(options);
+  for (TakeCamera& c : ctx.cameras) c.node_dir = "/data/take/n1";
+  EXPECT_FALSE(SegmentsFieldNative(ctx, capture::FieldOrder::kBottomFirst));
+  const segment::SegmentStageOptions o =
+      SegmentStageOptionsFor(ctx, ctx.cameras[1], ctx.cameras[1], capture::FieldOrder::kBottomFirst, Sets());
+  EXPECT_EQ(o.pictures, segment::Pictures::kBob);
+  EXPECT_EQ(HullStageOptionsFor(ctx).field_table, "");
+  EXPECT_EQ(SegmentOptionsJson(ctx).at("field_native"), false);
+}
+
+TEST(MaskField, FieldOfASetFromTheFieldOrder) {
+  const timing::FieldRef first{7, 0, Duration(0)}, second{7, 1, Duration(0)}, none{-1, 0, Duration(0)};
+  EXPECT_EQ(MaskField(first, capture::FieldOrder::kBottomFirst, true), Field::kBottom);
+  EXPECT_EQ(MaskField(second, capture::FieldOrder::kBottomFirst, true), Field::kTop);
+  EXPECT_EQ(MaskField(first, capture::FieldOrder::kTopFirst, true), Field::kTop);
+  EXPECT_EQ(MaskField(second, capture::FieldOrder::kTopFirst, true), Field::kBottom);
+  EXPECT_EQ(MaskField(none, capture::FieldOrder::kBottomFirst, true), Field::kFrame);
+  EXPECT_EQ(MaskField(second, capture::FieldOrder::kBottomFirst, false), Field::kFrame);
+}
+
+TEST(FieldMaskToFrame, EachFrameRowTakesItsFieldRow) {
+  // Field rows r = 0, 1, 2 hold 10, 20, 30; a 6-row frame.
+  cv::Mat field(3, 2, CV_8UC1);
+  for (int r = 0; r < 3; ++r) field.row(r).setTo(10 * (r + 1));
+  const cv::Mat top = FieldMaskToFrame(field, Field::kTop, 6);  // frame rows 0, 2, 4
+  const cv::Mat bottom = FieldMaskToFrame(field, Field::kBottom, 6);  // frame rows 1, 3, 5
+  ASSERT_EQ(top.size(), cv::Size(2, 6));
+  ASSERT_EQ(bottom.size(), cv::Size(2, 6));
+  const int want_top[] = {10, 10, 20, 20, 30, 30}, want_bottom[] = {10, 10, 10, 20, 20, 30};
+  for (int y = 0; y < 6; ++y) {
+    EXPECT_EQ(top.at<std::uint8_t>(y, 1), want_top[y]) << "row " << y;
+    EXPECT_EQ(bottom.at<std::uint8_t>(y, 0), want_bottom[y]) << "row " << y;
+  }
+  EXPECT_EQ(FieldMaskToFrame(field, Field::kFrame, 6).rows, 3);  // full-frame masks unchanged
+}
+
 TEST(MoveColumnsToSummary, WallTimesLeaveTheFileAndReachTheSummary) {
   TempDir dir;
   const std::string path = dir.path() + "/hull.csv";
