@@ -13,6 +13,7 @@ set(SWIMCAP_PROCESS_STAGES
   kinematics
   track
   pipeline
+  model
 )
 
 foreach(stage IN LISTS SWIMCAP_PROCESS_STAGES)

@@ -19,6 +19,8 @@ void RegisterRunCommands(CLI::App& app);     // processing/pipeline
 void RegisterMergeCommands(CLI::App& app);   // processing/pipeline
 void RegisterReportCommands(CLI::App& app);  // processing/pipeline
 void RegisterTrackCommands(CLI::App& app);
+void RegisterModelCommands(CLI::App& app);       // processing/model
+void RegisterCoregisterCommands(CLI::App& app);  // processing/kinematics
 
 inline constexpr std::array kSubcommands = {
     SubcommandEntry{"calib", &RegisterCalibCommands},
@@ -32,6 +34,8 @@ inline constexpr std::array kSubcommands = {
     SubcommandEntry{"merge", &RegisterMergeCommands},
     SubcommandEntry{"report", &RegisterReportCommands},
     SubcommandEntry{"track", &RegisterTrackCommands},
+    SubcommandEntry{"model", &RegisterModelCommands},
+    SubcommandEntry{"coregister", &RegisterCoregisterCommands},
 };
 
 }  // namespace swimcap::processing
