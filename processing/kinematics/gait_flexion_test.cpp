@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <numbers>
 
@@ -15,7 +16,9 @@
 #include <unistd.h>
 
 #include "common/body/motion.h"
+#include "common/body/rotation.h"
 #include "processing/io/csv.h"
+#include "processing/kinematics/coregistration_stage.h"
 #include "processing/kinematics/kinematics_stage.h"
 #include "processing/model/gaitlab_test_support.h"
 #include "processing/track/track_stage.h"
@@ -25,6 +28,44 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr double kDeg = 180.0 / std::numbers::pi;
+
+namespace kin = ::swimcap::kinematics;
+
+// Virtual markers of a marker-based system on the legs and pelvis: per segment an origin
+// marker and a distal lateral/medial pair of a known anatomical frame (turned 6 deg about
+// a tilted axis and shifted 2 cm from the model's segment frame).
+const std::vector<std::string> kMarkedSegments = {"pelvis", "right_thigh", "right_shank", "right_foot",
+                                                  "left_thigh", "left_shank", "left_foot"};
+Rigid3 TechnicalFromAnatomical() {
+  return Rigid3::FromRotationVector(Eigen::Vector3d(0.06, -0.07, 0.05), Eigen::Vector3d(0.02, 0.0, 0.01));
+}
+void WriteMarkers(const body::BodyModel& model, const std::vector<body::BodyPose>& poses, Duration step,
+                  const fs::path& path) {
+  kin::TrajectorySet set;
+  for (const auto& s : kMarkedSegments) {
+    for (const char* m : {"_O", "_DL", "_DM"}) set.trajectories.push_back({s + m, {}});
+  }
+  for (std::size_t f = 0; f < poses.size(); ++f) {
+    set.times.push_back(step * static_cast<std::int64_t>(f));
+    for (std::size_t i = 0; i < kMarkedSegments.size(); ++i) {
+      const Rigid3 anatomical =
+          poses[f].world_from_segment[static_cast<std::size_t>(model.FindSegment(kMarkedSegments[i]))] *
+          TechnicalFromAnatomical();
+      set.trajectories[3 * i].points.push_back(anatomical * Eigen::Vector3d(0, 0, 0));
+      set.trajectories[3 * i + 1].points.push_back(anatomical * Eigen::Vector3d(0, -0.2, 0.05));
+      set.trajectories[3 * i + 2].points.push_back(anatomical * Eigen::Vector3d(0, -0.2, -0.05));
+    }
+  }
+  kin::WriteTrcFile(set, path.string());
+}
+void WriteMarkerMap(const fs::path& path) {
+  std::ofstream out(path);
+  for (const auto& s : kMarkedSegments) {
+    out << fmt::format("[[segment]]\nname = \"{0}\"\norigin = [\"{0}_O\"]\ny_from = [\"{0}_DL\", \"{0}_DM\"]\n"
+                       "y_to = [\"{0}_O\"]\nz_from = [\"{0}_DM\"]\nz_to = [\"{0}_DL\"]\n",
+                       s);
+  }
+}
 
 struct TempDir {
   fs::path path;
@@ -108,6 +149,9 @@ TEST(GaitFlexion, SimGaitTakeHipKneeAnkleFlexionAgainstGroundTruth) {
   ASSERT_EQ(angles.records.size(), static_cast<std::size_t>(frames));
   // Goal of the issue: 3 deg flexion RMSE per joint.
   constexpr double kGoalDeg = 3.0;
+  // Markerless vs marker-based flexion through the co-registration: the tracking error of
+  // the walk plus that of the static trial (measured below; bound with margin).
+  constexpr double kCoregisteredFlexionBoundDeg = 6.0;
   double worst = 0;
   for (const char* side : {"right", "left"}) {
     for (const char* joint : {"hip", "knee", "ankle"}) {
@@ -133,6 +177,50 @@ TEST(GaitFlexion, SimGaitTakeHipKneeAnkleFlexionAgainstGroundTruth) {
     }
   }
   std::printf("  worst flexion RMSE %.2f deg\n", worst);
+
+  // The reference study's gait procedure with the tracker in the loop: a static trial
+  // (the walker standing in the rest posture, carved and tracked like the walk, 2 frames),
+  // co-registered with the virtual markers, then applied to the tracked walk and compared
+  // with the marker-based angles of the same instants.
+  Rigid3 standing;
+  standing.rotation = body::UprightFacingX();
+  standing.translation = Eigen::Vector3d(-1.0, 0, model.standing_root_height);
+  const body::BodyPose rest = body::ForwardKinematics(model, body::Posture::Rest(model, standing));
+  fs::create_directories(dir.path / "static_hulls");
+  for (int f = 0; f < 2; ++f)
+    lab.WritePoints(body::Pose(model, rest), (dir.path / "static_hulls" / fmt::format("frame_{:06}.points.ply", f)).string());
+  model::testing::WritePoseCsv(model, rest, (dir.path / "static_init.csv").string());
+  track::TrackStageOptions still = options;
+  still.hulls_dir = (dir.path / "static_hulls").string();
+  still.out_dir = (dir.path / "static_track").string();
+  still.init_pose_path = (dir.path / "static_init.csv").string();
+  track::RunTrackStage(still, nullptr);
+  WriteMarkers(model, {rest, rest}, Milliseconds(40), dir.path / "static.trc");
+  WriteMarkerMap(dir.path / "map.toml");
+  CoregisterOptions co;
+  co.static_track_dir = still.out_dir;
+  co.static_markers = (dir.path / "static.trc").string();
+  co.marker_map = (dir.path / "map.toml").string();
+  co.out_path = (dir.path / "coreg.json").string();
+  RunCoregister(co, nullptr);
+  std::vector<body::BodyPose> walk_truth;
+  for (int f = 0; f < frames; ++f) walk_truth.push_back(gait.PoseAt(start + step * f));
+  WriteMarkers(model, walk_truth, step, dir.path / "walk.trc");
+  CoregisterApplyOptions apply;
+  apply.track_dir = options.out_dir;
+  apply.coregistration = co.out_path;
+  apply.out_dir = (dir.path / "coregistered").string();
+  apply.rate_hz = 25;
+  apply.markers = (dir.path / "walk.trc").string();
+  const CoregisterApplySummary applied = RunCoregisterApply(apply, nullptr);
+  ASSERT_EQ(applied.comparison.size(), 6u);
+  for (const auto& row : applied.comparison) {
+    std::printf("  markerless (co-registered) vs marker-based %-12s RMSD flexion %5.2f, adduction %5.2f, internal "
+                "rotation %5.2f deg\n",
+                row.joint.c_str(), row.rmsd_deg[0], row.rmsd_deg[1], row.rmsd_deg[2]);
+    EXPECT_EQ(row.samples, frames) << row.joint;
+    EXPECT_LT(row.rmsd_deg[0], kCoregisteredFlexionBoundDeg) << row.joint;
+  }
 }
 
 }  // namespace

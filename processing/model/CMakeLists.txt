@@ -6,9 +6,10 @@ swimcap_add_library(process_model
   PRIVATE_LIBS swimcap::process_calib fmt::fmt CLI11::CLI11)
 
 # Sim: a 1.65 m subject with longer arms in the T pose on the gaitlab8 rig (exact
-# silhouettes, 1 cm carving), fitted; bad inputs.
+# silhouettes, 1 cm carving), fitted; the fitted model tracking the subject walking; bad
+# inputs.
 if(TARGET swimcap_sim)
   swimcap_add_test(processing/model_fit
     SOURCES model_fit_test.cpp gaitlab_test_support.cpp ../hull/hull_test_scenes.cpp
-    LIBS swimcap::process_model swimcap::process_hull swimcap::sim fmt::fmt TIMEOUT 180)
+    LIBS swimcap::process_model swimcap::process_track swimcap::process_hull swimcap::sim fmt::fmt TIMEOUT 180)
 endif()

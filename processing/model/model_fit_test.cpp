@@ -19,6 +19,7 @@
 #include "common/body/ply.h"
 #include "processing/io/input_error.h"
 #include "processing/model/gaitlab_test_support.h"
+#include "processing/track/track_stage.h"
 
 namespace swimcap::processing::model {
 namespace {
@@ -50,6 +51,18 @@ body::PosedPrimitives SubjectInPose(const body::HumanoidOptions& o, const Refere
   return body::Pose(model, body::ForwardKinematics(model, ReferencePosture(model, pose, world_from_pelvis)));
 }
 
+// The lab and the T-pose fit are shared by the tests (carving tables and the fit take
+// seconds each).
+testing::GaitLabHulls& Lab() {
+  static testing::GaitLabHulls lab(kVolume, 0.01, 2);
+  return lab;
+}
+const ModelFitResult& TPoseFit() {
+  static const ModelFitResult fit =
+      FitHumanoidToHull(Lab().Surface(SubjectInPose(Subject(), ReferencePoseByName("t-pose"))), {}, "sim_tpose.points.ply");
+  return fit;
+}
+
 struct Lengths {
   double height, upper_arm, forearm, hand, thigh, shank, arm, leg, shoulder_width;
 };
@@ -69,9 +82,7 @@ Lengths Of(const body::HumanoidOptions& o) {
 }
 
 TEST(ModelFit, SimSubjectInTPoseRecoversHeightAndSegmentLengths) {
-  testing::GaitLabHulls lab(kVolume, 0.01, 2);
-  const body::Mesh hull = lab.Surface(SubjectInPose(Subject(), ReferencePoseByName("t-pose")));
-  const ModelFitResult fit = FitHumanoidToHull(hull, {}, "sim_tpose.points.ply");
+  const ModelFitResult& fit = TPoseFit();
   const Lengths truth = Of(Subject()), ours = Of(fit.body), start = Of({.height = 1.65});
   std::printf("model fit, sim 1.65 m subject in the T pose (gaitlab8, 1 cm): %d hull points, %d iterations, "
               "excess RMS %.1f mm, outside %.1f%%\n",
@@ -109,6 +120,66 @@ TEST(ModelFit, SimSubjectInTPoseRecoversHeightAndSegmentLengths) {
   EXPECT_NEAR(back->height, ours.height, 1e-9);
 }
 
+// The fitted joints file in use: the same subject walking (6 frames at 25 Hz, gaitlab8,
+// 1 cm), tracked with the gait chain by the track stage once with the fitted model and once
+// with the default humanoid scaled to the subject's height; leg joint centres against the
+// truth.
+TEST(ModelFit, FittedModelTracksTheSubjectBetterThanTheDefaultProportions) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("swimcap_model_fit_track_{}", ::getpid());
+  fs::create_directories(dir / "hulls");
+  const ModelFitResult& fit = TPoseFit();
+  ASSERT_TRUE(body::WriteJointsFile(FittedModel(fit), (dir / "fitted.json").string()));
+  ASSERT_TRUE(body::WriteJointsFile(body::BuildHumanoid({.height = 1.65}).value(), (dir / "default.json").string()));
+
+  body::GaitOptions gait_options;
+  gait_options.body = Subject();
+  gait_options.start_on_floor = Eigen::Vector3d(-1.7, 0, 0);
+  const body::GaitMotion gait(gait_options);
+  const int frames = 6;
+  const Duration start = Milliseconds(600);
+  testing::GaitLabHulls lab(Eigen::AlignedBox3d(Eigen::Vector3d(-1.6, -0.55, 0), Eigen::Vector3d(-0.5, 0.55, 1.8)),
+                            0.01, 2);
+  for (int f = 0; f < frames; ++f) {
+    lab.WritePoints(body::Pose(gait.model(), gait.PoseAt(start + Milliseconds(40) * f)),
+                    (dir / "hulls" / fmt::format("frame_{:06}.points.ply", f)).string());
+  }
+  testing::WritePoseCsv(gait.model(), gait.PoseAt(start), (dir / "init.csv").string());
+  std::map<std::string, double> rmse;
+  for (const char* model : {"fitted", "default"}) {
+    track::TrackStageOptions options;
+    options.hulls_dir = (dir / "hulls").string();
+    options.out_dir = (dir / model).string();
+    options.model_path = (dir / (std::string(model) + ".json")).string();
+    options.init_pose_path = (dir / "init.csv").string();
+    options.chain = "gait";
+    options.workers = 2;
+    const track::TrackStageSummary summary = track::RunTrackStage(options, nullptr);
+    ASSERT_EQ(summary.frames, frames);
+    const auto poses = track::ReadPoseSequenceCsv((dir / model / "poses.csv").string(),
+                                                  body::ReadJointsFile(options.model_path).value());
+    const body::BodyModel used = body::ReadJointsFile(options.model_path).value();
+    double sum = 0;
+    int n = 0;
+    for (const auto& [frame, pose] : poses) {
+      const auto ours = body::JointCentresInWorld(used, pose);
+      const auto truth = body::JointCentresInWorld(gait.model(), gait.PoseAt(start + Milliseconds(40) * frame));
+      for (std::size_t j = 0; j < ours.size(); ++j) {
+        if (ours[j].joint.find("knee") == std::string::npos && ours[j].joint.find("ankle") == std::string::npos &&
+            ours[j].joint.find("hip") == std::string::npos)
+          continue;
+        sum += (ours[j].point_in_world - truth[j].point_in_world).squaredNorm();
+        ++n;
+      }
+    }
+    rmse[model] = std::sqrt(sum / n);
+    std::printf("  tracked with the %-7s model: hip/knee/ankle centre RMSE %.1f mm (residual %.1f mm)\n", model,
+                1e3 * rmse[model], summary.mean_rms_mm);
+  }
+  fs::remove_all(dir);
+  EXPECT_LT(rmse["fitted"], 0.015);
+  EXPECT_LT(rmse["fitted"], rmse["default"]);
+}
+
 TEST(ModelFit, BadInputNamesTheFileAndField) {
   try {
     FitHumanoidToHull(body::Mesh{}, {}, "empty.ply");
@@ -137,12 +208,11 @@ TEST(ModelFit, BadInputNamesTheFileAndField) {
   }
 
   // Wrong pose: a walking subject (mid-stride, arms down) fitted as the T pose.
-  testing::GaitLabHulls lab(kVolume, 0.01, 2);
   body::GaitOptions gait_options;
   gait_options.body = Subject();
   gait_options.start_on_floor = Eigen::Vector3d(-0.1, 0, 0);
   const body::GaitMotion gait(gait_options);
-  const body::Mesh walking = lab.Surface(body::Pose(gait.model(), gait.PoseAt(Milliseconds(0))));
+  const body::Mesh walking = Lab().Surface(body::Pose(gait.model(), gait.PoseAt(Milliseconds(0))));
   ModelFitOptions quick;
   quick.max_iterations = 15;
   try {
