@@ -86,8 +86,47 @@ TOML
   } >"$file"
 }
 
-# take NAME MOTION SECONDS
+# short_cameras NAME SECONDS: the cameras of take NAME that wrote fewer frames than SECONDS
+# of video at 25 fps holds ("camera:written" each; nothing when every camera has enough).
+short_cameras() {
+  python3 - "$out/takes/$1/sim-node" "$2" "${cams[@]}" <<'PY'
+import csv, math, os, sys
+folder, secs, cams = sys.argv[1], float(sys.argv[2]), sys.argv[3:]
+need = math.floor(secs * 25)
+for c in cams:
+    path = os.path.join(folder, c + ".frames.csv")
+    n = 0
+    if os.path.exists(path):
+        with open(path) as f:
+            n = sum(1 for r in csv.DictReader(f) if r.get("status") == "written")
+    if n < need:
+        print(f"{c}:{n}/{need}", end=" ")
+PY
+}
+
+# take NAME MOTION SECONDS: records it; a take where a camera wrote fewer frames than the
+# take's duration holds (the sim camera started too late on a loaded machine: it reads the
+# pre-rendered cache after opening and waits for the world epoch) is recorded once more
+# with twice the lead, saying so on stderr; a second short take fails.
 take() {
+  local name=$1 secs=$3 attempt
+  for attempt in 1 2; do
+    take_once "$@"
+    local short; short=$(short_cameras "$name" "$secs")
+    [ -n "$short" ] || return 0
+    if [ "$attempt" = 1 ]; then
+      echo "record_sim_take.sh: take $name: camera(s) wrote too few frames (written/needed: $short) -" \
+           "the sim recording stalled (machine loaded?); recording it once more with a $(python3 -c "print($lead * 2)") s lead (was $lead s)" >&2
+      lead=$(python3 -c "print($lead * 2)")
+    else
+      echo "record_sim_take.sh: take $name: camera(s) wrote too few frames again (written/needed: $short);" \
+           "see $out/record-$name.log" >&2
+      exit 1
+    fi
+  done
+}
+
+take_once() {
   local name=$1 mot=$2 secs=$3
   local frames; frames=$(python3 -c "import math; print(math.ceil(($secs + $late) * 25))")
   local truth=""

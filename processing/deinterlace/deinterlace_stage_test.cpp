@@ -12,11 +12,14 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "capture/recording/sidecar/frames_csv.h"
 #include "capture/recording/sidecar/manifest.h"
 #include "common/time.h"
 #include "processing/deinterlace/deinterlace_stage.h"
+#include "processing/deinterlace/media_source.h"
+#include "processing/timing/frame_sets.h"
 #include "processing/io/input_error.h"
 
 namespace swimcap::processing::deinterlace {
@@ -130,6 +133,89 @@ TEST_F(DeinterlaceStageTest, BadSelectionsAreNamed) {
   o = Options("bad");
   o.output_name = "a/b";
   EXPECT_THROW(o.Check(), OptionsError);
+}
+
+// A node restarted during the take recorded the rest of it in <node>/part2/ (frames.csv
+// indices and the device sequence start again at 0, the camera has a new phase): the
+// media source and the timing see one continuous camera.
+TEST_F(DeinterlaceStageTest, PartFoldersOfARestartedNodeAreOneCamera) {
+  const fs::path node = dir_ / "restarted";
+  fs::create_directories(node / "part2");
+  const std::string whole = (dir_ / "node" / "lat-1.mkv").string();
+  // Part 1 holds frames 0..5 of the fixture's recording, part 2 frames 6..9 (FFV1: lossless).
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -i " + whole + " -vf \"select='lt(n\\,6)'\" -fps_mode passthrough "
+                         "-c:v ffv1 -pix_fmt yuv420p " + (node / "lat-1.mkv").string()).c_str()), 0);
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -i " + whole + " -vf \"select='gte(n\\,6)'\" -fps_mode passthrough "
+                         "-c:v ffv1 -pix_fmt yuv420p " + (node / "part2" / "lat-1.mkv").string()).c_str()), 0);
+  rec::Manifest m;
+  m.take = "t";
+  m.node = "restarted";
+  m.state = "failed";
+  rec::ManifestCamera c;
+  c.name = "lat-1";
+  c.backend = "sim";
+  c.format = {"yuv420p", 160, 120, 25, 1, "bottom-first"};
+  c.container = "matroska", c.codec = "ffv1", c.status = "error";
+  c.files = {"lat-1.mkv"};
+  c.frames_csv = "lat-1.frames.csv";
+  c.frames_written = 6;
+  m.cameras.push_back(c);
+  ASSERT_TRUE(rec::WriteManifest((node / "manifest.json").string(), m));
+  m.state = "stopped";
+  m.cameras[0].status = "ok";
+  m.cameras[0].frames_written = 4;
+  ASSERT_TRUE(rec::WriteManifest((node / "part2" / "manifest.json").string(), m));
+  // True frame starts: part 1 at 1 s + 40 ms k, part 2 (after a 3-frame gap, new phase
+  // +7 ms) at 1.367 s + 40 ms k; timestamps late by 0..3 ms (0 at the first and last).
+  const auto truth = [](int part, int k) {
+    return part == 1 ? 1000000000LL + 40000000LL * k : 1367000000LL + 40000000LL * k;
+  };
+  const std::int64_t late[2][6] = {{0, 1200000, 3000000, 400000, 2100000, 0}, {0, 2500000, 700000, 0}};
+  for (int part : {1, 2}) {
+    std::ofstream csv(part == 1 ? node / "lat-1.frames.csv" : node / "part2" / "lat-1.frames.csv");
+    csv << rec::FramesCsvHeader() << '\n';
+    for (int k = 0; k < (part == 1 ? 6 : 4); ++k) {
+      rec::FrameRecord r;
+      r.index = k;
+      r.sequence = static_cast<std::uint64_t>(k);
+      r.device_ns = kInvalidTimeNs;
+      r.host_ns = r.session_ns = truth(part, k) + late[part - 1][k];
+      r.uncertainty_ns = 0;
+      csv << rec::FormatFrameRecord(r);
+    }
+  }
+
+  // Media: ten pictures, indices 0..9, the recording's frames in order across the parts.
+  MediaSource parts(node.string(), "lat-1");
+  EXPECT_EQ(parts.count(), 10);
+  MediaSource reference((dir_ / "node").string(), "lat-1");
+  MediaFrame a, b;
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_TRUE(parts.Next(a)) << "picture " << i;
+    ASSERT_TRUE(reference.Next(b));
+    EXPECT_EQ(a.index, i);
+    EXPECT_EQ(a.record.segment, i < 6 ? 0u : 1u);
+    ASSERT_EQ(a.bgr.size(), b.bgr.size());
+    EXPECT_EQ(cv::norm(a.bgr, b.bgr, cv::NORM_INF), 0) << "picture " << i;
+  }
+  EXPECT_FALSE(parts.Next(a));
+
+  // Timing: one timeline; each part's frame clock fitted on its own puts every field at its
+  // true instant (one line over both parts would be 7 ms off in one of them).
+  const std::vector<timing::CameraTimeline> timelines = timing::ReadTakeTimelines(node.string());
+  ASSERT_EQ(timelines.size(), 1u);
+  EXPECT_EQ(timelines[0].frames.size(), 10u);
+  EXPECT_EQ(timelines[0].part_begin, (std::vector<std::size_t>{0, 6}));
+  timing::FrameClockFit fit;
+  const std::vector<timing::FieldTime> fields = timing::FieldTimes(timelines[0], timing::TimingOptions{}, nullptr, &fit);
+  EXPECT_TRUE(fit.fitted) << fit.why_not;
+  ASSERT_EQ(fields.size(), 20u);
+  for (const timing::FieldTime& f : fields) {
+    const int part = f.frame < 6 ? 1 : 2;
+    const std::int64_t want = truth(part, static_cast<int>(part == 1 ? f.frame : f.frame - 6)) + 20000000LL * f.field;
+    EXPECT_NEAR(static_cast<double>(f.time.ns()), static_cast<double>(want), 1000.0)
+        << "frame " << f.frame << " field " << f.field;
+  }
 }
 
 }  // namespace

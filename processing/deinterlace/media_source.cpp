@@ -9,9 +9,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "capture/recording/take_reader.h"
+#include "capture/recording/sidecar/manifest.h"
 #include "processing/deinterlace/deinterlace.h"
 #include "processing/io/input_error.h"
+#include "processing/timing/take_parts.h"
 
 namespace swimcap::processing::deinterlace {
 
@@ -21,6 +22,8 @@ namespace rec = capture::recording;
 // A recording's media files are read with OpenCV's FFmpeg backend, the n-th picture paired
 // with the n-th frames.csv line that has a picture (what TakeReader does; its own decoder
 // path fails on PAL DV with frame threads: after the first EAGAIN it flushes the decoder).
+// The node's part folders follow the node folder (processing/timing/take_parts.h): their
+// files continue the segment numbers, their media indices continue the index.
 struct MediaSource::Take {
   std::string folder;
   std::vector<std::string> files;  // media files in segment order
@@ -41,15 +44,9 @@ MediaSource::MediaSource(const std::string& path, const std::string& camera, cap
   std::error_code ec;
   if (IsNodeFolder(path)) {
     where_ = fmt::format("{}: camera {}", path, camera);
-    auto take = rec::TakeReader::Open(path);
-    if (!take) throw InputError(path, "", take.error().message);
-    const rec::ManifestCamera* mc = take->manifest().Find(camera);
-    if (mc == nullptr) {
-      std::string known;
-      for (const rec::ManifestCamera& c : take->manifest().cameras) known += (known.empty() ? "" : ", ") + c.name;
-      throw InputError((fs::path(path) / "manifest.json").string(), "cameras",
-                       fmt::format("no camera '{}' (it has: {})", camera, known));
-    }
+    // The node folder and its part folders (a node restarted during the take) as one camera.
+    timing::CameraParts parts = timing::ReadCameraParts(path, camera);
+    const rec::ManifestCamera* mc = &parts.camera;
     auto parsed = capture::ParseFieldOrder(mc->format.field_order);
     if (!parsed)
       throw InputError((fs::path(path) / "manifest.json").string(),
@@ -57,13 +54,11 @@ MediaSource::MediaSource(const std::string& path, const std::string& camera, cap
     order_ = *parsed;
     if (mc->format.rate_num > 0 && mc->format.rate_den > 0)
       frame_period_ns_ = FramePeriod(mc->format.rate_num, mc->format.rate_den).count();
-    auto frames = take->ReadFrames(camera);
-    if (!frames) throw InputError(where_, "", frames.error().message);
     take_ = std::make_unique<Take>();
     take_->folder = path;
-    take_->files = mc->files;
-    take_->frames_csv = (fs::path(path) / mc->frames_csv).string();
-    for (const rec::FrameRecord& r : frames->records)
+    take_->files = parts.files;
+    take_->frames_csv = parts.frames_csv.front();
+    for (const rec::FrameRecord& r : parts.frames)
       if (rec::InMedia(r.status)) take_->records.push_back(r);
     count_ = static_cast<std::int64_t>(take_->records.size());
   } else if (fs::is_directory(path, ec)) {

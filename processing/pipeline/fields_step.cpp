@@ -81,6 +81,7 @@ std::vector<std::string> FieldsInputs(const StageContext& ctx) {
   for (const TakeCamera* c : FieldCameras(ctx)) {
     for (const std::string& m : c->media_files) in.push_back(m);
     in.push_back(c->frames_csv);
+    in.insert(in.end(), c->part_files.begin(), c->part_files.end());
   }
   return in;
 }

@@ -24,6 +24,9 @@ struct TakeCamera {
   std::vector<std::string> media_files;  ///< absolute
   std::string frames_csv;                ///< absolute
   std::string manifest;                  ///< absolute
+  /// A node restarted during the take: its part folders' manifest, frames.csv and media
+  /// files of this camera (absolute; the readers take them as one camera, take_parts.h).
+  std::vector<std::string> part_files;
 };
 
 /// Node folders of a take: the folder itself when it holds manifest.json, else its

@@ -130,10 +130,12 @@ std::vector<std::string> SegmentInputs(const StageContext& ctx) {
   for (const TakeCamera& c : ctx.cameras) {  // the take's recordings (read here, not from fields)
     for (const std::string& m : c.media_files) in.push_back(m);
     in.push_back(c.frames_csv);
+    in.insert(in.end(), c.part_files.begin(), c.part_files.end());
   }
   for (const TakeCamera& c : EmptyCameras(ctx)) {
     for (const std::string& m : c.media_files) in.push_back(m);
     in.push_back(c.frames_csv);
+    in.insert(in.end(), c.part_files.begin(), c.part_files.end());
   }
   return in;
 }

@@ -13,6 +13,7 @@
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
 #include "processing/pipeline/pipeline_internal.h"
+#include "processing/timing/take_parts.h"
 
 namespace swimcap::processing::pipeline {
 namespace {
@@ -75,6 +76,11 @@ std::vector<TakeCamera> ListTakeCameras(const std::string& take_dir, const TakeO
       for (const std::string& f : mc.files) c.media_files.push_back((fs::path(node_dir) / f).string());
       c.frames_csv = (fs::path(node_dir) / mc.frames_csv).string();
       if (c.media_files.empty()) throw InputError(manifest_path, "cameras[" + mc.name + "].files", "no media files");
+      const timing::CameraParts parts = timing::ReadCameraParts(node_dir, mc.name);
+      for (std::size_t k = 1; k < parts.manifests.size(); ++k)
+        c.part_files.insert(c.part_files.end(), {parts.manifests[k], parts.frames_csv[k]});
+      for (std::size_t f = mc.files.size(); f < parts.files.size(); ++f)
+        c.part_files.push_back((fs::path(node_dir) / parts.files[f]).string());
       cameras.push_back(std::move(c));
     }
   }

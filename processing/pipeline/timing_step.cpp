@@ -55,6 +55,7 @@ std::vector<std::string> TimingInputs(const StageContext& ctx) {
       if (fs::exists(samples)) in.push_back(samples.string());
     }
     in.push_back(c.frames_csv);
+    in.insert(in.end(), c.part_files.begin(), c.part_files.end());
   }
   return in;
 }

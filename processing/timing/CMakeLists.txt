@@ -1,7 +1,7 @@
 # processing/timing: frame sets (nearest field per camera), clock refit, delay refinement
 # and the `swimcap-process timing` CLI.
 swimcap_add_library(process_timing
-  SOURCES frame_sets.cpp take_timelines.cpp timing_stage.cpp timing_commands.cpp
+  SOURCES frame_sets.cpp take_timelines.cpp take_parts.cpp timing_stage.cpp timing_commands.cpp
   PUBLIC_LIBS swimcap::common swimcap::clock swimcap::process_io swimcap::capture_sidecar CLI11::CLI11
   PRIVATE_LIBS fmt::fmt)
 

@@ -90,7 +90,14 @@ std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOpti
   // Session time of every frame's timestamp (refit mapping of host_ns, else session_ns).
   std::vector<const rec::FrameRecord*> records;
   std::vector<Stamp> stamps;
-  for (const rec::FrameRecord& r : camera.frames) {
+  std::vector<std::size_t> stamp_part_begin;  // where each part's stamps start
+  std::size_t part = 0;
+  for (std::size_t i = 0; i < camera.frames.size(); ++i) {
+    while (part < camera.part_begin.size() && camera.part_begin[part] <= i) {
+      stamp_part_begin.push_back(stamps.size());
+      ++part;
+    }
+    const rec::FrameRecord& r = camera.frames[i];
     if (!rec::InMedia(r.status)) continue;
     std::int64_t t = kInvalidTimeNs;
     if (mapping && r.host_ns != kInvalidTimeNs)
@@ -106,25 +113,47 @@ std::vector<FieldTime> FieldTimes(const CameraTimeline& camera, const TimingOpti
   FrameClockFit local_fit;
   FrameClockFit& f = fit ? *fit : local_fit;
   f = FrameClockFit{};
-  double at_zero = 0, slope = 0;
-  if (options.fit_frame_clock && FitLowerEnvelope(stamps, camera.frame_period, at_zero, slope, f.why_not)) {
-    f.fitted = true;
-    f.period_ns = slope;
+  // One line per part (the camera reopened: sequence and phase start afresh).
+  if (stamp_part_begin.empty() || stamp_part_begin.front() != 0) stamp_part_begin.insert(stamp_part_begin.begin(), 0);
+  stamp_part_begin.push_back(stamps.size());
+  double sum = 0, period_sum = 0;
+  std::int64_t worst = 0;
+  std::size_t fitted_stamps = 0;
+  int fitted_parts = 0, parts = 0;
+  for (std::size_t p = 0; p + 1 < stamp_part_begin.size(); ++p) {
+    if (stamp_part_begin[p] >= stamp_part_begin[p + 1]) continue;
+    ++parts;
+    const auto begin = stamps.begin() + static_cast<std::ptrdiff_t>(stamp_part_begin[p]);
+    const auto end = stamps.begin() + static_cast<std::ptrdiff_t>(stamp_part_begin[p + 1]);
+    std::vector<Stamp> part_stamps(begin, end);
+    double at_zero = 0, slope = 0;
+    std::string why_not;
+    if (!options.fit_frame_clock || !FitLowerEnvelope(part_stamps, camera.frame_period, at_zero, slope, why_not)) {
+      if (f.why_not.empty()) f.why_not = why_not;
+      continue;
+    }
+    ++fitted_parts;
+    period_sum += slope;
     // The origin FitLowerEnvelope used: the first point in (sequence, time) order.
-    const Stamp origin = *std::min_element(stamps.begin(), stamps.end(), [](const Stamp& a, const Stamp& b) {
+    const Stamp origin = *std::min_element(part_stamps.begin(), part_stamps.end(), [](const Stamp& a, const Stamp& b) {
       return a.sequence != b.sequence ? a.sequence < b.sequence : a.time < b.time;
     });
     const std::int64_t x0 = origin.sequence, y0 = origin.time;
-    double sum = 0;
-    std::int64_t worst = 0;
-    for (Stamp& s : stamps) {
-      const std::int64_t line = y0 + std::llround(at_zero + slope * static_cast<double>(s.sequence - x0));
-      const std::int64_t late = s.time - line;
+    for (auto s = begin; s != end; ++s) {
+      const std::int64_t line = y0 + std::llround(at_zero + slope * static_cast<double>(s->sequence - x0));
+      const std::int64_t late = s->time - line;
       sum += static_cast<double>(late);
       worst = std::max(worst, late);
-      s.time = line;
+      s->time = line;
+      ++fitted_stamps;
     }
-    f.late_mean = Duration(std::llround(sum / static_cast<double>(stamps.size())));
+  }
+  // Fitted when every part was (a part that cannot be fitted keeps its timestamps).
+  if (fitted_parts > 0 && fitted_parts == parts) {
+    f.fitted = true;
+    f.why_not.clear();
+    f.period_ns = period_sum / fitted_parts;
+    f.late_mean = Duration(std::llround(sum / static_cast<double>(fitted_stamps)));
     f.late_max = Duration(worst);
   }
   if (clock_description) {

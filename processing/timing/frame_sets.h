@@ -69,6 +69,9 @@ struct CameraTimeline {
   /// Nominal frame period (40 ms for PAL).
   Duration frame_period = Milliseconds(40);
   std::vector<capture::recording::FrameRecord> frames;
+  /// Where in `frames` the camera was reopened (a node restarted during the take: its part
+  /// folders, take_parts.h): the frame clock is fitted per part. Empty: one part.
+  std::vector<std::size_t> part_begin;
   /// The node's clock-sync exchanges (empty: use session_ns as recorded).
   std::vector<clock::SyncSample> clock_samples;
   /// Constant delay to subtract from every time (refinement result; 0 = none).

@@ -9,6 +9,7 @@
 #include "capture/recording/sidecar/manifest.h"
 #include "processing/io/input_error.h"
 #include "processing/timing/frame_sets.h"
+#include "processing/timing/take_parts.h"
 
 namespace swimcap::processing::timing {
 namespace {
@@ -24,24 +25,35 @@ std::string ReadText(const fs::path& path) {
   return s.str();
 }
 
+std::vector<clock::SyncSample> ReadSamples(const fs::path& folder, const rec::Manifest& manifest) {
+  fs::path samples_path;
+  if (!manifest.clock.samples_file.empty())
+    samples_path = folder / manifest.clock.samples_file;
+  else if (fs::exists(folder / "clock_samples.csv"))
+    samples_path = folder / "clock_samples.csv";
+  if (samples_path.empty()) return {};
+  return ParseClockSamplesCsv(ReadText(samples_path), samples_path.string());
+}
+
+// A node folder and its part folders (take_parts.h): each camera one timeline over every
+// part; the clock-sync exchanges of every part together (the same host clock throughout).
 void AddNode(const fs::path& folder, std::vector<CameraTimeline>& out) {
   const fs::path manifest_path = folder / "manifest.json";
   Result<rec::Manifest> manifest = rec::ReadManifest(manifest_path.string());
   if (!manifest) throw InputError("", "", manifest.error().message);  // names the file already
   std::vector<clock::SyncSample> samples;
-  fs::path samples_path;
-  if (!manifest->clock.samples_file.empty())
-    samples_path = folder / manifest->clock.samples_file;
-  else if (fs::exists(folder / "clock_samples.csv"))
-    samples_path = folder / "clock_samples.csv";
-  if (!samples_path.empty()) samples = ParseClockSamplesCsv(ReadText(samples_path), samples_path.string());
+  for (const std::string& part : NodeParts(folder.string())) {
+    Result<rec::Manifest> m = part == folder.string() ? manifest : rec::ReadManifest((fs::path(part) / "manifest.json").string());
+    if (!m) throw InputError("", "", m.error().message);
+    const std::vector<clock::SyncSample> s = ReadSamples(part, *m);
+    samples.insert(samples.end(), s.begin(), s.end());
+  }
   for (const rec::ManifestCamera& cam : manifest->cameras) {
     CameraTimeline t;
     t.name = cam.name;
-    const fs::path csv = folder / cam.frames_csv;
-    Result<rec::FramesCsv> frames = rec::ReadFramesCsv(csv.string());
-    if (!frames) throw InputError(csv.string(), "", frames.error().message);
-    t.frames = std::move(frames->records);
+    CameraParts parts = ReadCameraParts(folder.string(), cam.name);
+    t.frames = std::move(parts.frames);
+    if (parts.part_begin.size() > 1) t.part_begin = std::move(parts.part_begin);
     t.interlaced = cam.format.field_order != "progressive";
     if (cam.format.rate_num <= 0 || cam.format.rate_den <= 0)
       throw InputError(manifest_path.string(), fmt::format("cameras[{}].format.rate", cam.name),
