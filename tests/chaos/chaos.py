@@ -40,7 +40,16 @@ NODE_SPECS = [  # id, cameras (pool6 camera, phase ms), injected clock offset ms
 ]
 
 # scenario -> check name -> why it is expected to fail today (product bug, reported).
-EXPECTED_FAILURES = {}
+LINK_TS_CHECK = "n2's kept frames' session time within max(2 ms, stated uncertainty) of the truth"
+EXPECTED_FAILURES = {
+    "link down 60 s": {
+        LINK_TS_CHECK: "a node cut off from the clock sync extrapolates its last fit and keeps stating the "
+                       "uncertainty of that fit: common/clock ClockMapping::uncertainty does not grow with the "
+                       "time since the last sample, and the drift is not fitted before 4 s of samples (n2: "
+                       "-80 ppm x 60 s = 5.1 ms off, +-0.21 ms stated, when the cut comes before its drift "
+                       "fit; XPASS when the fit came first; docs/reliability.md, Known problems)",
+    },
+}
 
 OPEN_LABS = []
 
@@ -351,7 +360,13 @@ def sc_link_down(args, rng, seconds):
             node = sm.get("nodes", {}).get("n2", {})
             sc.check("server manifest has n2's stop ack", node.get("missing_acks") == [],
                      "missing %s" % node.get("missing_acks"))
+        first = len(sc.accounts)
         account_take(sc, lab, folder, t0, t1)
+        if args.mode == "long":
+            mine = [a for a in sc.accounts[first:] if a.node == "n2"]
+            err_us = max((abs(e) for a in mine for e in a.ts_errors), default=0) / 1000
+            bound_us = max(2000.0, max((a.max_uncertainty_ns for a in mine), default=0) / 1000)
+            sc.check(LINK_TS_CHECK, err_us <= bound_us, "max |error| %.0f us, bound %.0f us" % (err_us, bound_us))
         sc.notes.append("link down %.1f s, n2 back in the session %.1f s after the link came up"
                         % ((up_at - down_at) / 1e9, (now_ns() - up_at) / 1e9))
         sc.runs = 1
