@@ -47,7 +47,11 @@ class MediaFile {
     if (!codec) return MakeError(ErrorCode::kUnsupported, "{}: no decoder for {}", path, avcodec_get_name(par->codec_id));
     dec_ = avcodec_alloc_context3(codec);
     avcodec_parameters_to_context(dec_, par);
+    // Slice threads only: our media are intra-only (FFV1, DV, MJPEG), one packet gives one
+    // picture at once. Frame threads (DV's default) hold pictures back (EAGAIN), and
+    // draining them ends the decoder: every later frame failed with "End of file".
     dec_->thread_count = 2;
+    dec_->thread_type = FF_THREAD_SLICE;
     ret = avcodec_open2(dec_, codec, nullptr);
     if (ret < 0) return MakeError(ErrorCode::kUnsupported, "{}: cannot open decoder: {}", path, AvError(ret));
     return OkStatus();
@@ -74,11 +78,8 @@ class MediaFile {
     int ret = avcodec_send_packet(dec_, pkt_);
     if (ret < 0) return MakeError(ErrorCode::kIo, "{}: decoding failed: {}", path_, AvError(ret));
     ret = avcodec_receive_frame(dec_, frame_);
-    if (ret == AVERROR(EAGAIN)) {
-      // Frame-threaded decoders hold a few frames; drain on demand.
-      avcodec_send_packet(dec_, nullptr);
-      ret = avcodec_receive_frame(dec_, frame_);
-    }
+    if (ret == AVERROR(EAGAIN))
+      return MakeError(ErrorCode::kIo, "{}: decoding failed: the decoder gave no picture for the packet", path_);
     if (ret < 0) return MakeError(ErrorCode::kIo, "{}: decoding failed: {}", path_, AvError(ret));
     return frame_;
   }

@@ -84,7 +84,7 @@ echo
 echo "  report:        $take/processed/report/report.html"
 echo "  take folder:   $take"
 echo "  everything:    $out   (whole demo $(elapsed "$t_begin") s)"
-echo "  the operator console on a live session: make demo-console"
+echo "  the operator console on a live session: make demo-console (it prints the console URL, http://127.0.0.1:8080/ unless that port is taken, and its login token)"
 if [ "$run_status" != 0 ]; then
   echo
   echo "demo: a processing stage failed (the error is printed above and in the report's summary)"

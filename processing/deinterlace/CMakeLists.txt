@@ -14,4 +14,4 @@ if(TARGET swimcap_sim)
     LIBS swimcap::process_deinterlace swimcap::sim opencv_imgproc TIMEOUT 120)
 endif()
 swimcap_add_test(processing/deinterlace_stage SOURCES deinterlace_stage_test.cpp
-  LIBS swimcap::process_deinterlace swimcap::capture_sidecar fmt::fmt LABELS parser TIMEOUT 60)
+  LIBS swimcap::process_deinterlace swimcap::capture_sidecar swimcap::capture_recording opencv_imgproc fmt::fmt LABELS parser TIMEOUT 60)

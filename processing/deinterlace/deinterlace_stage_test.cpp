@@ -13,9 +13,11 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "capture/recording/sidecar/frames_csv.h"
 #include "capture/recording/sidecar/manifest.h"
+#include "capture/recording/take_reader.h"
 #include "common/time.h"
 #include "processing/deinterlace/deinterlace_stage.h"
 #include "processing/deinterlace/media_source.h"
@@ -216,6 +218,70 @@ TEST_F(DeinterlaceStageTest, PartFoldersOfARestartedNodeAreOneCamera) {
     EXPECT_NEAR(static_cast<double>(f.time.ns()), static_cast<double>(want), 1000.0)
         << "frame " << f.frame << " field " << f.field;
   }
+}
+
+// capture/recording TakeReader decodes every frame of a PAL DV recording (it once drained
+// its frame-threaded decoder at the first EAGAIN and then failed every later frame), and
+// its luma is the picture the media source (OpenCV's FFmpeg reader) gives.
+TEST_F(DeinterlaceStageTest, TakeReaderDecodesEveryPalDvFrame) {
+  constexpr int kDvFrames = 8;
+  const fs::path node = dir_ / "dv-node";
+  fs::create_directories(node);
+  ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i 'testsrc2=size=720x576:rate=25' -vf setfield=bff -frames:v " +
+                         std::to_string(kDvFrames) + " -c:v dvvideo -pix_fmt yuv420p -f dv " + (node / "bottom-1.dv").string())
+                            .c_str()),
+            0);
+  rec::Manifest m;
+  m.take = "t";
+  m.node = "dv-node";
+  m.state = "stopped";
+  rec::ManifestCamera c;
+  c.name = "bottom-1";
+  c.backend = "sim";
+  c.format = {"dv", 720, 576, 25, 1, "bottom-first"};
+  c.container = "dv", c.codec = "dvvideo", c.status = "ok";
+  c.files = {"bottom-1.dv"};
+  c.frames_csv = "bottom-1.frames.csv";
+  c.frames_written = kDvFrames;
+  m.cameras.push_back(c);
+  ASSERT_TRUE(rec::WriteManifest((node / "manifest.json").string(), m));
+  {
+    std::ofstream csv(node / "bottom-1.frames.csv");
+    csv << rec::FramesCsvHeader() << '\n';
+    for (int k = 0; k < kDvFrames; ++k) {
+      rec::FrameRecord r;
+      r.index = k;
+      r.sequence = static_cast<std::uint64_t>(k);
+      r.device_ns = kInvalidTimeNs;
+      r.host_ns = r.session_ns = 1000000000LL + 40000000LL * k;
+      r.uncertainty_ns = 0;
+      csv << rec::FormatFrameRecord(r);
+    }
+  }
+  auto take = rec::TakeReader::Open(node.string());
+  ASSERT_TRUE(take.ok()) << take.error().ToString();
+  auto cam = take->OpenCamera("bottom-1", rec::DecodeTo::kGray);
+  ASSERT_TRUE(cam.ok()) << cam.error().ToString();
+  MediaSource source(node.string(), "bottom-1");
+  rec::DecodedFrame f;
+  MediaFrame g;
+  for (int k = 0; k < kDvFrames; ++k) {
+    auto more = (*cam)->Next(f);
+    ASSERT_TRUE(more.ok()) << "frame " << k << ": " << more.error().ToString();
+    ASSERT_TRUE(*more) << "frame " << k;
+    EXPECT_EQ(f.record.index, k);
+    ASSERT_EQ(f.width, 720);
+    ASSERT_EQ(f.height, 576);
+    ASSERT_TRUE(source.Next(g));
+    cv::Mat luma;
+    cv::cvtColor(g.bgr, luma, cv::COLOR_BGR2GRAY);
+    const cv::Mat ours(576, 720, CV_8UC1, f.data.data());
+    // OpenCV's BGR -> gray vs the decoder's own Y plane: BT.601 rounding apart.
+    EXPECT_LT(cv::norm(ours, luma, cv::NORM_L1) / (720.0 * 576.0), 3.0) << "frame " << k;
+  }
+  auto end = (*cam)->Next(f);
+  ASSERT_TRUE(end.ok()) << end.error().ToString();
+  EXPECT_FALSE(*end);
 }
 
 }  // namespace

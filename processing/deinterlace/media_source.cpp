@@ -19,9 +19,9 @@ namespace swimcap::processing::deinterlace {
 namespace fs = std::filesystem;
 namespace rec = capture::recording;
 
-// A recording's media files are read with OpenCV's FFmpeg backend, the n-th picture paired
-// with the n-th frames.csv line that has a picture (what TakeReader does; its own decoder
-// path fails on PAL DV with frame threads: after the first EAGAIN it flushes the decoder).
+// A recording's media files are read with OpenCV's FFmpeg backend (colour), the n-th
+// picture paired with the n-th frames.csv line that has a picture, as TakeReader pairs them
+// (TakeReader decodes luma/yuv420p; its PAL DV frame-thread bug is fixed: slice threads).
 // The node's part folders follow the node folder (processing/timing/take_parts.h): their
 // files continue the segment numbers, their media indices continue the index.
 struct MediaSource::Take {
