@@ -135,7 +135,8 @@ std::vector<kin::AnatomicalFrameDefinition> ReadMarkerMap(const std::string& pat
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (ext == ".csv") return kin::ReadFrameDefinitions(path, model);
   Result<config::ConfigReader> read = config::ConfigReader::FromFile(path);
-  if (!read) throw InputError(path, "", read.error().message);
+  // The reader's messages name the file and line themselves ("map.toml:3: key ...").
+  if (!read) throw InputError("", "", read.error().message);
   config::ConfigReader& reader = *read;
   std::vector<kin::AnatomicalFrameDefinition> out;
   std::set<std::string> seen;
@@ -155,7 +156,7 @@ std::vector<kin::AnatomicalFrameDefinition> ReadMarkerMap(const std::string& pat
     out.push_back(std::move(d));
   }
   const Status finished = reader.Finish();
-  if (!finished) throw InputError(path, "", finished.error().message);
+  if (!finished) throw InputError("", "", finished.error().message);
   if (out.empty()) throw InputError(path, "segment", "no [[segment]] table");
   return out;
 }

@@ -13,3 +13,9 @@ if(TARGET swimcap_sim)
     SOURCES model_fit_test.cpp gaitlab_test_support.cpp ../hull/hull_test_scenes.cpp
     LIBS swimcap::process_model swimcap::process_track swimcap::process_hull swimcap::sim fmt::fmt TIMEOUT 180)
 endif()
+if(TARGET swimcap-body-export)
+  swimcap_add_script_test(processing/model_cli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/model_cli_test.sh $<TARGET_FILE:swimcap-body-export>
+            $<TARGET_FILE:swimcap-process>
+    TIMEOUT 120)
+endif()

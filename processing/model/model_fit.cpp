@@ -348,7 +348,8 @@ ModelFitResult FitHumanoidToHull(const body::Mesh& mesh, const ModelFitOptions& 
                      "the hull points have no normals and no faces (write them with the hull stage: .points.ply or a mesh)");
   }
   for (const auto& p : hull.points) {
-    if (!p.allFinite()) throw InputError(source, "vertex", "non-finite coordinates");
+    if (!p.allFinite() || p.cwiseAbs().maxCoeff() > 1e4)
+      throw InputError(source, "vertex", "coordinates not finite or beyond 10 km (not metres?)");
   }
   hull.thinned = Thin(hull.points, options.data_spacing);
   if (hull.thinned.size() < 200)
