@@ -80,6 +80,25 @@ int main() {
     }
     std::printf("  %-9s swimcap %6.1f  mog2-defaults %6.1f  ratio %.2f\n", name, fps_ours, fps_mog2,
                 fps_ours / fps_mog2);
+    // Learning the empty scene (what the pipeline pays per camera before segmenting): ours
+    // vs OpenCV MOG2 learning the same frames with the same 1/n rate; fastest of `rounds`.
+    {
+      double best_ours = 1e30, best_mog2 = 1e30;
+      for (int r = 0; r < rounds; ++r) {
+        processing::segment::Segmenter fresh(options);
+        auto t0 = std::chrono::steady_clock::now();
+        for (const cv::Mat& f : learn) fresh.Learn(f);
+        best_ours = std::min(best_ours, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        cv::Ptr<cv::BackgroundSubtractorMOG2> m = cv::createBackgroundSubtractorMOG2(500, options.var_threshold, false);
+        t0 = std::chrono::steady_clock::now();
+        int n = 0;
+        for (const cv::Mat& f : learn) m->apply(f, mask, 1.0 / ++n);
+        best_mog2 = std::min(best_mog2, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      }
+      const double n = static_cast<double>(learn.size());
+      std::printf("  %-9s   learning %.2f ms/frame vs OpenCV MOG2 %.2f ms/frame (ratio %.2f)\n", "",
+                  1000.0 * best_ours / n, 1000.0 * best_mog2 / n, best_mog2 / best_ours);
+    }
     // Where the time goes: the same segmenter with one step switched off at a time, and
     // with every extra step off (the frozen MOG2 alone); ms per frame.
     struct Variant {
