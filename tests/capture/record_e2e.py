@@ -102,9 +102,17 @@ def check_take(folder, expect):
         qfull = sum(1 for r in rows if r["status"] == "dropped-queue-full")
         check(dropped == cam["drops"]["device"] and qfull == cam["drops"]["queue_full"],
               "%s: drops in frames.csv (%d device, %d queue-full) match the manifest" % (name, dropped, qfull))
+        total = len(in_media) + dropped + qfull
+        # Every device sequence number from the first frame to the last is on a line.
+        seqs = [(int(r["sequence"]), int(r["count"])) for r in rows if r["sequence"] != ""]
+        if seqs:
+            first, last = min(q for q, _ in seqs), max(q + n for q, n in seqs) - 1
+            check(total == last - first + 1, "%s: %d frames accounted for == device sequence numbers %d..%d" %
+                  (name, total, first, last))
         if e.get("frames") is not None:
-            total = len(in_media) + dropped + qfull
             check(abs(total - e["frames"]) <= 1, "%s: %d frames accounted for, expected %d +- 1" % (name, total, e["frames"]))
+        if e.get("min_frames") is not None:
+            check(total >= e["min_frames"], "%s: %d frames accounted for, at least %d expected" % (name, total, e["min_frames"]))
         if e.get("device_drops"):
             check(dropped > 0, "%s: injected device drops appear (%d)" % (name, dropped))
         else:
@@ -244,7 +252,11 @@ def test_aravis(have):
             time.sleep(1)
         check(rc == 0, "swimcap-client exits 0 recording the GigE camera")
         if rc == 0:
-            check_take(folder, {"gv0": {"frames": 75}})
+            # The fake camera emits frames from a software timer in its own process: under
+            # load it can emit a few less than 3 s x 25 fps (seen: 73), each one numbered. What
+            # must hold exactly is that every frame it numbered is accounted for (checked in
+            # check_take); the count against the rate only within 10 %.
+            check_take(folder, {"gv0": {"min_frames": 68}})
     finally:
         p.kill()
         p.wait()
