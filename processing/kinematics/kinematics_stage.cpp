@@ -110,21 +110,27 @@ kin::TrajectorySet ReadReferenceTrajectories(const std::string& path) {
   return set;
 }
 
-double WriteComparisonCsv(const std::vector<kin::AxisComparison>& rows, const std::string& path) {
+double WriteComparisonCsv(const std::vector<kin::AxisComparison>& rows, const std::string& path,
+                          const std::map<std::string, double>& coverage) {
   std::ofstream out(path);
   out << "joint,samples,rmsd_x_mm,rmsd_y_mm,rmsd_z_mm,sd_x_mm,sd_y_mm,sd_z_mm,max_x_mm,max_y_mm,max_z_mm,"
-         "rmsd_3d_mm\n";
+         "rmsd_3d_mm,coverage\n";
+  double coverage_sum = 0;
   auto row = [&](const std::string& name, int samples, const std::array<double, 3>& rmsd,
-                 const std::array<double, 3>& sd, const std::array<double, 3>& max_abs, double rmsd_3d) {
-    out << fmt::format("{},{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f}\n", name, samples,
-                       1e3 * rmsd[0], 1e3 * rmsd[1], 1e3 * rmsd[2], 1e3 * sd[0], 1e3 * sd[1], 1e3 * sd[2],
-                       1e3 * max_abs[0], 1e3 * max_abs[1], 1e3 * max_abs[2], 1e3 * rmsd_3d);
+                 const std::array<double, 3>& sd, const std::array<double, 3>& max_abs, double rmsd_3d,
+                 double cover) {
+    out << fmt::format("{},{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.4f}\n", name,
+                       samples, 1e3 * rmsd[0], 1e3 * rmsd[1], 1e3 * rmsd[2], 1e3 * sd[0], 1e3 * sd[1], 1e3 * sd[2],
+                       1e3 * max_abs[0], 1e3 * max_abs[1], 1e3 * max_abs[2], 1e3 * rmsd_3d, cover);
   };
   std::array<double, 3> sum_sq{}, sum_mean{}, worst{};
   double sum3 = 0;
   int samples = 0;
   for (const auto& c : rows) {
-    row(c.name, c.samples, c.rmsd, c.sd, c.max_abs, c.rmsd_3d);
+    const auto it = coverage.find(c.name);
+    const double cover = it == coverage.end() ? 1.0 : it->second;
+    coverage_sum += cover;
+    row(c.name, c.samples, c.rmsd, c.sd, c.max_abs, c.rmsd_3d, cover);
     for (int a = 0; a < 3; ++a) {
       sum_sq[a] += c.rmsd[a] * c.rmsd[a] * c.samples;
       sum_mean[a] += c.mean[a] * c.samples;
@@ -140,7 +146,7 @@ double WriteComparisonCsv(const std::vector<kin::AxisComparison>& rows, const st
     sd[a] = std::sqrt(std::max(0.0, rmsd[a] * rmsd[a] - mean * mean));
   }
   const double overall = samples > 0 ? std::sqrt(sum3 / samples) : 0;
-  row("overall", samples, rmsd, sd, worst, overall);
+  row("overall", samples, rmsd, sd, worst, overall, rows.empty() ? 0.0 : coverage_sum / static_cast<double>(rows.size()));
   WriteOrThrow(out, path);
   return overall;
 }
@@ -168,11 +174,44 @@ KinematicsStageSummary RunKinematicsStage(const KinematicsStageOptions& options,
     }
   }
 
+  // Frames where a segment was not measured (fit.csv: out of view or lost); a joint is
+  // tracked in a frame when neither its segment nor its anatomical parent is.
+  std::map<std::int64_t, std::set<std::string>> untracked;
+  {
+    const std::string fit_path = (track / "fit.csv").string();
+    std::error_code ec;
+    if (fs::exists(fit_path, ec)) {
+      const CsvTable fit = ReadCsvFileWithHeader(fit_path);
+      const int frame_col = CsvColumnIndex(fit, {"frame"}), segment_col = CsvColumnIndex(fit, {"segment"});
+      const int lost_col = CsvColumnIndex(fit, {"lost"}), unseen_col = CsvColumnIndex(fit, {"out_of_view"});
+      if (frame_col < 0 || segment_col < 0 || lost_col < 0)
+        throw InputError(fit_path, "header", "expected frame, segment and lost columns");
+      for (const CsvRecord& rec : fit.records) {
+        const bool lost = fit.Number(rec, static_cast<std::size_t>(lost_col)) != 0;
+        const bool unseen = unseen_col >= 0 && fit.Number(rec, static_cast<std::size_t>(unseen_col)) != 0;
+        const auto frame = static_cast<std::int64_t>(std::llround(fit.Number(rec, static_cast<std::size_t>(frame_col))));
+        if (lost || unseen) untracked[frame].insert(fit.Text(rec, static_cast<std::size_t>(segment_col)));
+      }
+    }
+  }
+  auto joint_tracked = [&](std::int64_t frame, const std::string& joint) {
+    const auto it = untracked.find(frame);
+    if (it == untracked.end()) return true;
+    for (const auto& segment : model.segments) {
+      if (segment.joint != joint) continue;
+      if (it->second.count(segment.name)) return false;
+      if (segment.parent >= 0 && it->second.count(model.segments[segment.parent].name)) return false;
+    }
+    return true;
+  };
+
   std::map<std::int64_t, std::int64_t> times;
   if (!options.frame_times_csv.empty()) times = ReadFrameTimes(options.frame_times_csv);
   std::vector<Duration> instants;
   std::vector<body::BodyPose> sequence;
+  std::vector<std::int64_t> frame_numbers;
   for (const auto& [frame, pose] : poses) {
+    frame_numbers.push_back(frame);
     std::int64_t t = 0;
     if (options.frame_times_csv.empty()) {
       t = static_cast<std::int64_t>(std::llround(static_cast<double>(frame) * 1e9 / options.rate_hz));
@@ -272,16 +311,49 @@ KinematicsStageSummary RunKinematicsStage(const KinematicsStageOptions& options,
     if (kept.empty())
       throw InputError(options.reference_path, "", "no reference trajectory matches a tracked joint of the model");
     reference.trajectories = std::move(kept);
-    const auto rows = kin::Compare(positions, reference);
-    summary.overall_rmse = WriteComparisonCsv(rows, (out / "comparison.csv").string());
+    // Per joint: only the reference instants inside a step between two frames where the
+    // joint was tracked (or at a tracked frame) are compared.
+    std::vector<kin::AxisComparison> rows;
+    for (const kin::Trajectory& trajectory : reference.trajectories) {
+      std::vector<bool> tracked_at(instants.size());
+      int count = 0;
+      for (std::size_t i = 0; i < instants.size(); ++i) {
+        tracked_at[i] = joint_tracked(frame_numbers[i], trajectory.name);
+        count += tracked_at[i] ? 1 : 0;
+      }
+      summary.joint_coverage[trajectory.name] = instants.empty() ? 0.0 : static_cast<double>(count) / instants.size();
+      kin::TrajectorySet one;
+      one.trajectories.push_back({trajectory.name, {}});
+      for (std::size_t i = 0; i < reference.times.size(); ++i) {
+        const Duration t = reference.times[i];
+        const auto upper = std::lower_bound(instants.begin(), instants.end(), t);
+        if (upper == instants.end()) continue;
+        const auto b = static_cast<std::size_t>(upper - instants.begin());
+        const bool ok = *upper == t ? static_cast<bool>(tracked_at[b]) : b > 0 && tracked_at[b] && tracked_at[b - 1];
+        if (!ok) continue;
+        one.times.push_back(t);
+        one.trajectories[0].points.push_back(trajectory.points[i]);
+      }
+      if (one.times.empty()) {
+        kin::AxisComparison none;
+        none.name = trajectory.name;
+        rows.push_back(none);
+        continue;
+      }
+      for (auto& r : kin::Compare(positions, one)) rows.push_back(std::move(r));
+    }
+    summary.overall_rmse = WriteComparisonCsv(rows, (out / "comparison.csv").string(), summary.joint_coverage);
     for (const auto& r : rows) summary.joint_rmse[r.name] = r.rmsd_3d;
     if (log) {
       std::fprintf(log, "kinematics: joint-centre error vs %s (mm):\n", options.reference_path.c_str());
       for (const auto& r : rows)
-        std::fprintf(log, "  %-18s n %4d  RMSD x %6.1f y %6.1f z %6.1f  3D %6.1f  max %6.1f %6.1f %6.1f\n",
+        std::fprintf(log,
+                     "  %-18s n %4d  RMSD x %6.1f y %6.1f z %6.1f  3D %6.1f  max %6.1f %6.1f %6.1f  tracked %5.1f %%\n",
                      r.name.c_str(), r.samples, 1e3 * r.rmsd[0], 1e3 * r.rmsd[1], 1e3 * r.rmsd[2], 1e3 * r.rmsd_3d,
-                     1e3 * r.max_abs[0], 1e3 * r.max_abs[1], 1e3 * r.max_abs[2]);
-      std::fprintf(log, "  overall 3D RMSE %.1f mm\n", 1e3 * summary.overall_rmse);
+                     1e3 * r.max_abs[0], 1e3 * r.max_abs[1], 1e3 * r.max_abs[2],
+                     100 * summary.joint_coverage[r.name]);
+      std::fprintf(log, "  overall 3D RMSE %.1f mm (tracked frames only; see comparison.csv coverage)\n",
+                   1e3 * summary.overall_rmse);
     }
   }
   return summary;

@@ -19,9 +19,11 @@
 //   phases.csv       time_s,joint,axis,sign_after  sign changes of the wrist velocities
 //                    (x, y and z; the stroke phase markers of the reference study)
 //   comparison.csv   joint,samples,rmsd_x_mm,rmsd_y_mm,rmsd_z_mm,sd_x_mm,sd_y_mm,sd_z_mm,
-//                    max_x_mm,max_y_mm,max_z_mm,rmsd_3d_mm  (with a reference; RMSD, SD of
-//                    the signed difference and max |difference| per axis as in the
-//                    reference study's tables; last row joint "overall")
+//                    max_x_mm,max_y_mm,max_z_mm,rmsd_3d_mm,coverage  (with a reference;
+//                    RMSD, SD of the signed difference and max |difference| per axis as
+//                    in the reference study's tables, over the frames where the joint was
+//                    tracked (fit.csv: neither of its segments out of view or lost);
+//                    coverage = the fraction of frames tracked; last row "overall")
 #pragma once
 
 #include <cstdint>
@@ -58,8 +60,11 @@ struct KinematicsStageSummary {
   /// With a reference: RMS of the 3D joint-centre error over every joint and sample, m
   /// (negative without a reference).
   double overall_rmse = -1;
-  /// Per joint 3D RMSE, m (with a reference).
+  /// Per joint 3D RMSE, m (with a reference), over the frames where the joint was
+  /// tracked: both its segments neither out of view nor lost in the track's fit.csv.
   std::map<std::string, double> joint_rmse;
+  /// Per compared joint: fraction of the frames where it was tracked (1 without fit.csv).
+  std::map<std::string, double> joint_coverage;
 };
 
 /// Runs the stage; a short report on `log` (nullptr: silent). Throws InputError (file and
@@ -71,8 +76,10 @@ KinematicsStageSummary RunKinematicsStage(const KinematicsStageOptions& options,
 /// InputError naming the file and line.
 ::swimcap::kinematics::TrajectorySet ReadReferenceTrajectories(const std::string& path);
 
-/// Writes comparison rows (reference-study table layout, mm) with an "overall" row.
-/// Returns the overall 3D RMSE in metres.
-double WriteComparisonCsv(const std::vector<::swimcap::kinematics::AxisComparison>& rows, const std::string& path);
+/// Writes comparison rows (reference-study table layout, mm) with an "overall" row and
+/// a last column `coverage` (fraction of frames tracked, from `coverage`; 1 when absent;
+/// overall: the mean). Returns the overall 3D RMSE in metres.
+double WriteComparisonCsv(const std::vector<::swimcap::kinematics::AxisComparison>& rows, const std::string& path,
+                          const std::map<std::string, double>& coverage = {});
 
 }  // namespace swimcap::processing::kinematics

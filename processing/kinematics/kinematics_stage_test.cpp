@@ -124,11 +124,70 @@ TEST(KinematicsStage, AnglesTrajectoriesAndComparisonFromATrackFolder) {
   EXPECT_EQ(trc.times.size(), 50u);
   const std::string comparison = (dir.path / "out" / "comparison.csv").string();
   const CsvTable rows = ReadCsvFile(comparison, {"joint", "samples", "rmsd_x_mm", "rmsd_y_mm", "rmsd_z_mm", "sd_x_mm",
-                                                 "sd_y_mm", "sd_z_mm", "max_x_mm", "max_y_mm", "max_z_mm", "rmsd_3d_mm"});
+                                                 "sd_y_mm", "sd_z_mm", "max_x_mm", "max_y_mm", "max_z_mm", "rmsd_3d_mm",
+                                                 "coverage"});
   ASSERT_EQ(rows.records.size(), 3u);  // right_hip, right_knee, overall
   EXPECT_EQ(rows.records.back().fields[0], "overall");
   EXPECT_NEAR(rows.Number(rows.records.back(), 3), 3.0, 1e-3);  // y RMSD
   EXPECT_NEAR(rows.Number(rows.records.back(), 6), 0.0, 1e-3);  // y SD: a constant bias
+}
+
+// Frames where the track stage flagged a segment out of view (fit.csv) are not scored:
+// the shank's poses of frames 30-39 are thrown 0.2 m off and flagged, the knee RMSE stays
+// the 3 mm bias over the 40 tracked frames and its coverage is 0.8; the hip (thigh and
+// pelvis) keeps every frame.
+TEST(KinematicsStage, OutOfViewFramesAreNotScoredAndCoverageIsReported) {
+  TempDir dir;
+  body::GaitMotion gait;
+  WriteTrackDir(dir.path / "track", gait);
+  const auto& model = gait.model();
+  {
+    std::ofstream poses(dir.path / "track" / "poses.csv"), fit(dir.path / "track" / "fit.csv");
+    poses << "frame,segment,rx,ry,rz,tx,ty,tz\n";
+    fit << "frame,segment,matched,rms_mm,correspondences,lost,kept,out_of_view\n";
+    for (int f = 10; f < 60; ++f) {
+      const body::BodyPose pose = gait.PoseAt(Milliseconds(10) * f);
+      for (std::size_t s = 0; s < model.segments.size(); ++s) {
+        const bool unseen = s == static_cast<std::size_t>(body::kRightShank) && f >= 30 && f < 40;
+        const Eigen::Vector3d r = pose.world_from_segment[s].RotationVector();
+        const Eigen::Vector3d t = pose.world_from_segment[s].translation + Eigen::Vector3d(unseen ? 0.2 : 0, 0, 0);
+        poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", f, model.segments[s].name, r.x(),
+                             r.y(), r.z(), t.x(), t.y(), t.z());
+        fit << fmt::format("{},{},1,5.0,100,0,0,{}\n", f, model.segments[s].name, unseen ? 1 : 0);
+      }
+    }
+  }
+  {
+    std::ofstream ref(dir.path / "reference.csv");
+    ref << "scene_time_ns,joint,x,y,z\n";
+    for (int f = 10; f < 60; ++f) {
+      for (const auto& j : body::JointCentresInWorld(model, gait.PoseAt(Milliseconds(10) * f))) {
+        if (j.joint != "right_knee" && j.joint != "right_hip") continue;
+        ref << fmt::format("{},{},{:.9f},{:.9f},{:.9f}\n", 10'000'000LL * f, j.joint, j.point_in_world.x(),
+                           j.point_in_world.y() + 0.003, j.point_in_world.z());
+      }
+    }
+  }
+  KinematicsStageOptions options;
+  options.track_dir = (dir.path / "track").string();
+  options.out_dir = (dir.path / "out").string();
+  options.rate_hz = 100;
+  options.reference_path = (dir.path / "reference.csv").string();
+  const KinematicsStageSummary summary = RunKinematicsStage(options, nullptr);
+  EXPECT_NEAR(summary.joint_rmse.at("right_knee"), 0.003, 1e-6);
+  EXPECT_NEAR(summary.joint_coverage.at("right_knee"), 0.8, 1e-12);
+  EXPECT_NEAR(summary.joint_coverage.at("right_hip"), 1.0, 1e-12);
+  const CsvTable rows = ReadCsvFileWithHeader((dir.path / "out" / "comparison.csv").string());
+  const int samples = CsvColumnIndex(rows, {"samples"}), coverage = CsvColumnIndex(rows, {"coverage"});
+  ASSERT_GE(coverage, 0);
+  for (const auto& r : rows.records) {
+    if (r.fields[0] != "right_knee") continue;
+    EXPECT_EQ(rows.Number(r, static_cast<std::size_t>(samples)), 40);
+    EXPECT_NEAR(rows.Number(r, static_cast<std::size_t>(coverage)), 0.8, 1e-4);
+  }
+  // Without the flags the thrown-off frames count: the knee error is far above 3 mm.
+  fs::remove(dir.path / "track" / "fit.csv");
+  EXPECT_GT(RunKinematicsStage(options, nullptr).joint_rmse.at("right_knee"), 0.05);
 }
 
 TEST(KinematicsStage, BadInputNamesTheFile) {

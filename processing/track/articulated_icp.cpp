@@ -348,6 +348,48 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
 
 ArticulatedIcp::~ArticulatedIcp() = default;
 
+ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const BodyPose& pose) const {
+  const int n = static_cast<int>(model_.body->segments.size());
+  if (static_cast<int>(pose.world_from_segment.size()) != n) {
+    throw std::invalid_argument("ArticulatedIcp::Explain: pose has the wrong number of segments");
+  }
+  const double max_sq = options_.max_distance * options_.max_distance;
+  std::vector<int> nearest(data.points_in_world.size(), -1);
+  std::vector<double> d2_of(data.points_in_world.size(), max_sq);
+  ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t j = b; j < e; ++j) {
+      const Vector3d& q = data.points_in_world[j];
+      double best = max_sq;
+      for (int s = 0; s < n; ++s) {
+        const SegmentIndex& si = *segment_index_[s];
+        if (!si.index) continue;
+        const Rigid3& w = pose.world_from_segment[s];
+        const Vector3d local = w.rotation.transpose() * (q - w.translation);
+        if (si.box.squaredExteriorDistance(local) >= best) continue;
+        std::uint32_t k;
+        double dk;
+        if (si.index->NearestWithin(local, best, k, dk)) {
+          best = dk;
+          nearest[j] = s;
+        }
+      }
+      d2_of[j] = best;
+    }
+  });
+  Explained out;
+  out.points_per_segment.assign(n, 0);
+  double sum = 0;
+  for (std::size_t j = 0; j < nearest.size(); ++j) {
+    if (nearest[j] >= 0) ++out.points_per_segment[nearest[j]];
+    sum += d2_of[j];
+  }
+  out.rms = nearest.empty() ? 0 : std::sqrt(sum / static_cast<double>(nearest.size()));
+  out.distance.resize(d2_of.size());
+  for (std::size_t j = 0; j < d2_of.size(); ++j) out.distance[j] = std::sqrt(d2_of[j]);
+  out.nearest_segment = std::move(nearest);
+  return out;
+}
+
 namespace {
 // Moves every segment of `segments` by world transform `motion`.
 void MoveSegments(BodyPose& pose, const std::vector<int>& segments, const Rigid3& motion) {
@@ -840,6 +882,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     SegmentFit& fit = result.segments[s];
     fit.matched = chain_.matched[s];
     fit.rms = d2m_per_segment[s] > 0 ? std::sqrt(sum_sq[s] / d2m_per_segment[s]) : 0;
+    fit.data_points = d2m_per_segment[s];
     fit.kept_prediction = fit.matched && kept[s];
     fit.lost = fit.matched && (fit.kept_prediction || fit.rms > options_.lost_rms ||
                                d2m_per_segment[s] < options_.lost_min_correspondences);

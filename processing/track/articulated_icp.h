@@ -133,6 +133,11 @@ struct SegmentFit {
   /// is not steered by a handful of stray pairs), or every segment when the solve gave a
   /// non-finite pose. Such a segment is also lost.
   bool kept_prediction = false;
+  int data_points = 0;  ///< data-to-model correspondences alone (data points nearest to it)
+  /// The segment had no data (outside every camera's view, e.g. the recovering arm above
+  /// the water): it was not fitted in this frame (it rides with its tree parent at the
+  /// predicted link, see tracker.h) and its pose is not a measurement. Not also `lost`.
+  bool out_of_view = false;
 };
 
 struct FitResult {
@@ -168,7 +173,20 @@ class ArticulatedIcp {
   /// tracker's predictions.
   void Clip(body::BodyPose& pose) const;
 
+  /// Data points whose nearest model point (over every segment with points, within
+  /// max_distance) lies on each segment at `pose`, and the RMS over all data points of
+  /// the distance to the posed model capped at max_distance (how much of the data the
+  /// whole body explains, whatever the chain).
+  struct Explained {
+    std::vector<int> points_per_segment;
+    std::vector<int> nearest_segment;  ///< per data point, -1 when none within max_distance
+    std::vector<double> distance;      ///< per data point, capped at max_distance, m
+    double rms = 0;                    ///< m
+  };
+  Explained Explain(const PointSet& data, const body::BodyPose& pose) const;
+
   const Chain& chain() const { return chain_; }
+  const TrackModel& model() const { return model_; }
   const IcpOptions& options() const { return options_; }
   /// Parent of each segment in the re-rooted tree (-1 for the root).
   const std::vector<int>& tree_parent() const { return tree_parent_; }

@@ -33,9 +33,9 @@ void Run(TrackCli& cli) {
   else throw OptionsError("--matching", "expected symmetric, data-to-model or model-to-data, got '" + cli.matching + "'");
   const TrackStageSummary s = RunTrackStage(o, stderr);
   std::printf("track: %d frames -> %s (poses.csv, joints.csv, fit.csv, track.csv); %.1f ms/frame (%.1f frames/s), "
-              "mean residual %.2f mm%s\n",
+              "mean residual %.2f mm, %d frames with a segment out of view%s\n",
               s.frames, o.out_dir.c_str(), s.mean_ms_per_frame, 1e3 / std::max(s.mean_ms_per_frame, 1e-9),
-              s.mean_rms_mm,
+              s.mean_rms_mm, s.out_of_view,
               s.diverged ? (", " + std::to_string(s.diverged) + " FRAMES WITH A LOST SEGMENT (see fit.csv)").c_str() : "");
 }
 
@@ -68,6 +68,18 @@ void RegisterTrackCommands(CLI::App& app) {
   cmd->add_flag("--joint-limits,!--no-joint-limits", o.icp.joint_angle_limits, "Clinical joint-angle limits")
       ->capture_default_str();
   cmd->add_option("--lost-rms", o.icp.lost_rms, "A segment lost its fit above this residual RMS, m")
+      ->capture_default_str();
+  cmd->add_flag("--out-of-view,!--no-out-of-view", o.tracker.out_of_view,
+                "Segments no data reaches are flagged out of view, not fitted, and re-acquired when seen again")
+      ->capture_default_str();
+  cmd->add_flag("--proximal-root,!--chain-root", o.tracker.proximal_root,
+                "Fit with the chain re-rooted at its segment nearest the model root (the torso for swim chains)")
+      ->capture_default_str();
+  cmd->add_flag("--match-pelvis-head,!--no-match-pelvis-head", o.match_pelvis_head,
+                "Swim chains: also match the pelvis and head (rigid with the torso)")
+      ->capture_default_str();
+  cmd->add_option("--min-visible-points", o.tracker.min_visible_points,
+                  "A chain segment with fewer data points is out of view")
       ->capture_default_str();
   cmd->add_option("--model-density", o.model_sampling.points_per_square_metre, "Model surface points per m^2")
       ->capture_default_str();

@@ -36,6 +36,8 @@ void TrackStageOptions::Check() const {
     throw OptionsError("frames", "last frame before the first");
   if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
+  if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
+  if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
   icp.Check();
   if (!(model_sampling.points_per_square_metre > 0)) throw OptionsError("model-density", "must be > 0");
 }
@@ -132,19 +134,23 @@ void PrincipalFrame(const std::vector<Eigen::Vector3d>& points, Eigen::Vector3d&
   axes.col(2) = axes.col(0).cross(axes.col(1));
 }
 
-// Template postures for the automatic start: the crawl's at 8 phases for swim chains
-// (the humanoid's topology is required), else the rest posture.
-std::vector<body::Posture> TemplatePostures(const body::BodyModel& model, const std::string& chain) {
+// Template postures for the automatic start and the re-acquisition of out-of-view
+// segments: the crawl's at 8 phases for swim chains (the humanoid's topology is
+// required; in the crawl's world, z up, prone), else the rest posture.
+std::vector<body::Posture> TemplatePostures(const body::BodyModel& model, const std::string& chain, bool* prone,
+                                            int phases = 8) {
   std::vector<body::Posture> out;
+  if (prone) *prone = false;
   if (chain.rfind("swim", 0) == 0 && model.segments.size() == body::kHumanoidSegmentCount) {
     const body::FrontCrawlMotion swim;
     bool same = true;
     for (std::size_t s = 0; s < model.segments.size(); ++s) same = same && model.segments[s].name == swim.model().segments[s].name;
     if (same) {
-      for (int k = 0; k < 8; ++k) {
-        out.push_back(swim.PostureAt(swim.period() * k / 8));
-        out.back().world_from_root = {};
+      for (int k = 0; k < phases; ++k) {
+        out.push_back(swim.PostureAt(swim.period() * k / phases));
+        out.back().world_from_root.translation.setZero();
       }
+      if (prone) *prone = true;
       return out;
     }
   }
@@ -165,10 +171,17 @@ std::map<std::int64_t, body::BodyPose> ReadPoseSequenceCsv(const std::string& pa
 namespace {
 
 // Automatic first-frame start: every template posture, its surface principal axes put
-// on the hull's in the 4 right-handed sign choices, a short fit each; the lowest
-// residual with the fewest lost segments wins.
+// on the hull's in the 4 right-handed sign choices, a short fit each (with the
+// out-of-view handling: an arm above the water is not fitted); the candidate whose whole
+// body explains the data best (ArticulatedIcp::Explain, + 10 mm per lost segment) wins.
+// Swim chains keep only the prone candidates (the crawl template's up, +z, within 60 deg
+// of the world's `up`): a swimmer rolled onto the back with the arms swapped explains a
+// hull with one arm under water about as well (the demo take's first sets did exactly
+// that, the left arm tracked as the right).
 body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, const ArticulatedIcp& icp,
-                              const std::string& chain_name, const PointSet& data, std::FILE* log) {
+                              const std::string& chain_name, const PointSet& data,
+                              const ::swimcap::track::TrackerOptions& tracker_options, const Eigen::Vector3d& up,
+                              std::FILE* log) {
   const body::BodyModel& model = *track_model.body;
   Eigen::Vector3d data_mean;
   Eigen::Matrix3d data_axes;
@@ -176,11 +189,17 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
   ::swimcap::track::IcpOptions quick = icp.options();
   quick.max_iterations = 8;
   const ArticulatedIcp coarse(track_model, icp.chain(), quick);
+  ::swimcap::track::TrackerOptions visibility = tracker_options;
+  visibility.reacquire_poses.clear();
+  ::swimcap::track::VisibilityFitter fitter(coarse, visibility);
   const std::array<Eigen::Vector3d, 4> flips = {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1),
                                                 Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(-1, -1, 1)};
+  bool prone = false;
+  const std::vector<body::Posture> postures = TemplatePostures(model, chain_name, &prone);
   body::BodyPose best;
   double best_score = std::numeric_limits<double>::infinity();
-  for (const body::Posture& posture : TemplatePostures(model, chain_name)) {
+  int candidates = 0;
+  for (const body::Posture& posture : postures) {
     const body::BodyPose pose = body::ForwardKinematics(model, posture);
     std::vector<Eigen::Vector3d> surface;
     for (std::size_t i = 0; i < track_model.point_in_segment.size(); ++i) {
@@ -193,19 +212,24 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
       Rigid3 move;
       move.rotation = data_axes * flip.asDiagonal() * model_axes.transpose();
       move.translation = data_mean - move.rotation * model_mean;
+      if (prone && (move.rotation * Eigen::Vector3d::UnitZ()).dot(up) < 0.5) continue;
       body::BodyPose start = pose;
       for (auto& w : start.world_from_segment) w = move * w;
-      const FitResult fit = coarse.Fit(data, start);
+      const FitResult fit = fitter.Fit(data, start);
+      ++candidates;
       int lost = 0;
       for (const auto& s : fit.segments) lost += s.lost ? 1 : 0;
-      const double score = fit.rms + 0.01 * lost;
+      const double score = coarse.Explain(data, fit.pose).rms + 0.01 * lost;
       if (score < best_score) {
         best_score = score;
         best = fit.pose;
       }
     }
   }
-  if (log) std::fprintf(log, "track: automatic start: best candidate residual score %.1f mm\n", 1e3 * best_score);
+  if (candidates == 0) throw InputError("track", "automatic start", "no candidate posture is prone (check the world's up axis)");
+  if (log)
+    std::fprintf(log, "track: automatic start: %d candidates, best explained residual score %.1f mm\n", candidates,
+                 1e3 * best_score);
   return best;
 }
 
@@ -235,7 +259,13 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   if (frames.empty())
     throw InputError(options.hulls_dir, "", "no frame_NNNNNN.points.ply (or .ply) files in the frame range");
 
-  const Chain chain = ChainByName(options.chain, model);
+  Chain chain = ChainByName(options.chain, model);
+  if (options.match_pelvis_head && options.chain.rfind("swim", 0) == 0) {
+    for (const char* name : {"pelvis", "head"}) {
+      const int s = model.FindSegment(name);
+      if (s >= 0) chain.matched[s] = true;
+    }
+  }
   ::swimcap::track::IcpOptions icp_options = options.icp;
   icp_options.threads = options.workers > 0 ? options.workers
                                             : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 8);
@@ -261,12 +291,19 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   std::ofstream poses(poses_path), joints(joints_path), fits(fit_path), track(track_path);
   poses << "frame,segment,rx,ry,rz,tx,ty,tz\n";
   joints << "frame,joint,x,y,z\n";
-  fits << "frame,segment,matched,rms_mm,correspondences,lost,kept\n";
-  track << "frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,low_confidence,attempts,ms\n";
+  fits << "frame,segment,matched,rms_mm,correspondences,lost,kept,out_of_view\n";
+  track << "frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,low_confidence,attempts,"
+           "out_of_view_segments,ms\n";
 
   TrackStageSummary summary;
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
-  ::swimcap::track::SequenceTracker tracker(icp, options.tracker);
+  ::swimcap::track::TrackerOptions tracker_options = options.tracker;
+  if (tracker_options.out_of_view && tracker_options.reacquire_poses.empty()) {
+    for (const body::Posture& posture : TemplatePostures(model, options.chain, nullptr)) {
+      tracker_options.reacquire_poses.push_back(body::ForwardKinematics(model, posture));
+    }
+  }
+  ::swimcap::track::SequenceTracker tracker(icp, tracker_options);
   double total_ms = 0, total_rms = 0;
   for (const auto& [frame, path] : frames) {
     const PointSet all = ReadPointSet(path);
@@ -276,7 +313,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     FitResult fit;
     if (summary.frames == 0) {
       const body::BodyPose start = options.init_pose_path.empty()
-                                       ? AutomaticStart(track_model, icp, options.chain, data, log)
+                                       ? AutomaticStart(track_model, icp, options.chain, data, tracker_options, options.up.normalized(), log)
                                        : ReadPoseCsv(options.init_pose_path, model);
       fit = tracker.Next(data, &start);
     } else {
@@ -285,15 +322,17 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     if (tracker.last_attempts() > 1) ++summary.retried;
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
-    std::string lost, kept;
+    std::string lost, kept, unseen;
     for (std::size_t s = 0; s < model.segments.size(); ++s) {
       const Rigid3& w = fit.pose.world_from_segment[s];
       const Eigen::Vector3d r = w.RotationVector();
       poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", frame, model.segments[s].name, r.x(),
                            r.y(), r.z(), w.translation.x(), w.translation.y(), w.translation.z());
       const auto& sf = fit.segments[s];
-      fits << fmt::format("{},{},{},{:.3f},{},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0, 1e3 * sf.rms,
-                          sf.correspondences, sf.lost ? 1 : 0, sf.kept_prediction ? 1 : 0);
+      fits << fmt::format("{},{},{},{:.3f},{},{},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0,
+                          1e3 * sf.rms, sf.correspondences, sf.lost ? 1 : 0, sf.kept_prediction ? 1 : 0,
+                          sf.out_of_view ? 1 : 0);
+      if (sf.out_of_view) unseen += (unseen.empty() ? "" : ";") + model.segments[s].name;
       if (sf.lost) lost += (lost.empty() ? "" : ";") + model.segments[s].name;
       if (sf.kept_prediction) kept += (kept.empty() ? "" : ";") + model.segments[s].name;
     }
@@ -302,9 +341,10 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
                             j.point_in_world.z());
     }
     const bool low_confidence = fit.non_finite || !kept.empty();
-    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{},{:.2f}\n", frame, data.points_in_world.size(), fit.iterations,
-                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0,
-                         tracker.last_attempts(), ms);
+    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{},{},{:.2f}\n", frame, data.points_in_world.size(),
+                         fit.iterations, fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0,
+                         tracker.last_attempts(), unseen, ms);
+    if (!unseen.empty()) ++summary.out_of_view;
     if (low_confidence) {
       ++summary.low_confidence;
       if (log)

@@ -12,12 +12,14 @@
 //                segment: rotation vector (rad) and translation (m); the layout of the
 //                simulator's segments.csv with the frame number in place of the time
 //   joints.csv   frame,joint,x,y,z                 joint centres in the world, m
-//   fit.csv      frame,segment,matched,rms_mm,correspondences,lost,kept
-//                residual per segment (data-to-model RMS), the lost-fit flag and
+//   fit.csv      frame,segment,matched,rms_mm,correspondences,lost,kept,out_of_view
+//                residual per segment (data-to-model RMS), the lost-fit flag,
 //                whether the segment kept its predicted pose (too few correspondences
-//                or a non-finite solve; such a segment is also lost)
+//                or a non-finite solve; such a segment is also lost) and whether it was
+//                out of view (no data reached it: not fitted, its pose is a carried
+//                prediction, not a measurement; tracker.h)
 //   track.csv    frame,points,iterations,converged,rms_mm,lost_segments,kept_segments,
-//                low_confidence,attempts,ms
+//                low_confidence,attempts,out_of_view_segments,ms
 //                one row per frame; *_segments are ';'-separated names; low_confidence
 //                is 1 when a segment kept its prediction; attempts = fits tried (> 1:
 //                retried, tracker.h). Poses are always finite.
@@ -29,6 +31,8 @@
 #include <cstdio>
 #include <map>
 #include <string>
+
+#include <Eigen/Core>
 
 #include "processing/track/articulated_icp.h"
 #include "processing/track/tracker.h"
@@ -42,12 +46,19 @@ struct TrackStageOptions {
   /// Chain: "swim-right" / "swim-left" (hand root, arm + torso), "gait" (pelvis root,
   /// legs) or "full" (every segment, pelvis root).
   std::string chain = "swim-right";
+  /// Swim chains: also match the pelvis and the head (rigid passengers of the torso), so
+  /// the torso's slide along its own long axis is pinned by the body's ends.
+  bool match_pelvis_head = false;
   /// First-frame pose: a CSV of segment,rx,ry,rz,tx,ty,tz rows (world_from_segment; a
   /// leading time or frame column, as in the simulator's segments.csv or our poses.csv,
   /// is accepted and the rows of its first value are used). "" = automatic: the model's
   /// reference posture (prone for swim chains, upright otherwise) placed on the first
   /// hull's principal axes, each of the candidate headings fitted, the best kept.
   std::string init_pose_path;
+  /// The world's up direction (unit after normalising), for the automatic start of swim
+  /// chains: only prone candidates are tried (the pool rigs' world has z up, water
+  /// surface z = 0).
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   int first_frame = -1;  ///< frames [first, last] only; -1 = no bound
   int last_frame = -1;
   int workers = 0;  ///< ICP threads; 0 = hardware threads (at most 8)
@@ -71,6 +82,7 @@ struct TrackStageSummary {
   int diverged = 0;               ///< frames where a matched segment lost its fit
   int low_confidence = 0;         ///< frames where a segment kept its predicted pose
   int retried = 0;                ///< frames fitted again from other starts (tracker.h)
+  int out_of_view = 0;            ///< frames with a chain segment out of view (tracker.h)
   double mean_rms_mm = 0;         ///< mean data-to-model RMS over frames, mm
   double mean_ms_per_frame = 0;   ///< fitting time only (no file I/O)
 };

@@ -132,7 +132,7 @@ TEST(TrackStage, SimSwimHullsJointCentresAgainstGroundTruth) {
   EXPECT_EQ(summary.low_confidence, 0);
   {
     const CsvTable fit = ReadCsvFile((dir.path / "track" / "fit.csv").string(),
-                                     {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept"});
+                                     {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept", "out_of_view"});
     for (const auto& r : fit.records) {
       if (r.fields[2] == "1" && r.fields[0] == "0") {
         std::printf("  frame 0 %-15s residual %s mm, %s pairs\n", r.fields[1].c_str(), r.fields[3].c_str(),
@@ -185,8 +185,10 @@ TEST(TrackStage, SimSwimHullsJointCentresAgainstGroundTruth) {
 }
 
 // Robustness: camera 0's silhouette misses the right hand, so the carved hull has no
-// hand; the fit must say so (lost flag in fit.csv and track.csv), not silently place it.
-TEST(TrackStage, HandMissingFromTheHullIsFlaggedLost) {
+// hand; the fit must say so (out_of_view in fit.csv and track.csv: no data reached it, so
+// its pose is a carried prediction), not silently place it, and keep fitting the rest
+// (the hand-rooted chain re-rooted at the torso).
+TEST(TrackStage, HandMissingFromTheHullIsFlaggedOutOfView) {
   TempDir dir;
   SimTake take;
   take.WriteHulls(dir.path / "hulls", 2, Milliseconds(300), body::kRightHand);
@@ -197,18 +199,26 @@ TEST(TrackStage, HandMissingFromTheHullIsFlaggedLost) {
   options.init_pose_path = (dir.path / "init.csv").string();
   options.workers = 1;
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
-  EXPECT_EQ(summary.diverged, 2);
+  EXPECT_EQ(summary.out_of_view, 2);
+  EXPECT_EQ(summary.diverged, 0);
   const CsvTable fit = ReadCsvFile((dir.path / "track" / "fit.csv").string(),
-                                   {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept"});
+                                   {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept", "out_of_view"});
   for (const auto& r : fit.records) {
     const std::string& segment = r.fields[1];
     if (segment == "right_hand") {
-      EXPECT_EQ(fit.Number(r, 5), 1) << "frame " << r.fields[0];
+      EXPECT_EQ(fit.Number(r, 7), 1) << "frame " << r.fields[0];
+      EXPECT_EQ(fit.Number(r, 5), 0) << "frame " << r.fields[0];
     }
-    if (segment == "right_forearm" || segment == "torso") {
+    if (segment == "right_forearm" || segment == "torso" || segment == "right_upper_arm") {
       EXPECT_EQ(fit.Number(r, 5), 0) << segment;
+      EXPECT_EQ(fit.Number(r, 7), 0) << segment;
     }
   }
+  const CsvTable track = ReadCsvFileWithHeader((dir.path / "track" / "track.csv").string());
+  const int unseen = CsvColumnIndex(track, {"out_of_view_segments"});
+  ASSERT_GE(unseen, 0);
+  ASSERT_EQ(track.records.size(), 2u);
+  for (const auto& r : track.records) EXPECT_EQ(r.fields[static_cast<std::size_t>(unseen)], "right_hand");
 }
 
 TEST(TrackStage, BadInputNamesTheFile) {

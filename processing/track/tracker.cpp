@@ -44,8 +44,213 @@ body::BodyPose PredictConstantVelocity(const ArticulatedIcp& icp, const body::Bo
   return predicted;
 }
 
+VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions options)
+    : icp_(icp), options_(std::move(options)) {
+  if (options_.min_visible_points < 1) throw std::invalid_argument("TrackerOptions: min_visible_points must be >= 1");
+  if (!(options_.reacquire_gain >= 0)) throw std::invalid_argument("TrackerOptions: reacquire_gain must be >= 0");
+  const auto& segments = icp_.model().body->segments;
+  depth_.assign(segments.size(), 0);
+  for (std::size_t s = 0; s < segments.size(); ++s) {
+    for (int p = segments[s].parent; p >= 0; p = segments[p].parent) ++depth_[s];
+  }
+  if (!(options_.visible_fraction >= 0 && options_.visible_fraction < 1))
+    throw std::invalid_argument("TrackerOptions: visible_fraction must be in [0, 1)");
+  typical_.resize(segments.size());
+  proximal_depth_ = static_cast<int>(segments.size());
+  for (std::size_t s = 0; s < segments.size(); ++s) {
+    if (icp_.chain().matched[s] && (icp_.chain().active[s] || static_cast<int>(s) == icp_.chain().root))
+      proximal_depth_ = std::min(proximal_depth_, depth_[s]);
+  }
+  for (const auto& pose : options_.reacquire_poses) {
+    if (pose.world_from_segment.size() != segments.size() || !IsFinite(pose))
+      throw std::invalid_argument("TrackerOptions: a re-acquisition pose has the wrong size or is not finite");
+  }
+}
+
+VisibilityFitter::~VisibilityFitter() = default;
+
+int VisibilityFitter::OutOfView(const FitResult& fit) {
+  int n = 0;
+  for (const auto& s : fit.segments) n += s.out_of_view ? 1 : 0;
+  return n;
+}
+
+int VisibilityFitter::Threshold(int s) const {
+  const auto& history = typical_[s];
+  // The chain's segment nearest the model root (the torso of the swim arm) is what a
+  // chain re-roots at: only the absolute bound there (a poor prediction that moved it off
+  // part of its points must not take it out of the fit).
+  if (history.empty() || depth_[s] <= proximal_depth_) return options_.min_visible_points;
+  std::vector<int> v(history.begin(), history.end());
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return std::max(options_.min_visible_points, static_cast<int>(options_.visible_fraction * v[v.size() / 2]));
+}
+
+void VisibilityFitter::Accept(const FitResult& fit) {
+  for (std::size_t s = 0; s < fit.segments.size(); ++s) {
+    const SegmentFit& f = fit.segments[s];
+    if (!f.matched || f.out_of_view || f.lost) continue;
+    typical_[s].push_back(f.data_points);
+    while (typical_[s].size() > 9) typical_[s].pop_front();
+  }
+}
+
+std::vector<bool> VisibilityFitter::Visible(const PointSet& data, const body::BodyPose& pose) const {
+  const auto counts = icp_.Explain(data, pose).points_per_segment;
+  std::vector<bool> visible(counts.size(), true);
+  for (std::size_t s = 0; s < counts.size(); ++s) {
+    if (icp_.chain().matched[s] && counts[s] < Threshold(static_cast<int>(s))) visible[s] = false;
+  }
+  return visible;
+}
+
+// The solver for a visible subset: the base chain without its out-of-view segments
+// (all_active = false; the base solver itself when everything is visible), or the whole
+// base chain re-rooted at the visible active segment nearest the model root (all_active,
+// for re-acquisition). Null when no matched chain segment is visible.
+const ArticulatedIcp& VisibilityFitter::SolverFor(const std::vector<bool>& visible, bool all_active) {
+  const Chain& base = icp_.chain();
+  const int n = static_cast<int>(visible.size());
+  int root = base.root;
+  if (!visible[root] || options_.proximal_root) {
+    root = -1;
+    for (int s = 0; s < n; ++s) {
+      const bool moving = base.active[s] || s == base.root;
+      if (moving && base.matched[s] && visible[s] && (root < 0 || depth_[s] < depth_[root])) root = s;
+    }
+    if (root < 0) throw std::logic_error("VisibilityFitter: no visible chain segment");
+  }
+  const bool all_visible = std::all_of(visible.begin(), visible.end(), [](bool v) { return v; });
+  if (root == base.root && (all_active || all_visible)) return icp_;
+  std::vector<bool> key = visible;
+  key.push_back(all_active);
+  auto& slot = solvers_[key];
+  if (!slot) {
+    Chain chain = base;
+    chain.root = root;
+    for (int s = 0; s < n; ++s) {
+      const bool moving = base.active[s] || s == base.root;
+      chain.active[s] = moving && (all_active || visible[s]);
+      chain.matched[s] = base.matched[s] && (all_active || visible[s]);
+    }
+    slot = std::make_unique<ArticulatedIcp>(icp_.model(), chain, icp_.options());
+  }
+  return *slot;
+}
+
+FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& start) {
+  if (!options_.out_of_view) return icp_.Fit(data, start);
+  const Chain& base = icp_.chain();
+  const int n = static_cast<int>(base.matched.size());
+  std::vector<bool> visible = Visible(data, start);
+  FitResult fit;
+  for (int pass = 0; pass < 3; ++pass) {
+    bool any = false;
+    for (int s = 0; s < n; ++s) any = any || (base.matched[s] && visible[s] && (base.active[s] || s == base.root));
+    if (!any) {  // nothing of the chain would be seen: a start far off, not a view; fit it all
+      visible.assign(n, true);
+      fit = icp_.Fit(data, start);
+      break;
+    }
+    fit = SolverFor(visible, false).Fit(data, start);
+    bool changed = false;
+    for (int s = 0; s < n; ++s) {
+      // After the fit only the absolute bound: a fit gone wrong must not declare the
+      // torso out of view because it moved off the torso's points.
+      if (base.matched[s] && visible[s] && fit.segments[s].data_points < options_.min_visible_points) {
+        visible[s] = false;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+  for (int s = 0; s < n; ++s) {
+    SegmentFit& f = fit.segments[s];
+    f.matched = base.matched[s];
+    if (base.matched[s] && !visible[s]) {
+      f.out_of_view = true;
+      f.lost = false;
+      f.kept_prediction = false;
+    }
+  }
+  return fit;
+}
+
+bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
+  if (!options_.out_of_view || OutOfView(current) == 0) return false;
+  const int n = static_cast<int>(current.segments.size());
+  std::vector<bool> visible(n);
+  for (int s = 0; s < n; ++s) visible[s] = !current.segments[s].out_of_view;
+  if (std::none_of(visible.begin(), visible.end(), [&](bool v) { return v; })) return false;
+  bool any_chain = false;
+  const Chain& base = icp_.chain();
+  for (int s = 0; s < n; ++s) any_chain = any_chain || (visible[s] && base.matched[s] && (base.active[s] || s == base.root));
+  if (!any_chain) return false;
+  const ArticulatedIcp& full = SolverFor(visible, true);
+  const auto& parent = full.tree_parent();
+  std::vector<int> order = {full.chain().root};
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    for (int s = 0; s < n; ++s) {
+      if (parent[s] == order[i]) order.push_back(s);
+    }
+  }
+  const ArticulatedIcp::Explained before = icp_.Explain(data, current.pose);
+  const double baseline = before.rms;
+  // Nothing new to explain: no search (most frames of an arm above the water).
+  int unexplained = 0;
+  for (double d : before.distance) unexplained += d > options_.new_data_distance ? 1 : 0;
+  if (unexplained < options_.min_visible_points) return false;
+  std::vector<const body::BodyPose*> sources = {nullptr};  // nullptr: the current links
+  for (const auto& pose : options_.reacquire_poses) sources.push_back(&pose);
+  std::optional<FitResult> best;
+  double best_explained = baseline - options_.reacquire_gain;
+  for (const body::BodyPose* source : sources) {
+    body::BodyPose start = current.pose;
+    std::vector<bool> moved(n, false);
+    for (int s : order) {
+      const int p = parent[s];
+      if (p < 0 || (visible[s] && !moved[p])) continue;
+      const body::BodyPose& links = (!visible[s] && source != nullptr) ? *source : current.pose;
+      Rigid3 link = links.world_from_segment[p].Inverse() * links.world_from_segment[s];
+      link.rotation = NearestRotation(link.rotation);
+      start.world_from_segment[s] = start.world_from_segment[p] * link;
+      moved[s] = true;
+    }
+    FitResult fit = full.Fit(data, start);
+    bool ok = !fit.non_finite;
+    for (int s = 0; s < n && ok; ++s) {
+      const SegmentFit& f = fit.segments[s];
+      if (!base.matched[s]) continue;
+      ok = !f.lost && f.data_points >= Threshold(s);
+    }
+    if (!ok) continue;
+    // The returned segments must explain data the visible part did not (farther than
+    // new_data_distance from the whole body before): a forearm folded onto the upper
+    // arm or the torso otherwise "re-appears" on their points.
+    const ArticulatedIcp::Explained after = icp_.Explain(data, fit.pose);
+    std::vector<int> fresh(n, 0);
+    for (std::size_t j = 0; j < after.nearest_segment.size(); ++j) {
+      const int s = after.nearest_segment[j];
+      if (s >= 0 && before.distance[j] > options_.new_data_distance) ++fresh[s];
+    }
+    for (int s = 0; s < n && ok; ++s) {
+      if (!visible[s] && base.matched[s]) ok = 2 * fresh[s] >= after.points_per_segment[s];
+    }
+    if (!ok) continue;
+    const double explained = after.rms;
+    if (explained < best_explained) {
+      best_explained = explained;
+      best = std::move(fit);
+    }
+  }
+  if (!best) return false;
+  best->iterations += current.iterations;
+  current = std::move(*best);
+  return true;
+}
+
 SequenceTracker::SequenceTracker(const ArticulatedIcp& icp, TrackerOptions options)
-    : icp_(icp), options_(options) {
+    : icp_(icp), options_(options), fitter_(icp, options) {
   if (options_.rms_window < 1) throw std::invalid_argument("TrackerOptions: rms_window must be >= 1");
 }
 
@@ -62,7 +267,9 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
   last_attempts_ = 1;
   if (history_.empty()) {
     if (first_pose == nullptr) throw std::invalid_argument("SequenceTracker::Next: the first frame needs a start pose");
-    FitResult fit = icp_.Fit(data, *first_pose);
+    FitResult fit = fitter_.Fit(data, *first_pose);
+    if (fitter_.Reacquire(data, fit)) ++last_attempts_;
+    fitter_.Accept(fit);
     history_ = {fit.pose};
     accepted_rms_ = {fit.rms};
     last_lost_ = Lost(fit);
@@ -71,7 +278,7 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
   const body::BodyPose& last = history_.back();
   const body::BodyPose predicted =
       history_.size() == 1 ? last : PredictConstantVelocity(icp_, history_.front(), last);
-  FitResult best = icp_.Fit(data, predicted);
+  FitResult best = fitter_.Fit(data, predicted);
   std::vector<double> window(accepted_rms_.begin(), accepted_rms_.end());
   std::nth_element(window.begin(), window.begin() + static_cast<long>(window.size() / 2), window.end());
   const double bound = options_.retry_rms_ratio * window[window.size() / 2];
@@ -82,7 +289,7 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
     if (history_.size() == 2) retries.push_back(PredictConstantVelocity(icp_, history_.front(), last, true));
     double best_score = Score(best);
     for (const auto& start : retries) {
-      FitResult fit = icp_.Fit(data, start);
+      FitResult fit = fitter_.Fit(data, start);
       ++last_attempts_;
       if (Score(fit) < best_score) {
         best_score = Score(fit);
@@ -91,7 +298,12 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
     }
     accepted = best.rms <= bound;
   }
+  if (fitter_.Reacquire(data, best)) {
+    ++last_attempts_;
+    accepted = false;  // no velocity across a re-acquisition
+  }
   last_lost_ = Lost(best);
+  if (best.rms <= bound) fitter_.Accept(best);
   if (accepted) {
     history_.push_back(best.pose);
     if (history_.size() > 2) history_.erase(history_.begin());

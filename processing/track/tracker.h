@@ -5,9 +5,24 @@
 // previous pose without the velocity, and from the prediction of the root alone (the
 // links kept), and the best of the fits by residual (+ 10 mm per lost segment) is kept;
 // a frame still worse than that bound does not feed the velocity of the next.
+//
+// Out of view: a matched segment of the chain that no data reaches (fewer than
+// min_visible_points hull points nearest to it at the start pose, or after the fit) is
+// out of view in that frame (the swim arm's forearm and hand above the water in the
+// recovery): it is neither matched nor moved by the fit, rides with its tree parent at
+// its predicted link, and is flagged `out_of_view`. The chain is re-rooted at the
+// visible active segment nearest the model's root when its root is out of view (the
+// torso for a hand-rooted swim arm). While segments are out of view, every frame tries to
+// re-acquire them: each re-acquisition posture's links for those segments (the crawl's
+// template postures) put on the fitted visible part, a fit each of the whole chain, and
+// the best kept when it fits the returned segments (residual <= lost_rms, enough points)
+// and explains the data better (Explain().rms at least reacquire_gain lower) with data
+// of its own (at least half of each returned segment's points were unexplained before).
 #pragma once
 
 #include <deque>
+#include <map>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -20,6 +35,54 @@ struct TrackerOptions {
   /// accepted frames (<= 0: never retry).
   double retry_rms_ratio = 1.2;
   int rms_window = 7;  ///< accepted frames in that median, >= 1
+  /// Out-of-view handling (see above); off = every chain segment is always fitted.
+  bool out_of_view = true;
+  /// Fit every frame with the chain re-rooted at its visible moving segment nearest the
+  /// model root (the torso for the swim arm) instead of the chain's own root.
+  bool proximal_root = false;
+  /// A matched chain segment with fewer data points than this is out of view, >= 1 ...
+  int min_visible_points = 20;
+  /// ... or with fewer than this fraction of its typical count (median of its last
+  /// visible frames): a hand half out of the water no longer steers the chain, [0, 1).
+  double visible_fraction = 0.4;
+  /// Poses (world_from_segment of every segment) whose links re-acquire out-of-view
+  /// segments; empty = no re-acquisition search (the start pose's links are still tried).
+  std::vector<body::BodyPose> reacquire_poses;
+  /// Re-acquisition is accepted when the whole-body explained RMS drops by this, m.
+  double reacquire_gain = 0.0005;
+  /// ... and when at least half the data points of each returned segment were farther
+  /// than this from the whole body before (new data, not the visible part's), m.
+  double new_data_distance = 0.03;
+};
+
+/// Fits of one frame with the out-of-view handling (used by SequenceTracker and the
+/// automatic start); caches one solver per visible subset.
+class VisibilityFitter {
+ public:
+  /// `icp` must outlive the fitter.
+  VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions options);
+  ~VisibilityFitter();
+  /// Fits from `start` with the segments that data reaches; out-of-view segments flagged.
+  FitResult Fit(const PointSet& data, const body::BodyPose& start);
+  /// When `current` has out-of-view segments: the re-acquisition search (see above);
+  /// returns true and replaces `current` when a candidate is accepted.
+  bool Reacquire(const PointSet& data, FitResult& current);
+  /// Out-of-view matched segments of a fit.
+  static int OutOfView(const FitResult& fit);
+  /// Records the data points of the visible segments of an accepted fit (the typical
+  /// counts of visible_fraction).
+  void Accept(const FitResult& fit);
+
+ private:
+  const ArticulatedIcp& SolverFor(const std::vector<bool>& visible, bool all_active);
+  std::vector<bool> Visible(const PointSet& data, const body::BodyPose& pose) const;
+  const ArticulatedIcp& icp_;
+  TrackerOptions options_;
+  std::vector<int> depth_;  ///< anatomical depth of each segment (root 0)
+  std::vector<std::deque<int>> typical_;  ///< per segment: data points of its last visible frames
+  int proximal_depth_ = 0;  ///< depth of the chain's moving matched segment nearest the root
+  int Threshold(int s) const;
+  std::map<std::vector<bool>, std::unique_ptr<ArticulatedIcp>> solvers_;
 };
 
 class SequenceTracker {
@@ -35,6 +98,7 @@ class SequenceTracker {
  private:
   const ArticulatedIcp& icp_;
   TrackerOptions options_;
+  VisibilityFitter fitter_;
   std::vector<body::BodyPose> history_;  ///< up to two poses feeding the prediction
   std::deque<double> accepted_rms_;
   int last_attempts_ = 0;
