@@ -221,6 +221,41 @@ TEST(TrackStage, HandMissingFromTheHullIsFlaggedOutOfView) {
   for (const auto& r : track.records) EXPECT_EQ(r.fields[static_cast<std::size_t>(unseen)], "right_hand");
 }
 
+// Automatic first-frame initialisation (no --init) on a sim take's first frames: the
+// prone crawl templates on the hull's principal axes. Measured here (2 frames at 300 ms,
+// pool6, exact silhouettes): right shoulder 141-168, elbow 90-105, wrist 74-97 mm off
+// the truth, so automatic start is a coarse start, not a measurement (give --init for
+// accuracy). What is asserted: the right arm is the right arm (a back-lying candidate
+// with the arms swapped explains the hull about as well: the demo take's first sets
+// were fitted that way before the prone filter, right shoulder ~375 mm off) and the
+// swim arm's joints are within 200 mm.
+TEST(TrackStage, AutomaticStartOnTheFirstFramesOfASimTake) {
+  TempDir dir;
+  SimTake take;
+  const int frames = 2;
+  take.WriteHulls(dir.path / "hulls", frames, Milliseconds(300));
+  TrackStageOptions options;
+  options.hulls_dir = (dir.path / "hulls").string();
+  options.out_dir = (dir.path / "track").string();
+  options.workers = 1;
+  const TrackStageSummary summary = RunTrackStage(options, nullptr);
+  EXPECT_EQ(summary.frames, frames);
+  const auto ours = ReadJoints(dir.path / "track" / "joints.csv");
+  for (int f = 0; f < frames; ++f) {
+    std::map<std::string, Eigen::Vector3d> truth;
+    for (const auto& j : take.motion->Joints(take.times[static_cast<std::size_t>(f)])) truth[j.name] = j.point_in_world;
+    const auto at = [&](const char* joint) { return ours.at(joint)[static_cast<std::size_t>(f)]; };
+    for (const char* joint : {"right_shoulder", "right_elbow", "right_wrist"}) {
+      const double error = (at(joint) - truth.at(joint)).norm();
+      std::printf("  automatic start, frame %d, %-15s %5.1f mm\n", f, joint, 1e3 * error);
+      EXPECT_LT(error, 0.2) << joint << " frame " << f;
+    }
+    EXPECT_LT((at("right_shoulder") - truth.at("right_shoulder")).norm(),
+              (at("right_shoulder") - truth.at("left_shoulder")).norm())
+        << "frame " << f << ": the left arm was taken for the right";
+  }
+}
+
 TEST(TrackStage, BadInputNamesTheFile) {
   TempDir dir;
   TrackStageOptions options;
