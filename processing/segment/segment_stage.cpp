@@ -82,8 +82,11 @@ class PictureStream {
   bool Next(std::vector<Picture>& out, std::int64_t first, std::int64_t last) {
     out.clear();
     di::MediaFrame f;
+    // Past the last frame needed (bob: and its look-ahead frame) nothing more is read: a
+    // recording damaged after the frames a selection uses still gives its masks.
+    const std::int64_t needed = last < 0 ? -1 : last + (mode_ == Pictures::kBob ? 1 : 0);
     for (;;) {
-      if (!source_.Next(f)) {
+      if ((needed >= 0 && last_read_ >= needed) || !source_.Next(f)) {
         if (bobber_ && !flushed_) {
           flushed_ = true;
           Collect(bobber_->Flush(), out, first, last);
@@ -91,6 +94,7 @@ class PictureStream {
         }
         return false;
       }
+      last_read_ = f.index;
       const bool in = (first < 0 || f.index >= first) && (last < 0 || f.index <= last);
       const bool context = mode_ == Pictures::kBob && !in &&
                            ((first >= 0 && f.index == first - 1) || (last >= 0 && f.index == last + 1));
@@ -142,6 +146,7 @@ class PictureStream {
   std::size_t bobbed_ = 0;
   bool flushed_ = false;
   std::int64_t frames_seen_ = 0;
+  std::int64_t last_read_ = -1;  ///< media index of the last frame read
 };
 
 }  // namespace

@@ -3,9 +3,12 @@
 # (4 of the 6 pool6 cameras, one node, plus an empty-pool take), processed in two parts
 # (--frames) that are merged, then the whole pipeline; the summary figures must stay inside
 # the tolerances of tests/e2e/tolerances.json against the simulator's ground truth
-# (measured over runs: sync < 0.03 ms, IoU 0.96 mean / 0.90 worst, hull volume +49..+51 %
-# with 4 views, joint-centre RMSE 13..170 mm: the tracker's path is sensitive to small
-# changes of the hull, so its bound only catches a lost track). Also:
+# (measured over runs: sync < 0.03 ms, IoU 0.96 mean / 0.90 worst, hull volume +45..+51 %
+# with 4 views (field-native masks), joint-centre RMSE 13.7..32.3 mm over four runs on
+# 2026-12-15, bound 100 mm: the tracker's path is sensitive to small changes of the hull).
+# The recording is checked by record_sim_take.sh: a camera that wrote fewer frames than
+# the take holds (the sim stalled under load) makes it record the take once more, saying
+# so; a second short take fails. Also:
 # a second run skips every stage (stage records), a whole run reproduces the merged parts'
 # outputs byte for byte and a rerun with unchanged outputs reruns nothing downstream, the
 # JSON progress lines parse, and a truncated media file fails naming the stage, the camera
@@ -119,7 +122,7 @@ cp -r "$take/sim-node" "$bad/"
 python3 - "$bad/sim-node/lat-3.mkv" <<'PY'
 import os, sys
 p = sys.argv[1]; n = os.path.getsize(p)
-with open(p, "r+b") as f: f.truncate(n // 3)
+with open(p, "r+b") as f: f.truncate(n // 6)  # inside the frames the 1 s of sets use (0..24 of ~75)
 PY
 if "$process" run "$bad" --pipeline "$work/pipeline.toml" --until segment --quiet 2>"$work/bad.err"; then
   fail "a truncated media file went through"
