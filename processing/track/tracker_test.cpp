@@ -58,6 +58,50 @@ TEST(Tracker, TracksACrawlSequenceOfSurfaceSamples) {
              truth.front().world_from_segment[body::kRightHand].translation).norm(), 0.2);
 }
 
+// Out of view and re-acquisition: the same crawl, but the forearm's and hand's samples
+// are removed at frames 4-7 (as when they leave the water): those frames flag both out
+// of view (not lost) and keep fitting the upper arm and torso; from frame 8 the samples
+// are back and the hand and forearm must be re-acquired and tracked within 5 mm.
+TEST(Tracker, OutOfViewSegmentsAreFlaggedAndReacquired) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Chain chain = Chain::SwimArm(model);
+  ArticulatedIcp icp(track_model, chain);
+  std::vector<body::BodyPose> truth;
+  SequenceTracker tracker(icp);
+  for (int f = 0; f < 14; ++f) {
+    truth.push_back(swim.PoseAt(Milliseconds(200 + 40 * f)));
+    const bool gone = f >= 4 && f < 8;
+    body::SurfaceSamplingOptions sampling;
+    sampling.points_per_square_metre = 6000;
+    sampling.seed = 300 + f;
+    PointSet data;
+    for (const auto& s : body::SampleSurface(body::Pose(model, truth.back()), sampling)) {
+      if (!chain.matched[s.segment]) continue;
+      if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
+      data.points_in_world.push_back(s.point_in_world);
+      data.normals_in_world.push_back(s.normal_in_world);
+    }
+    const FitResult fit = tracker.Next(data, &truth[0]);
+    for (int s : {body::kRightHand, body::kRightForearm}) {
+      EXPECT_EQ(fit.segments[s].out_of_view, gone) << "frame " << f << " " << model.segments[s].name;
+      EXPECT_FALSE(fit.segments[s].lost) << "frame " << f << " " << model.segments[s].name;
+    }
+    for (int s : {body::kTorso, body::kRightUpperArm}) {
+      EXPECT_FALSE(fit.segments[s].out_of_view) << "frame " << f;
+      const double e = (fit.pose.world_from_segment[s].translation - truth.back().world_from_segment[s].translation).norm();
+      EXPECT_LT(e, 0.005) << "frame " << f << " " << model.segments[s].name;
+    }
+    if (f >= 9) {
+      for (int s : {body::kRightHand, body::kRightForearm}) {
+        const double e = (fit.pose.world_from_segment[s].translation - truth.back().world_from_segment[s].translation).norm();
+        EXPECT_LT(e, 0.005) << "frame " << f << " " << model.segments[s].name << " not re-acquired";
+      }
+    }
+  }
+}
+
 TEST(Tracker, ConstantVelocityPredictionExtrapolatesALink) {
   body::FrontCrawlMotion swim;
   const TrackModel track_model = BuildTrackModel(swim.model());
