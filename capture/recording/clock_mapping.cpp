@@ -26,7 +26,7 @@ void ClockSyncMapping::Update(const clock::ClockMapping& mapping) {
 SessionStamp ClockSyncMapping::ToSession(MonotonicTime host_time) const {
   if (!host_time.valid()) return {SessionTime::Invalid(), Duration(0)};
   std::lock_guard lock(mutex_);
-  return {mapping_.ToSession(host_time), mapping_.uncertainty};
+  return {mapping_.ToSession(host_time), mapping_.UncertaintyAt(host_time)};
 }
 
 MonotonicTime ClockSyncMapping::ToLocal(SessionTime session_time) const {

@@ -257,14 +257,14 @@ void ClockSyncClient::DetectStep(const clock::SyncSample& best, std::uint64_t bu
   const Duration predicted(m.ToSession(mid).ns() - mid.ns());
   const Duration jump = best.Offset() - predicted;
   const auto scaled = static_cast<std::int64_t>(
-      options_.step_factor * static_cast<double>((m.uncertainty + best.Rtt() / 2).count()));
+      options_.step_factor * static_cast<double>((m.UncertaintyAt(mid) + best.Rtt() / 2).count()));
   const Duration bound = std::max(options_.step_threshold, Nanoseconds(scaled));
   if (jump <= bound && jump >= -bound) return;
   ClockStep step;
   step.burst = burst_id;
   step.jump = jump;
   step.bound = bound;
-  step.uncertainty_before = m.uncertainty;
+  step.uncertainty_before = m.UncertaintyAt(mid);
   step.last_good_local = last_good_->Midpoint();
   step.last_good_session = last_good_->t2;
   step.detected_local = mid;

@@ -536,7 +536,8 @@ struct NodeSession::Impl {
     if (m.valid()) {
       const MonotonicTime local = clock.Now();
       r->set_clock_offset_ns(m.ToSession(local).ns() - local.ns());
-      r->set_clock_uncertainty_ns(m.uncertainty.count());
+      // At this instant: it grows while the node has no fresh clock-sync samples.
+      r->set_clock_uncertainty_ns(std::min(m.UncertaintyAt(local), Seconds(3600)).count());
     }
     FillCameraStatus(*r);
     Send(env);

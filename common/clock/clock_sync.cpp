@@ -28,6 +28,17 @@ SessionTime ClockMapping::ToSession(MonotonicTime local) const {
   return SessionTime::FromNs(local.ns() + offset.count() + drift_ns);
 }
 
+Duration ClockMapping::UncertaintyAt(MonotonicTime local) const {
+  if (!local.valid() || !fit_begin.valid() || !fit_end.valid()) return uncertainty;
+  std::int64_t outside = 0;
+  if (local < fit_begin) outside = fit_begin.ns() - local.ns();
+  if (local > fit_end) outside = local.ns() - fit_end.ns();
+  const double grow = drift_bound * static_cast<double>(outside);
+  // Saturate rather than overflow for absurd distances (a corrupt timestamp).
+  if (!(grow < 4e18)) return Duration::max();
+  return uncertainty + Duration(static_cast<std::int64_t>(std::llround(grow)));
+}
+
 MonotonicTime ClockMapping::ToLocal(SessionTime session) const {
   // session = ref + s + offset + drift * s, with s = local - ref
   const std::int64_t u = session.ns() - offset.count() - reference.ns();
@@ -87,14 +98,22 @@ ClockMapping FitSamples(std::span<const SyncSample> samples, const EstimatorOpti
   const double mx = sx / sw;
   const double my = sy / sw;
   double slope = 0;
+  double sxx = 0;
+  bool drift_fitted = false;
   if (samples.size() >= 3 && Duration(x_max - x_min) >= options.min_drift_span) {
-    double sxx = 0, sxy = 0;
+    double sxy = 0;
     for (std::size_t i = 0; i < xs.size(); ++i) {
       sxx += ws[i] * (xs[i] - mx) * (xs[i] - mx);
       sxy += ws[i] * (xs[i] - mx) * (ys[i] - my);
     }
-    if (sxx > 0) slope = sxy / sxx;
-    if (std::abs(slope) * 1e6 > options.max_drift_ppm) slope = 0;  // implausible: offset only
+    if (sxx > 0) {
+      slope = sxy / sxx;
+      drift_fitted = true;
+    }
+    if (std::abs(slope) * 1e6 > options.max_drift_ppm) {  // implausible: offset only
+      slope = 0;
+      drift_fitted = false;
+    }
   }
   double sr = 0;
   for (std::size_t i = 0; i < xs.size(); ++i) {
@@ -102,6 +121,17 @@ ClockMapping FitSamples(std::span<const SyncSample> samples, const EstimatorOpti
     sr += ws[i] * r * r;
   }
   const double residual_rms = std::sqrt(sr / sw);
+  if (drift_fitted) {
+    // Weights are 1/(rtt/2)^2, a bound rather than a variance: take the larger of the
+    // weighted residual variance and 1 (residuals as large as the bounds) per unit weight.
+    const double dof = static_cast<double>(samples.size() - 2);
+    const double unit_variance = std::max(1.0, sr / dof);
+    m.drift_bound = 3.0 * std::sqrt(unit_variance / sxx) + ClockMapping::kDriftWander;
+  } else {
+    m.drift_bound = options.max_drift_ppm * 1e-6;
+  }
+  m.fit_begin = MonotonicTime::FromNs(x_min);
+  m.fit_end = MonotonicTime::FromNs(x_max);
 
   m.reference = MonotonicTime::FromNs(x0 + static_cast<std::int64_t>(std::llround(mx)));
   m.offset = Duration(y0 + static_cast<std::int64_t>(std::llround(my)));

@@ -47,10 +47,25 @@ struct ClockMapping {
   MonotonicTime reference;       ///< local time at which `offset` applies
   Duration offset{0};            ///< session - local at `reference`
   double drift = 0;              ///< d(session - local)/d(local), dimensionless (1e-6 = 1 ppm)
-  Duration uncertainty{0};       ///< bound on |mapped - true| near the fitted samples
+  Duration uncertainty{0};       ///< bound on |mapped - true| within the fitted samples' span
   std::size_t samples_used = 0;  ///< 0 = no estimate yet (identity mapping, unknown error)
+  /// Local times of the first and last fitted sample: between them the error is bounded by
+  /// `uncertainty`; outside, the mapping extrapolates and its error grows (UncertaintyAt).
+  MonotonicTime fit_begin;
+  MonotonicTime fit_end;
+  /// Bound on |fitted drift - true drift| (dimensionless): three standard errors of the
+  /// fitted slope plus kDriftWander, or EstimatorOptions::max_drift_ppm when no drift was
+  /// fitted (too short a span, too few samples, or an implausible slope).
+  double drift_bound = 0;
+
+  /// Allowance for a crystal's drift changing over a take (temperature): 1 ppm.
+  static constexpr double kDriftWander = 1e-6;
 
   bool valid() const { return samples_used > 0; }
+  /// The bound on |ToSession(local) - true session time|: `uncertainty` inside the fitted
+  /// span, plus drift_bound x the distance to it outside (a node cut off from the clock
+  /// sync states a growing uncertainty instead of its last fit's).
+  Duration UncertaintyAt(MonotonicTime local) const;
   SessionTime ToSession(MonotonicTime local) const;
   MonotonicTime ToLocal(SessionTime session) const;
   double DriftPpm() const { return drift * 1e6; }

@@ -122,6 +122,46 @@ TEST(ClockSyncTest, ShortSpanFitsOffsetOnly) {
   EXPECT_NEAR(static_cast<double>(estimator.mapping().offset.count()), 5e6 + 50e-6 * 1e9, 200'000);
 }
 
+// A node cut off from the clock sync keeps mapping with its last fit. Its stated bound
+// must grow with the time since the last sample, so it still holds 60 s later: with the
+// drift fitted (30 s of bursts) and without (2 s of bursts, drift unknown).
+TEST(ClockSyncTest, UncertaintyGrowsOutsideTheFittedSpan) {
+  for (const int bursts : {30, 2}) {
+    for (const double drift_ppm : {-80.0, 200.0}) {
+      SimulatedLink link{12e6, drift_ppm * 1e-6};
+      ClockEstimator estimator;
+      const double start = 1000e9;
+      for (int burst = 0; burst < bursts; ++burst) {
+        std::vector<SyncSample> samples;
+        for (int k = 0; k < 8; ++k) samples.push_back(link.Exchange(start + burst * 1e9 + k * 2e6));
+        ASSERT_TRUE(estimator.AddBurst(samples));
+      }
+      const ClockMapping& m = estimator.mapping();
+      SCOPED_TRACE(::testing::Message() << bursts << " bursts, " << drift_ppm << " ppm: " << m.ToString()
+                                        << ", drift bound " << m.drift_bound * 1e6 << " ppm");
+      ASSERT_TRUE(m.fit_begin.valid() && m.fit_end.valid());
+      EXPECT_EQ(m.UncertaintyAt(m.fit_begin + (m.fit_end - m.fit_begin) / 2), m.uncertainty);
+      if (bursts == 2) {
+        EXPECT_EQ(m.drift_bound, EstimatorOptions{}.max_drift_ppm * 1e-6);
+      }
+      Duration previous = m.uncertainty;
+      for (const double after_s : {1.0, 10.0, 60.0}) {
+        const double s = start + (bursts - 1) * 1e9 + after_s * 1e9;
+        const auto local = MonotonicTime::FromNs(std::llround(link.LocalAt(s)));
+        const double err = static_cast<double>(m.ToSession(local).ns()) - s;
+        const Duration bound = m.UncertaintyAt(local);
+        EXPECT_LE(std::abs(err), static_cast<double>(bound.count())) << after_s << " s after the last sample";
+        EXPECT_GT(bound, previous);
+        previous = bound;
+      }
+      // The fitted case must stay useful: well under a millisecond a minute later.
+      if (bursts == 30) {
+        EXPECT_LT(previous, Microseconds(800));
+      }
+    }
+  }
+}
+
 TEST(ClockSyncTest, ImplausibleSamplesAreRejected) {
   ClockEstimator estimator;
   SyncSample bad{MonotonicTime::FromNs(10), SessionTime::FromNs(5), SessionTime::FromNs(4),

@@ -40,16 +40,10 @@ NODE_SPECS = [  # id, cameras (pool6 camera, phase ms), injected clock offset ms
 ]
 
 # scenario -> check name -> why it is expected to fail today (product bug, reported).
+# Empty: the last entry (a node cut off from the clock sync stated its last fit's
+# uncertainty, n2 5.1 ms off at +-0.21 ms) is fixed by ClockMapping::UncertaintyAt.
 LINK_TS_CHECK = "n2's kept frames' session time within max(2 ms, stated uncertainty) of the truth"
-EXPECTED_FAILURES = {
-    "link down 60 s": {
-        LINK_TS_CHECK: "a node cut off from the clock sync extrapolates its last fit and keeps stating the "
-                       "uncertainty of that fit: common/clock ClockMapping::uncertainty does not grow with the "
-                       "time since the last sample, and the drift is not fitted before 4 s of samples (n2: "
-                       "-80 ppm x 60 s = 5.1 ms off, +-0.21 ms stated, when the cut comes before its drift "
-                       "fit; XPASS when the fit came first; docs/reliability.md, Known problems)",
-    },
-}
+EXPECTED_FAILURES = {}
 
 OPEN_LABS = []
 
