@@ -16,6 +16,7 @@
 #include "common/config.h"
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
+#include "processing/kinematics/kinematics_stage.h"
 #include "processing/track/articulated_icp.h"
 #include "processing/track/track_stage.h"
 
@@ -74,27 +75,6 @@ kin::MarkerFrame MeanMarkers(const kin::TrajectorySet& markers, const std::strin
     if (n == 0) throw InputError(path, "marker " + t.name, "no finite sample");
     out[t.name] = sum / n;
   }
-  return out;
-}
-
-// frame -> instant (ns): the kinematics stage's convention (frame or set column, time_ns,
-// instant_ns or scene_time_ns; rows of one frame averaged).
-std::map<std::int64_t, std::int64_t> ReadFrameTimes(const std::string& path) {
-  const CsvTable table = ReadCsvFileWithHeader(path);
-  const int frame_col = CsvColumnIndex(table, {"frame", "set"});
-  const int time_col = CsvColumnIndex(table, {"time_ns", "instant_ns", "scene_time_ns"});
-  if (frame_col < 0 || time_col < 0)
-    throw InputError(path, "header", "expected a frame (or set) and a time_ns (instant_ns, scene_time_ns) column");
-  std::map<std::int64_t, std::pair<double, int>> sums;
-  for (const CsvRecord& rec : table.records) {
-    const double frame = table.Number(rec, static_cast<std::size_t>(frame_col));
-    if (frame < 0) continue;
-    auto& [sum, count] = sums[static_cast<std::int64_t>(std::llround(frame))];
-    sum += table.Number(rec, static_cast<std::size_t>(time_col));
-    ++count;
-  }
-  std::map<std::int64_t, std::int64_t> out;
-  for (const auto& [frame, sc] : sums) out[frame] = static_cast<std::int64_t>(std::llround(sc.first / sc.second));
   return out;
 }
 

@@ -29,26 +29,6 @@ void KinematicsStageOptions::Check() const {
 
 namespace {
 
-// frame -> instant (ns), averaged over the rows of each frame.
-std::map<std::int64_t, std::int64_t> ReadFrameTimes(const std::string& path) {
-  const CsvTable table = ReadCsvFileWithHeader(path);
-  const int frame_col = CsvColumnIndex(table, {"frame", "set"});
-  const int time_col = CsvColumnIndex(table, {"time_ns", "instant_ns", "scene_time_ns"});
-  if (frame_col < 0 || time_col < 0)
-    throw InputError(path, "header", "expected a header with a frame (or set) and a time_ns (instant_ns, scene_time_ns) column");
-  std::map<std::int64_t, std::pair<double, int>> sums;
-  for (const CsvRecord& rec : table.records) {
-    const double frame = table.Number(rec, static_cast<std::size_t>(frame_col));
-    if (frame < 0) continue;  // the timing stage's sets mark a missing camera with -1 elsewhere; a set is >= 0
-    auto& [sum, count] = sums[static_cast<std::int64_t>(std::llround(frame))];
-    sum += table.Number(rec, static_cast<std::size_t>(time_col));
-    ++count;
-  }
-  std::map<std::int64_t, std::int64_t> out;
-  for (const auto& [frame, sc] : sums) out[frame] = static_cast<std::int64_t>(std::llround(sc.first / sc.second));
-  return out;
-}
-
 std::string Lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return s;
@@ -80,6 +60,26 @@ void WriteTrajectoryCsv(const kin::TrajectorySet& set, const std::string& path, 
 }
 
 }  // namespace
+
+std::map<std::int64_t, std::int64_t> ReadFrameTimes(const std::string& path) {
+  const CsvTable table = ReadCsvFileWithHeader(path);
+  const int frame_col = CsvColumnIndex(table, {"frame", "set"});
+  const int time_col = CsvColumnIndex(table, {"time_ns", "instant_ns", "scene_time_ns"});
+  if (frame_col < 0 || time_col < 0)
+    throw InputError(path, "header", "expected a header with a frame (or set) and a time_ns (instant_ns, scene_time_ns) column");
+  std::map<std::int64_t, std::pair<double, int>> sums;
+  for (const CsvRecord& rec : table.records) {
+    const double frame = table.Number(rec, static_cast<std::size_t>(frame_col));
+    if (frame < 0) continue;  // the timing stage's sets mark a missing camera with -1 elsewhere; a set is >= 0
+    auto& [sum, count] = sums[static_cast<std::int64_t>(std::llround(frame))];
+    sum += table.Number(rec, static_cast<std::size_t>(time_col));
+    ++count;
+  }
+  std::map<std::int64_t, std::int64_t> out;
+  for (const auto& [frame, sc] : sums) out[frame] = static_cast<std::int64_t>(std::llround(sc.first / sc.second));
+  return out;
+}
+
 
 kin::TrajectorySet ReadReferenceTrajectories(const std::string& path) {
   if (Lower(fs::path(path).extension().string()) == ".trc") return kin::ReadTrcFile(path);

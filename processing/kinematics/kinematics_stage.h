@@ -76,6 +76,11 @@ KinematicsStageSummary RunKinematicsStage(const KinematicsStageOptions& options,
 /// InputError naming the file and line.
 ::swimcap::kinematics::TrajectorySet ReadReferenceTrajectories(const std::string& path);
 
+/// Frame -> instant (ns) from a CSV with a `frame` (or `set`) column and a `time_ns`
+/// (`instant_ns`, `scene_time_ns`) column; rows of one frame are averaged (an interlaced
+/// frame's two fields), negative frames skipped. Throws InputError naming the file.
+std::map<std::int64_t, std::int64_t> ReadFrameTimes(const std::string& path);
+
 /// Writes comparison rows (reference-study table layout, mm) with an "overall" row and
 /// a last column `coverage` (fraction of frames tracked, from `coverage`; 1 when absent;
 /// overall: the mean). Returns the overall 3D RMSE in metres.
