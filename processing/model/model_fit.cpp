@@ -14,6 +14,7 @@
 
 #include "processing/calib/least_squares.h"
 #include "processing/io/input_error.h"
+#include "processing/io/point_kdtree.h"
 
 namespace swimcap::processing::model {
 
@@ -43,15 +44,8 @@ enum Param : int {
   kParamCount
 };
 
-struct Cloud {
-  const std::vector<Vector3d>* points = nullptr;
-  std::size_t kdtree_get_point_count() const { return points->size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const { return false; }
-};
-using KdTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, std::uint32_t>;
+using Cloud = processing::io::PointCloudAdaptor;
+using KdTree = processing::io::PointKdTree;
 
 double CapsuleDistance(const body::Capsule& c, const Vector3d& p) {
   const Vector3d ab = c.b_in_world - c.a_in_world;

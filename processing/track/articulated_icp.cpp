@@ -16,6 +16,7 @@
 #include "common/body/rotation.h"
 #include "common/body/surface.h"
 #include "processing/io/input_error.h"
+#include "processing/io/point_kdtree.h"
 
 namespace swimcap::track {
 namespace {
@@ -25,16 +26,8 @@ using body::BodyPose;
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
-// nanoflann adaptor over a vector of points.
-struct Cloud {
-  const std::vector<Vector3d>* points = nullptr;
-  std::size_t kdtree_get_point_count() const { return points->size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const { return false; }
-};
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3,
-                                                   std::uint32_t>;
+using Cloud = processing::io::PointCloudAdaptor;
+using KdTree = processing::io::PointKdTree;
 
 class Index {
  public:
