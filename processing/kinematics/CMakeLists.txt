@@ -20,7 +20,8 @@ if(TARGET swimcap_sim)
 endif()
 # h-model: co-registration over files (coregistration_stage.h) and its CLI
 # (`swimcap-process coregister [apply]`).
-target_sources(swimcap_process_kinematics PRIVATE coregistration_stage.cpp coregistration_commands.cpp)
+target_sources(swimcap_process_kinematics PRIVATE coregistration_stage.cpp coregistration_files.cpp
+  coregistration_commands.cpp)
 target_link_libraries(swimcap_process_kinematics PRIVATE nlohmann_json::nlohmann_json)
 swimcap_add_test(processing/kinematics_coregistration_stage SOURCES coregistration_stage_test.cpp
   LIBS swimcap::process_kinematics fmt::fmt LABELS parser TIMEOUT 60)

@@ -29,13 +29,6 @@ using Json = nlohmann::json;
 namespace {
 
 constexpr double kDeg = 180.0 / std::numbers::pi;
-constexpr const char* kFormat = "swimcap-coregistration";
-constexpr const char* kLists[5] = {"origin", "y_from", "y_to", "z_from", "z_to"};
-
-std::vector<std::string>* ListOf(kin::AnatomicalFrameDefinition& d, int i) {
-  std::vector<std::string>* lists[5] = {&d.origin, &d.y_from, &d.y_to, &d.z_from, &d.z_to};
-  return lists[i];
-}
 
 body::BodyModel ReadModel(const std::string& track_dir) {
   const std::string path = (fs::path(track_dir) / "model.json").string();
@@ -51,11 +44,13 @@ void CheckMarkersPresent(const std::vector<kin::AnatomicalFrameDefinition>& defi
   std::set<std::string> names;
   for (const auto& t : markers.trajectories) names.insert(t.name);
   for (auto d : definitions) {
-    for (int i = 0; i < 5; ++i) {
-      for (const std::string& m : *ListOf(d, i)) {
+    const auto lists = MarkerLists(d);
+    for (std::size_t i = 0; i < lists.size(); ++i) {
+      for (const std::string& m : *lists[i]) {
         if (!names.count(m))
           throw InputError(markers_path, "marker " + m,
-                           fmt::format("missing: segment '{}' of {} needs it for {}", d.segment, map_path, kLists[i]));
+                           fmt::format("missing: segment '{}' of {} needs it for {}", d.segment, map_path,
+                                       kMarkerListNames[i]));
       }
     }
   }
@@ -109,110 +104,6 @@ void WriteOrThrow(std::ofstream& out, const std::string& path) {
 std::array<double, 3> Components(const body::ClinicalAngles& a) { return {a.flexion, a.adduction, a.internal_rotation}; }
 
 }  // namespace
-
-std::vector<kin::AnatomicalFrameDefinition> ReadMarkerMap(const std::string& path, const body::BodyModel& model) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".csv") return kin::ReadFrameDefinitions(path, model);
-  Result<config::ConfigReader> read = config::ConfigReader::FromFile(path);
-  // The reader's messages name the file and line themselves ("map.toml:3: key ...").
-  if (!read) throw InputError("", "", read.error().message);
-  config::ConfigReader& reader = *read;
-  std::vector<kin::AnatomicalFrameDefinition> out;
-  std::set<std::string> seen;
-  for (config::ConfigTable table : reader.Tables("segment")) {
-    kin::AnatomicalFrameDefinition d;
-    d.segment = table.Require<std::string>("name");
-    if (!d.segment.empty() && model.FindSegment(d.segment) < 0) {
-      table.Fail("name", fmt::format("unknown segment '{}' (not in the model)", d.segment));
-    } else if (!d.segment.empty() && !seen.insert(d.segment).second) {
-      table.Fail("name", fmt::format("segment '{}' defined twice", d.segment));
-    }
-    for (int i = 0; i < 5; ++i) {
-      *ListOf(d, i) = table.RequireList<std::string>(kLists[i]);
-      if (table.Has(kLists[i]) && ListOf(d, i)->empty())
-        table.Fail(kLists[i], fmt::format("segment '{}': no marker", d.segment));
-    }
-    out.push_back(std::move(d));
-  }
-  const Status finished = reader.Finish();
-  if (!finished) throw InputError("", "", finished.error().message);
-  if (out.empty()) throw InputError(path, "segment", "no [[segment]] table");
-  return out;
-}
-
-void WriteCoregistrationFile(const kin::Coregistration& c, const std::string& path) {
-  Json segments = Json::array();
-  for (std::size_t i = 0; i < c.definitions.size(); ++i) {
-    kin::AnatomicalFrameDefinition d = c.definitions[i];
-    Json s;
-    s["segment"] = d.segment;
-    for (int k = 0; k < 5; ++k) s[kLists[k]] = *ListOf(d, k);
-    const Rigid3& t = c.technical_from_anatomical[i];
-    const Eigen::Vector3d r = t.RotationVector();
-    s["technical_from_anatomical"] = {{"rotation_vector", {r.x(), r.y(), r.z()}},
-                                      {"translation", {t.translation.x(), t.translation.y(), t.translation.z()}}};
-    segments.push_back(std::move(s));
-  }
-  const Json doc = {{"format", kFormat},
-                    {"version", 1},
-                    {"units", {{"length", "m"}, {"angle", "rad"}}},
-                    {"segments", std::move(segments)}};
-  std::ofstream out(path);
-  out << doc.dump(2) << "\n";
-  WriteOrThrow(out, path);
-}
-
-kin::Coregistration ReadCoregistrationFile(const std::string& path, const body::BodyModel& model) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, "", "cannot open the file");
-  std::stringstream text;
-  text << in.rdbuf();
-  Json doc;
-  try {
-    doc = Json::parse(text.str());
-  } catch (const std::exception& e) {
-    throw InputError(path, "", std::string("not JSON: ") + e.what());
-  }
-  if (!doc.is_object() || doc.value("format", "") != kFormat)
-    throw InputError(path, "format", std::string("expected \"") + kFormat + "\"");
-  if (!doc.contains("version") || doc["version"] != 1) throw InputError(path, "version", "expected 1");
-  if (!doc.contains("segments") || !doc["segments"].is_array() || doc["segments"].empty())
-    throw InputError(path, "segments", "expected a non-empty array");
-  kin::Coregistration c;
-  for (std::size_t i = 0; i < doc["segments"].size(); ++i) {
-    const Json& s = doc["segments"][i];
-    const std::string field = fmt::format("segments[{}]", i);
-    auto vec3 = [&](const Json& j, const std::string& name) {
-      if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
-        throw InputError(path, field + "." + name, "expected 3 numbers");
-      const Eigen::Vector3d v(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
-      if (!v.allFinite()) throw InputError(path, field + "." + name, "not finite");
-      return v;
-    };
-    if (!s.is_object() || !s.contains("segment") || !s["segment"].is_string())
-      throw InputError(path, field + ".segment", "expected a segment name");
-    kin::AnatomicalFrameDefinition d;
-    d.segment = s["segment"].get<std::string>();
-    if (model.FindSegment(d.segment) < 0)
-      throw InputError(path, field + ".segment", "unknown segment '" + d.segment + "' (not in the track's model)");
-    for (int k = 0; k < 5; ++k) {
-      const Json& list = s.value(kLists[k], Json::array());
-      for (const Json& m : list) {
-        if (!m.is_string()) throw InputError(path, field + "." + kLists[k], "expected marker names");
-        ListOf(d, k)->push_back(m.get<std::string>());
-      }
-    }
-    if (!s.contains("technical_from_anatomical") || !s["technical_from_anatomical"].is_object())
-      throw InputError(path, field + ".technical_from_anatomical", "missing");
-    const Json& t = s["technical_from_anatomical"];
-    c.technical_from_anatomical.push_back(Rigid3::FromRotationVector(
-        vec3(t.value("rotation_vector", Json()), "technical_from_anatomical.rotation_vector"),
-        vec3(t.value("translation", Json()), "technical_from_anatomical.translation")));
-    c.definitions.push_back(std::move(d));
-  }
-  return c;
-}
 
 void CoregisterOptions::Check() const {
   if (static_track_dir.empty()) throw OptionsError("static-track", "required");

@@ -38,17 +38,9 @@
 #include <vector>
 
 #include "processing/kinematics/coregistration.h"
+#include "processing/kinematics/coregistration_files.h"  // ReadMarkerMap, Read/WriteCoregistrationFile
 
 namespace swimcap::processing::kinematics {
-
-/// Reads a marker map (TOML or CSV, see above) for `model`. Throws InputError naming the
-/// file, the key or line and the segment.
-std::vector<::swimcap::kinematics::AnatomicalFrameDefinition> ReadMarkerMap(const std::string& path,
-                                                                            const body::BodyModel& model);
-
-void WriteCoregistrationFile(const ::swimcap::kinematics::Coregistration& coregistration, const std::string& path);
-/// Throws InputError naming the file and field; segments must exist in `model`.
-::swimcap::kinematics::Coregistration ReadCoregistrationFile(const std::string& path, const body::BodyModel& model);
 
 struct CoregisterOptions {
   std::string static_track_dir;  ///< track stage output of the static trial, required

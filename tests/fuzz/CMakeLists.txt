@@ -37,6 +37,13 @@ swimcap_add_fuzzer(trc
   SOURCES trc_fuzzer.cpp ${src}/processing/kinematics/kinematics.cpp
   LIBS swimcap::body swimcap::process_io Eigen3::Eigen fmt::fmt)
 
+# The co-registration stage's marker map (TOML) and COREG.json
+# (processing/kinematics/coregistration_files.cpp; CSV marker maps go through
+# coregistration.cpp ReadFrameDefinitions, linked here too).
+swimcap_add_fuzzer(coregistration
+  SOURCES coregistration_fuzzer.cpp ${src}/processing/kinematics/coregistration_files.cpp
+          ${src}/processing/kinematics/coregistration.cpp ${src}/processing/kinematics/kinematics.cpp
+  LIBS swimcap::common swimcap::body swimcap::process_io nlohmann_json::nlohmann_json Eigen3::Eigen fmt::fmt)
 # Calibration control points and observations (processing/calib/control_points.cpp).
 swimcap_add_fuzzer(control_points
   SOURCES control_points_fuzzer.cpp ${src}/processing/calib/control_points.cpp
