@@ -100,8 +100,22 @@ def main():
             figures["track_lost_frames"] = t["diverged"]
         if s.get("overall_rmse_m", -1) >= 0:
             figures["joint_rmse_mm"] = s["overall_rmse_m"] * 1000
-            per = ", ".join(f"{j} {v * 1000:.1f}" for j, v in sorted(s.get("joint_rmse_m", {}).items()))
-            lines.append(f"  joint-centre RMSE vs truth: {s['overall_rmse_m'] * 1000:.1f} mm ({per} mm)")
+            # Coverage: the fraction of frame sets where the joint's segments were tracked (not
+            # out of view nor lost); the RMSE is over those sets only (docs/processing.md).
+            coverage = {}
+            comparison = os.path.join(take, "processed", "kinematics", "comparison.csv")
+            if os.path.exists(comparison):
+                with open(comparison, newline="") as f:
+                    for row in csv.DictReader(f):
+                        if row.get("coverage"):
+                            coverage[row["joint"]] = float(row["coverage"])
+            per = ", ".join(f"{j} {v * 1000:.1f}" + (f" ({coverage[j] * 100:.0f} % of sets)" if j in coverage else "")
+                            for j, v in sorted(s.get("joint_rmse_m", {}).items()))
+            lines.append(f"  joint-centre RMSE vs truth, over the sets where each joint was tracked: "
+                         f"{s['overall_rmse_m'] * 1000:.1f} mm")
+            lines.append(f"    {per}; in mm")
+            if "overall" in coverage:
+                figures["joint_coverage"] = coverage["overall"]
     lines.append("wall time per stage")
     total = 0.0
     walls = []
