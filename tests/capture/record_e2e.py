@@ -118,8 +118,17 @@ def check_take(folder, expect):
         else:
             check(dropped == 0 and qfull == 0, "%s: no drops where none were injected" % name)
         if cam["container"] == "matroska" and pts:
-            # PTS is session time (ms in Matroska): frame i's PTS matches its csv line.
-            worst = max(abs(p - int(r["session_ns"]) / 1e9) for p, r in zip(pts, in_media))
+            # PTS is session time (ms in Matroska): frame i's PTS matches its csv line, except
+            # that the recorder keeps PTS at least 1 ms apart (camera_recorder.cpp): a frame
+            # delivered within 1 ms of the previous one (a fake camera catching up under load)
+            # gets the previous PTS + 1 ms.
+            worst, prev = 0.0, None
+            for p, r in zip(pts, in_media):
+                want = int(r["session_ns"]) / 1e9
+                if prev is not None and want < prev + 0.001:
+                    want = prev + 0.001
+                worst = max(worst, abs(p - want))
+                prev = p
             check(worst <= 0.0011, "%s: media PTS == frames.csv session time (worst %.4f s)" % (name, worst))
 
 
