@@ -164,27 +164,30 @@ SegmentStageSummary RunSegmentStage(const SegmentStageOptions& options, std::FIL
   std::vector<std::unique_ptr<Segmenter>> segmenters;
   for (int i = 0; i < models; ++i) segmenters.push_back(std::make_unique<Segmenter>(seg));
 
-  {  // Learn, spreading at most max_learn pictures evenly over the background source.
+  {  // Learn, spreading at most max_learn pictures per model evenly over the background
+     // source. Each model (parity) keeps its own schedule: one shared schedule over the
+     // interleaved pictures aliases with the parity (a step of exactly 2 learns only one).
     di::MediaSource empty(options.background,
                           options.background_camera.empty() ? options.camera : options.background_camera);
     PictureStream stream(empty, options.pictures, options.bob_filter);
-    const std::int64_t per_frame = options.pictures == Pictures::kFrames ? 1 : 2;
-    const std::int64_t available = empty.count() > 0 ? empty.count() * per_frame : -1;
+    const std::int64_t available = empty.count() > 0 ? empty.count() : -1;  // pictures per model
     const double step = options.max_learn > 0 && available > options.max_learn
                             ? static_cast<double>(available) / options.max_learn
                             : 1.0;
     ProgressBar bar("learn " + options.camera, std::max<std::int64_t>(1, empty.count()), log);
     std::vector<Picture> pictures;
-    std::int64_t n = 0;
-    double next = 0;
+    std::vector<std::int64_t> seen(static_cast<std::size_t>(models), 0);
+    std::vector<double> next(static_cast<std::size_t>(models), 0.0);
     while (stream.Next(pictures, -1, -1)) {
       for (const Picture& p : pictures) {
-        const bool take = static_cast<double>(n++) + 1e-9 >= next &&
-                          (options.max_learn == 0 || summary.learned < options.max_learn * models);
+        const auto model = static_cast<std::size_t>(p.parity);
+        Segmenter& segmenter = *segmenters[model];
+        const bool take = static_cast<double>(seen[model]++) + 1e-9 >= next[model] &&
+                          (options.max_learn == 0 || segmenter.frames_learned() < options.max_learn);
         if (!take) continue;
-        next += step;
+        next[model] += step;
         try {
-          segmenters[static_cast<std::size_t>(p.parity)]->Learn(p.bgr);
+          segmenter.Learn(p.bgr);
         } catch (const std::invalid_argument& e) {
           throw InputError(empty.where(), fmt::format("frame {}", p.frame), e.what());
         }

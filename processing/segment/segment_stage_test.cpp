@@ -122,6 +122,21 @@ TEST_F(SegmentStageTest, FieldNativeFieldsShowTheBoxAtEachFieldInstant) {
   EXPECT_EQ(header, "picture,frame,field,area_px");
 }
 
+// Field-native learning spreads its pictures over the empty take for each parity: a
+// limit equal to the empty take's frame count (once a step of exactly two pictures,
+// which learned only parity 0 and failed with "no picture to learn") and one below it.
+TEST_F(SegmentStageTest, FieldNativeLearningLimitsFeedBothParities) {
+  for (const int limit : {12, 5, 7}) {
+    SegmentStageOptions o = Options(fmt::format("fields_limit{}", limit));
+    o.pictures = Pictures::kFields;
+    o.max_learn = limit;
+    SegmentStageSummary s;
+    ASSERT_NO_THROW(s = RunSegmentStage(o, nullptr)) << "max_learn " << limit;
+    EXPECT_EQ(s.learned, 2 * limit) << "max_learn " << limit;
+    EXPECT_EQ(s.masks, 2 * kFrames);
+  }
+}
+
 TEST_F(SegmentStageTest, BobbedFieldsAndFramesAndARange) {
   SegmentStageOptions o = Options("bob");
   o.pictures = Pictures::kBob;
