@@ -97,6 +97,11 @@ struct TrackStageOptions {
   double samples_per_m2 = 4000;  ///< model surface samples
   int max_iterations = 30;
   int threads = 2;
+  /// Swim chains: also match the pelvis and head, rigid with the torso. On takes longer
+  /// than a stroke the torso alone (an ellipsoid) slides along its axis once the arm is
+  /// out of view (the demo take: 38 cm by its end); matching its ends costs ~8 mm of
+  /// shoulder accuracy over short sequences (the sim's head turns to breathe).
+  bool match_pelvis_head = true;
 };
 
 struct KinematicsStageOptions {

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "processing/hull/carver.h"
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
 #include "processing/kinematics/kinematics_stage.h"
@@ -27,12 +28,21 @@ std::string InitPose(const StageContext& ctx) {
   return init;
 }
 
+// The box the hull stage carved in (hull_step.cpp: the rig's volume, else the reference
+// volume): the tracker drops the hulls' caps on its faces and does not match the model
+// outside it.
+Eigen::AlignedBox3d TrackVolume(const StageContext& ctx) {
+  return ctx.rig.volume ? *ctx.rig.volume : hull::ReferenceVolume();
+}
+
 }  // namespace
 
 nlohmann::json TrackOptionsJson(const StageContext& ctx) {
   const TrackStageOptions& t = ctx.options->track;
+  const Eigen::AlignedBox3d v = TrackVolume(ctx);
   return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
-          {"max_iterations", t.max_iterations}};
+          {"max_iterations", t.max_iterations}, {"match_pelvis_head", t.match_pelvis_head},
+          {"volume", {v.min().x(), v.min().y(), v.min().z(), v.max().x(), v.max().y(), v.max().z()}}};
 }
 
 std::vector<std::string> TrackInputs(const StageContext& ctx) {
@@ -53,6 +63,8 @@ nlohmann::json RunTrack(StageContext& ctx) {
   o.workers = t.threads;
   o.icp.max_iterations = t.max_iterations;
   o.model_sampling.points_per_square_metre = t.samples_per_m2;
+  o.volume = TrackVolume(ctx);
+  o.match_pelvis_head = t.match_pelvis_head;
   o.Check();
   ctx.progress->StageStart("track", ctx.last_set - ctx.first_set + 1, "frames");
   const track::TrackStageSummary s =

@@ -188,6 +188,18 @@ PointSet SubsampleGrid(const PointSet& data, double spacing) {
   return out;
 }
 
+PointSet CropToVolume(const PointSet& data, const Eigen::AlignedBox3d& volume, double margin) {
+  const bool normals = data.normals_in_world.size() == data.points_in_world.size();
+  const Eigen::AlignedBox3d inner(volume.min().array() + margin, volume.max().array() - margin);
+  PointSet out;
+  for (std::size_t i = 0; i < data.points_in_world.size(); ++i) {
+    if (!inner.contains(data.points_in_world[i])) continue;
+    out.points_in_world.push_back(data.points_in_world[i]);
+    if (normals) out.normals_in_world.push_back(data.normals_in_world[i]);
+  }
+  return out;
+}
+
 Chain Chain::SwimArm(const BodyModel& model, bool right) {
   const std::string side = right ? "right_" : "left_";
   const int hand = model.FindSegment(side + "hand"), forearm = model.FindSegment(side + "forearm"),
@@ -255,6 +267,8 @@ void IcpOptions::Check() const {
   if (!(coarse_until > 0)) throw OptionsError("coarse_until", "must be > 0");
   if (!(lost_rms > 0)) throw OptionsError("lost_rms", "must be > 0");
   if (lost_min_correspondences < 0) throw OptionsError("lost_min_correspondences", "must be >= 0");
+  if (observed && (observed->isEmpty() || !observed->min().allFinite() || !observed->max().allFinite()))
+    throw OptionsError("observed", "must be a finite box with min <= max");
 }
 
 ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions options)
@@ -341,10 +355,14 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
 
 ArticulatedIcp::~ArticulatedIcp() = default;
 
-ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const BodyPose& pose) const {
+ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const BodyPose& pose,
+                                                  const std::vector<bool>* without) const {
   const int n = static_cast<int>(model_.body->segments.size());
   if (static_cast<int>(pose.world_from_segment.size()) != n) {
     throw std::invalid_argument("ArticulatedIcp::Explain: pose has the wrong number of segments");
+  }
+  if (without != nullptr && static_cast<int>(without->size()) != n) {
+    throw std::invalid_argument("ArticulatedIcp::Explain: `without` has the wrong number of segments");
   }
   const double max_sq = options_.max_distance * options_.max_distance;
   std::vector<int> nearest(data.points_in_world.size(), -1);
@@ -355,7 +373,7 @@ ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const Bo
       double best = max_sq;
       for (int s = 0; s < n; ++s) {
         const SegmentIndex& si = *segment_index_[s];
-        if (!si.index) continue;
+        if (!si.index || (without != nullptr && (*without)[s])) continue;
         const Rigid3& w = pose.world_from_segment[s];
         const Vector3d local = w.rotation.transpose() * (q - w.translation);
         if (si.box.squaredExteriorDistance(local) >= best) continue;
@@ -561,6 +579,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
     if (use_m2d) {
       ParallelFor(options_.threads, posed.size(), [&](std::size_t b, std::size_t e, int t) {
         for (std::size_t k = (b + stride - 1) / stride * stride; k < e; k += stride) {
+          if (options_.observed && !options_.observed->contains(posed[k])) continue;  // no data can be there
           std::uint32_t j;
           double d2;
           if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;

@@ -20,10 +20,12 @@
 
 #include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "common/body/body_model.h"
 #include "common/camera.h"
@@ -101,6 +103,11 @@ struct IcpOptions {
   /// iteration moves less than coarse_until (m), then all points (1 = always all).
   int coarse_stride = 4;
   double coarse_until = 1e-3;
+  /// The region data can come from (the hull's carving volume less a margin, see
+  /// CropToVolume); unset = everywhere. Model points outside it take no part in
+  /// model-to-data matching: a body leaving the volume (a swimmer's head passing its end,
+  /// the recovering arm above the water surface) is not pulled back into it.
+  std::optional<Eigen::AlignedBox3d> observed;
   int threads = 2;                        ///< threads for matching and normal equations
   /// A segment lost its fit when its residual RMS exceeds this (m) ...
   double lost_rms = 0.025;
@@ -120,6 +127,11 @@ struct PointSet {
 /// spacing <= 0 returns the input. Hull surfaces at 1 cm voxels are denser than the fit
 /// needs: a 1.5 cm grid keeps about half the points.
 PointSet SubsampleGrid(const PointSet& data, double spacing);
+
+/// The points of `data` inside `volume` shrunk by `margin` on every side. A hull carved in
+/// a box is closed by flat caps where the body crosses the box's faces (the water surface,
+/// the ends of the calibrated volume): those points are the box, not the body.
+PointSet CropToVolume(const PointSet& data, const Eigen::AlignedBox3d& volume, double margin);
 
 struct SegmentFit {
   /// RMS distance of data points to their nearest model point on this segment, m (the
@@ -183,7 +195,9 @@ class ArticulatedIcp {
     std::vector<double> distance;      ///< per data point, capped at max_distance, m
     double rms = 0;                    ///< m
   };
-  Explained Explain(const PointSet& data, const body::BodyPose& pose) const;
+  /// Segments flagged in `without` (one flag per segment) are left out, as if they had
+  /// no points.
+  Explained Explain(const PointSet& data, const body::BodyPose& pose, const std::vector<bool>* without = nullptr) const;
 
   const Chain& chain() const { return chain_; }
   const TrackModel& model() const { return model_; }

@@ -175,6 +175,44 @@ TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
   EXPECT_NEAR(elbow_slip.norm(), 0.01, 1e-9);
 }
 
+// A body crossing the end of the carving volume: the data stops at the box. Model
+// points outside the box (IcpOptions::observed) take no pairs, so the fit stays on the
+// truth; without it, model-to-data pairs pull the torso back into the box (a small
+// effect on exact samples; on real hulls it comes with the caps CropToVolume drops).
+TEST(ArticulatedIcp, ModelOutsideTheObservedVolumeIsNotPulledIntoIt) {
+  body::FrontCrawlMotion crawl;
+  const auto& model = crawl.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  const BodyPose truth_pose = body::ForwardKinematics(model, crawl.PostureAt(Milliseconds(200)));
+  Chain chain = Chain::SwimArm(model, true);
+  for (const char* name : {"pelvis", "head"}) chain.matched[model.FindSegment(name)] = true;
+  const Eigen::Vector3d neck = truth_pose.world_from_segment[model.FindSegment("head")].translation;
+  const Eigen::Vector3d lumbar = truth_pose.world_from_segment[model.FindSegment("torso")].translation;
+  // The box ends half-way between the lumbar joint and the neck.
+  const Eigen::Vector3d axis = (neck - lumbar).normalized();
+  ASSERT_GT(std::abs(axis.x()), 0.8) << "the crawl swims along x";
+  const double end = 0.5 * (neck.x() + lumbar.x());
+  Eigen::AlignedBox3d box(Eigen::Vector3d(-5, -5, -5), Eigen::Vector3d(5, 5, 5));
+  (axis.x() > 0 ? box.max() : box.min()).x() = end;
+  const PointSet all = SampleData(model, truth_pose, chain.matched, 5, 3000);
+  const PointSet data = CropToVolume(all, box, 0.0);
+  ASSERT_LT(data.points_in_world.size(), all.points_in_world.size() * 9 / 10);
+  for (const auto& p : data.points_in_world) ASSERT_TRUE(box.contains(p));
+  EXPECT_EQ(data.normals_in_world.size(), data.points_in_world.size());
+  EXPECT_EQ(CropToVolume(all, box, 0.05).points_in_world.size() < data.points_in_world.size(), true);
+
+  IcpOptions options;
+  options.observed = box;
+  const FitResult with = ArticulatedIcp(track_model, chain, options).Fit(data, truth_pose);
+  const FitResult without = ArticulatedIcp(track_model, chain).Fit(data, truth_pose);
+  const double e_with = MaxJointError(model, with.pose, truth_pose, {"lumbar", "right_shoulder", "right_elbow", "right_wrist"});
+  const double e_without = MaxJointError(model, without.pose, truth_pose, {"lumbar", "right_shoulder", "right_elbow", "right_wrist"});
+  std::printf("body past the volume's end: joint error %.2f mm with the observed box, %.2f mm without\n", 1e3 * e_with,
+              1e3 * e_without);
+  EXPECT_LT(e_with, 0.003);
+  EXPECT_LT(e_with, e_without);  // 0.46 against 0.97 mm here; on hulls with caps the slide reached 388 mm
+}
+
 TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   body::FrontCrawlMotion swim;
   const TrackModel track_model = BuildTrackModel(swim.model(), kSparse);

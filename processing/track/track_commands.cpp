@@ -2,10 +2,13 @@
 // IcpOptions (defaults shown by --help).
 #include <cstdio>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
+#include "common/camera.h"
 #include "processing/io/input_error.h"
 #include "processing/track/track_stage.h"
 
@@ -14,7 +17,7 @@ namespace track {
 namespace {
 
 struct TrackCli {
-  std::string frames, matching = "symmetric";
+  std::string frames, matching = "symmetric", volume, rig;
   TrackStageOptions options;
 };
 
@@ -26,6 +29,31 @@ void Run(TrackCli& cli) {
     if (std::sscanf(cli.frames.c_str(), "%d%c%d%c", &a, &colon, &b, &extra) != 3 || colon != ':')
       throw OptionsError("--frames", "expected FIRST:LAST, got '" + cli.frames + "'");
     o.first_frame = a, o.last_frame = b;
+  }
+  if (!cli.volume.empty() && !cli.rig.empty()) throw OptionsError("--volume", "give --volume or --rig, not both");
+  if (!cli.volume.empty()) {
+    std::vector<double> v;
+    std::stringstream in(cli.volume);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+      std::size_t used = 0;
+      double x = 0;
+      try {
+        x = std::stod(item, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0 || used != item.size()) throw OptionsError("--volume", "'" + item + "' is not a number");
+      v.push_back(x);
+    }
+    if (v.size() != 6) throw OptionsError("--volume", "expected minx,miny,minz,maxx,maxy,maxz");
+    o.volume = Eigen::AlignedBox3d(Eigen::Vector3d(v[0], v[1], v[2]), Eigen::Vector3d(v[3], v[4], v[5]));
+  }
+  if (!cli.rig.empty()) {
+    Result<Rig> rig = ReadRigFile(cli.rig);
+    if (!rig) throw InputError(cli.rig, "", rig.error().message);
+    if (!rig->volume) throw InputError(cli.rig, "volume", "the rig has no volume (give --volume)");
+    o.volume = *rig->volume;
   }
   if (cli.matching == "symmetric") o.icp.matching = ::swimcap::track::Matching::kSymmetric;
   else if (cli.matching == "data-to-model") o.icp.matching = ::swimcap::track::Matching::kDataToModel;
@@ -81,6 +109,11 @@ void RegisterTrackCommands(CLI::App& app) {
   cmd->add_option("--min-visible-points", o.tracker.min_visible_points,
                   "A chain segment with fewer data points is out of view")
       ->capture_default_str();
+  cmd->add_option("--volume", cli->volume,
+                  "The hulls' carving box minx,miny,minz,maxx,maxy,maxz, m: hull points near its faces (caps) are "
+                  "dropped and the model is not matched outside it (default: none)");
+  cmd->add_option("--rig", cli->rig, "Take the carving box from this rig file's volume (as the hull stage does)");
+  cmd->add_option("--volume-margin", o.volume_margin, "Margin inside the carving box's faces, m")->capture_default_str();
   cmd->add_option("--model-density", o.model_sampling.points_per_square_metre, "Model surface points per m^2")
       ->capture_default_str();
   cmd->callback([cli] { track::Run(*cli); });

@@ -38,6 +38,12 @@ void TrackStageOptions::Check() const {
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
+  if (!(volume_margin >= 0)) throw OptionsError("volume-margin", "must be >= 0");
+  if (volume) {
+    const Eigen::Vector3d extent = volume->max() - volume->min();
+    if (!volume->min().allFinite() || !volume->max().allFinite() || !(extent.minCoeff() > 2 * volume_margin))
+      throw OptionsError("volume", "must be a finite box larger than twice volume-margin on every axis");
+  }
   icp.Check();
   if (!(model_sampling.points_per_square_metre > 0)) throw OptionsError("model-density", "must be > 0");
 }
@@ -269,6 +275,12 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   ::swimcap::track::IcpOptions icp_options = options.icp;
   icp_options.threads = options.workers > 0 ? options.workers
                                             : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 8);
+  std::optional<Eigen::AlignedBox3d> observed;
+  if (options.volume) {
+    observed = Eigen::AlignedBox3d(options.volume->min().array() + options.volume_margin,
+                                   options.volume->max().array() - options.volume_margin);
+    icp_options.observed = observed;
+  }
   const ::swimcap::track::TrackModel track_model = ::swimcap::track::BuildTrackModel(model, options.model_sampling);
   const ArticulatedIcp icp(track_model, chain, icp_options);
 
@@ -298,6 +310,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   TrackStageSummary summary;
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
   ::swimcap::track::TrackerOptions tracker_options = options.tracker;
+  if (options.chain.rfind("swim", 0) == 0) tracker_options.partial_reacquire = true;
   if (tracker_options.out_of_view && tracker_options.reacquire_poses.empty()) {
     for (const body::Posture& posture : TemplatePostures(model, options.chain, nullptr)) {
       tracker_options.reacquire_poses.push_back(body::ForwardKinematics(model, posture));
@@ -309,7 +322,10 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     const PointSet all = ReadPointSet(path);
     if (all.points_in_world.empty()) throw InputError(path, "", "empty hull point set (nothing to track)");
     const auto t0 = std::chrono::steady_clock::now();
-    const PointSet data = ::swimcap::track::SubsampleGrid(all, options.data_spacing);
+    const PointSet data = ::swimcap::track::SubsampleGrid(
+        observed ? ::swimcap::track::CropToVolume(all, *options.volume, options.volume_margin) : all, options.data_spacing);
+    if (data.points_in_world.empty())
+      throw InputError(path, "", "no hull point inside the tracking volume less its margin (is the volume the hulls' own?)");
     FitResult fit;
     if (summary.frames == 0) {
       const body::BodyPose start = options.init_pose_path.empty()

@@ -30,9 +30,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "processing/track/articulated_icp.h"
 #include "processing/track/tracker.h"
@@ -64,6 +66,14 @@ struct TrackStageOptions {
   int workers = 0;  ///< ICP threads; 0 = hardware threads (at most 8)
   /// Hull points are thinned to one per cell of this grid before fitting, m (0 = all).
   double data_spacing = 0.015;
+  /// The box the hulls were carved in (the hull stage's voxel grid bounds). Set, hull
+  /// points within volume_margin of its faces are dropped (the caps that close a hull
+  /// where the body crosses the box: the water surface, the ends of the volume) and the
+  /// model's points outside the box less that margin are not matched to data (a swimmer
+  /// leaving the volume is not pulled back into it). Unset = no volume (hull points
+  /// everywhere are body).
+  std::optional<Eigen::AlignedBox3d> volume;
+  double volume_margin = 0.015;  ///< m, >= 0 (1.5 voxels of the default 1 cm)
   /// Solver (threads overridden by workers). Default lost_rms here is 40 mm, not 25: a
   /// 6-camera hull over-approximates the body, and on correctly tracked sim swim frames
   /// the upper arm's residual reaches 32 mm (the hull fills the armpit).

@@ -126,6 +126,7 @@ TEST(TrackStage, SimSwimHullsJointCentresAgainstGroundTruth) {
   options.out_dir = (dir.path / "track").string();
   options.init_pose_path = (dir.path / "init.csv").string();
   options.workers = 1;
+  options.volume = take.rig.volume;  // as the pipeline does: the box the hulls were carved in
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
   EXPECT_EQ(summary.frames, frames);
   EXPECT_EQ(summary.diverged, 0);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "common/body/rotation.h"
+
 namespace swimcap::track {
 
 body::BodyPose PredictConstantVelocity(const ArticulatedIcp& icp, const body::BodyPose& before,
@@ -138,11 +140,42 @@ const ArticulatedIcp& VisibilityFitter::SolverFor(const std::vector<bool>& visib
   return *slot;
 }
 
-FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& start) {
+FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held) {
   if (!options_.out_of_view) return icp_.Fit(data, start);
   const Chain& base = icp_.chain();
   const int n = static_cast<int>(base.matched.size());
   std::vector<bool> visible = Visible(data, start);
+  if (held != nullptr && std::any_of(held->begin(), held->end(), [](bool h) { return h; })) {
+    // A held segment that data reaches returns when at least half of the points nearest
+    // to it are its own: farther than new_data_distance from the body without the held
+    // segments (the hand back in the water below its forearm). Points it merely shares
+    // with the visible part (a forearm predicted onto the upper arm) do not bring it back;
+    // Reacquire may, from other postures.
+    const ArticulatedIcp::Explained with = icp_.Explain(data, start);
+    const ArticulatedIcp::Explained without = icp_.Explain(data, start, held);
+    std::vector<int> own(n, 0);
+    for (std::size_t j = 0; j < with.nearest_segment.size(); ++j) {
+      const int s = with.nearest_segment[j];
+      if (s >= 0 && without.distance[j] > options_.new_data_distance) ++own[s];
+    }
+    const auto& parent = icp_.tree_parent();
+    std::vector<int> order = {base.root};
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      for (int s = 0; s < n; ++s) {
+        if (parent[s] == order[i]) order.push_back(s);
+      }
+    }
+    std::vector<bool> returned(n, false);
+    for (int s : order) {
+      if (!(*held)[s]) continue;
+      const int p = parent[s];
+      // From the visible part outward: a segment returns with its parent or not at all
+      // (in the hand-rooted tree the torso's side is the parent side of the forearm).
+      const bool parent_seen = p < 0 || (visible[p] && (!(*held)[p] || returned[p]));
+      returned[s] = visible[s] && parent_seen && 2 * own[s] >= with.points_per_segment[s];
+      visible[s] = returned[s];
+    }
+  }
   FitResult fit;
   for (int pass = 0; pass < 3; ++pass) {
     bool any = false;
@@ -194,7 +227,11 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
       if (parent[s] == order[i]) order.push_back(s);
     }
   }
-  const ArticulatedIcp::Explained before = icp_.Explain(data, current.pose);
+  // Data the body explains without its out-of-view segments (they ride at a prediction
+  // that is no measurement).
+  std::vector<bool> unseen(n);
+  for (int s = 0; s < n; ++s) unseen[s] = !visible[s];
+  const ArticulatedIcp::Explained before = icp_.Explain(data, current.pose, &unseen);
   const double baseline = before.rms;
   // Nothing new to explain: no search (most frames of an arm above the water).
   int unexplained = 0;
@@ -217,27 +254,66 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
       moved[s] = true;
     }
     FitResult fit = full.Fit(data, start);
-    bool ok = !fit.non_finite;
-    for (int s = 0; s < n && ok; ++s) {
-      const SegmentFit& f = fit.segments[s];
-      if (!base.matched[s]) continue;
-      ok = !f.lost && f.data_points >= Threshold(s);
-    }
-    if (!ok) continue;
-    // The returned segments must explain data the visible part did not (farther than
-    // new_data_distance from the whole body before): a forearm folded onto the upper
-    // arm or the torso otherwise "re-appears" on their points.
+    if (fit.non_finite) continue;
+    // The returned segments must fit (not lost, enough points) and explain data the
+    // visible part did not (farther than new_data_distance from the whole body before):
+    // a forearm folded onto the upper arm or the torso otherwise "re-appears" on their
+    // points.
     const ArticulatedIcp::Explained after = icp_.Explain(data, fit.pose);
     std::vector<int> fresh(n, 0);
     for (std::size_t j = 0; j < after.nearest_segment.size(); ++j) {
       const int s = after.nearest_segment[j];
       if (s >= 0 && before.distance[j] > options_.new_data_distance) ++fresh[s];
     }
-    for (int s = 0; s < n && ok; ++s) {
-      if (!visible[s] && base.matched[s]) ok = 2 * fresh[s] >= after.points_per_segment[s];
+    // The visible part was fitted already: a candidate may add segments, not move it
+    // (a template start that rolls the torso over explains an ellipsoid's data as well).
+    bool visible_ok = true;
+    for (int s = 0; s < n && visible_ok; ++s) {
+      const SegmentFit& f = fit.segments[s];
+      if (!base.matched[s] || !visible[s]) continue;
+      const Rigid3 shift = fit.pose.world_from_segment[s] * current.pose.world_from_segment[s].Inverse();
+      visible_ok = !f.lost && f.data_points >= Threshold(s) &&
+                   body::LogSO3(NearestRotation(shift.rotation)).norm() <= options_.reacquire_max_rotation &&
+                   (fit.pose.world_from_segment[s].translation - current.pose.world_from_segment[s].translation).norm() <=
+                       options_.reacquire_max_translation;
     }
-    if (!ok) continue;
-    const double explained = after.rms;
+    if (!visible_ok) continue;
+    // Those that pass return; with partial_reacquire, the passing ones nearest the visible
+    // part (a hand only with its forearm) return while the rest stay out of view (a hand
+    // reaching past the end of the volume while its upper arm is back in it).
+    std::vector<bool> back = visible;
+    int returned = 0, missing = 0;
+    for (int s : order) {
+      if (visible[s] || !base.matched[s]) continue;
+      const SegmentFit& f = fit.segments[s];
+      const int p = parent[s];
+      const bool ok = (p < 0 || back[p]) && !f.lost && f.data_points >= Threshold(s) &&
+                      2 * fresh[s] >= after.points_per_segment[s];
+      back[s] = ok;
+      (ok ? returned : missing) += 1;
+    }
+    if (returned == 0 || (missing > 0 && !options_.partial_reacquire)) continue;
+    double explained = after.rms;
+    if (missing > 0) {  // refit with only the returned ones; the others ride along
+      fit = SolverFor(back, false).Fit(data, fit.pose);
+      if (fit.non_finite) continue;
+      bool still = true;
+      for (int s = 0; s < n && still; ++s) {
+        const SegmentFit& f = fit.segments[s];
+        if (base.matched[s] && back[s]) still = !f.lost && f.data_points >= Threshold(s);
+      }
+      if (!still) continue;
+      explained = icp_.Explain(data, fit.pose).rms;
+      for (int s = 0; s < n; ++s) {
+        SegmentFit& f = fit.segments[s];
+        f.matched = base.matched[s];
+        if (base.matched[s] && !back[s]) {
+          f.out_of_view = true;
+          f.lost = false;
+          f.kept_prediction = false;
+        }
+      }
+    }
     if (explained < best_explained) {
       best_explained = explained;
       best = std::move(fit);
@@ -263,6 +339,15 @@ int Lost(const FitResult& fit) {
 double Score(const FitResult& fit) { return fit.rms + 0.01 * Lost(fit); }
 }  // namespace
 
+void SequenceTracker::Hold(const FitResult& fit) {
+  // Only moving segments: a rigid passenger (the swim chain's head or pelvis) has no
+  // posture of its own to re-acquire, its pose is its parent's.
+  const Chain& chain = icp_.chain();
+  held_.assign(fit.segments.size(), false);
+  for (std::size_t s = 0; s < fit.segments.size(); ++s)
+    held_[s] = fit.segments[s].out_of_view && (chain.active[s] || static_cast<int>(s) == chain.root);
+}
+
 FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* first_pose) {
   last_attempts_ = 1;
   if (history_.empty()) {
@@ -273,12 +358,13 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
     history_ = {fit.pose};
     accepted_rms_ = {fit.rms};
     last_lost_ = Lost(fit);
+    Hold(fit);
     return fit;
   }
   const body::BodyPose& last = history_.back();
   const body::BodyPose predicted =
       history_.size() == 1 ? last : PredictConstantVelocity(icp_, history_.front(), last);
-  FitResult best = fitter_.Fit(data, predicted);
+  FitResult best = fitter_.Fit(data, predicted, &held_);
   std::vector<double> window(accepted_rms_.begin(), accepted_rms_.end());
   std::nth_element(window.begin(), window.begin() + static_cast<long>(window.size() / 2), window.end());
   const double bound = options_.retry_rms_ratio * window[window.size() / 2];
@@ -289,7 +375,7 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
     if (history_.size() == 2) retries.push_back(PredictConstantVelocity(icp_, history_.front(), last, true));
     double best_score = Score(best);
     for (const auto& start : retries) {
-      FitResult fit = fitter_.Fit(data, start);
+      FitResult fit = fitter_.Fit(data, start, &held_);
       ++last_attempts_;
       if (Score(fit) < best_score) {
         best_score = Score(fit);
@@ -303,6 +389,7 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
     accepted = false;  // no velocity across a re-acquisition
   }
   last_lost_ = Lost(best);
+  Hold(best);
   if (best.rms <= bound) fitter_.Accept(best);
   if (accepted) {
     history_.push_back(best.pose);

@@ -53,6 +53,16 @@ struct TrackerOptions {
   /// ... and when at least half the data points of each returned segment were farther
   /// than this from the whole body before (new data, not the visible part's), m.
   double new_data_distance = 0.03;
+  /// ... and when no visible matched segment moved more than these from its fitted pose
+  /// (rad, m): re-acquisition adds segments, it does not re-place the visible part.
+  double reacquire_max_rotation = 0.26;  // 15 deg
+  double reacquire_max_translation = 0.05;
+  /// Re-acquisition may return some of the out-of-view segments (those nearest the
+  /// visible part that fit) and leave the rest out of view. On for the swim chains (an
+  /// arm whose hand is past the volume's end: the demo take's torso and shoulder stay
+  /// within 5 / 45 mm with it, 78 mm / half coverage without); off for gait, where it
+  /// cost the sim gait test 0.5 deg of hip flexion.
+  bool partial_reacquire = false;
 };
 
 /// Fits of one frame with the out-of-view handling (used by SequenceTracker and the
@@ -63,7 +73,10 @@ class VisibilityFitter {
   VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions options);
   ~VisibilityFitter();
   /// Fits from `start` with the segments that data reaches; out-of-view segments flagged.
-  FitResult Fit(const PointSet& data, const body::BodyPose& start);
+  /// Segments in `held` (out of view in the previous frame) stay out of view here however
+  /// many points reach them: they return only through Reacquire, which checks that they
+  /// explain data of their own.
+  FitResult Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held = nullptr);
   /// When `current` has out-of-view segments: the re-acquisition search (see above);
   /// returns true and replaces `current` when a candidate is accepted.
   bool Reacquire(const PointSet& data, FitResult& current);
@@ -96,6 +109,7 @@ class SequenceTracker {
   int last_attempts() const { return last_attempts_; }
 
  private:
+  void Hold(const FitResult& fit);
   const ArticulatedIcp& icp_;
   TrackerOptions options_;
   VisibilityFitter fitter_;
@@ -103,6 +117,7 @@ class SequenceTracker {
   std::deque<double> accepted_rms_;
   int last_attempts_ = 0;
   int last_lost_ = 0;  ///< lost segments of the previous frame
+  std::vector<bool> held_;  ///< segments out of view in the previous frame
 };
 
 /// Tracks `frames` in order starting from `first_pose` (manual initialization, e.g. a
