@@ -192,7 +192,9 @@ TEST_F(RecorderTest, QueueOverflowDropsWithAReasonAndNeverBlocksTheGrabThread) {
   const ManifestCamera& mc = take->manifest().cameras[0];
   auto csv = take->ReadFrames("cam0");
   ASSERT_TRUE(csv.ok());
-  EXPECT_GT(mc.drops.queue_full, 10u);
+  // How many of a burst the writer takes before the 2-frame queue fills depends on the
+  // scheduler (TSan: 6 of 50 dropped once, release ~20): some must be, each accounted for.
+  EXPECT_GT(mc.drops.queue_full, 0u);
   EXPECT_EQ(Count(*csv, FrameStatus::kDroppedQueueFull), mc.drops.queue_full);
   EXPECT_NEAR(static_cast<double>(mc.frames_written + mc.drops.queue_full), 50.0, 1.0);
   for (const auto& r : csv->records) {
