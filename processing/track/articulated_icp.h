@@ -204,6 +204,8 @@ class ArticulatedIcp {
   const IcpOptions& options() const { return options_; }
   /// Parent of each segment in the re-rooted tree (-1 for the root).
   const std::vector<int>& tree_parent() const { return tree_parent_; }
+  /// Every segment, the root first and parents before their children (re-rooted tree).
+  const std::vector<int>& tree_order() const { return order_; }
 
  private:
   struct SegmentIndex;

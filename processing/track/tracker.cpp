@@ -97,8 +97,8 @@ void VisibilityFitter::Accept(const FitResult& fit) {
   }
 }
 
-std::vector<bool> VisibilityFitter::Visible(const PointSet& data, const body::BodyPose& pose) const {
-  const auto counts = icp_.Explain(data, pose).points_per_segment;
+std::vector<bool> VisibilityFitter::Visible(const ArticulatedIcp::Explained& at_start) const {
+  const auto& counts = at_start.points_per_segment;
   std::vector<bool> visible(counts.size(), true);
   for (std::size_t s = 0; s < counts.size(); ++s) {
     if (icp_.chain().matched[s] && counts[s] < Threshold(static_cast<int>(s))) visible[s] = false;
@@ -140,18 +140,34 @@ const ArticulatedIcp& VisibilityFitter::SolverFor(const std::vector<bool>& visib
   return *slot;
 }
 
+namespace {
+// Flags the matched segments of `fit` that are not `seen` out of view (neither lost nor
+// kept: they were not fitted).
+void MarkOutOfView(FitResult& fit, const Chain& base, const std::vector<bool>& seen) {
+  for (std::size_t s = 0; s < fit.segments.size(); ++s) {
+    SegmentFit& f = fit.segments[s];
+    f.matched = base.matched[s];
+    if (base.matched[s] && !seen[s]) {
+      f.out_of_view = true;
+      f.lost = false;
+      f.kept_prediction = false;
+    }
+  }
+}
+}  // namespace
+
 FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held) {
   if (!options_.out_of_view) return icp_.Fit(data, start);
   const Chain& base = icp_.chain();
   const int n = static_cast<int>(base.matched.size());
-  std::vector<bool> visible = Visible(data, start);
+  const ArticulatedIcp::Explained with = icp_.Explain(data, start);
+  std::vector<bool> visible = Visible(with);
   if (held != nullptr && std::any_of(held->begin(), held->end(), [](bool h) { return h; })) {
     // A held segment that data reaches returns when at least half of the points nearest
     // to it are its own: farther than new_data_distance from the body without the held
     // segments (the hand back in the water below its forearm). Points it merely shares
     // with the visible part (a forearm predicted onto the upper arm) do not bring it back;
     // Reacquire may, from other postures.
-    const ArticulatedIcp::Explained with = icp_.Explain(data, start);
     const ArticulatedIcp::Explained without = icp_.Explain(data, start, held);
     std::vector<int> own(n, 0);
     for (std::size_t j = 0; j < with.nearest_segment.size(); ++j) {
@@ -159,14 +175,8 @@ FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& star
       if (s >= 0 && without.distance[j] > options_.new_data_distance) ++own[s];
     }
     const auto& parent = icp_.tree_parent();
-    std::vector<int> order = {base.root};
-    for (std::size_t i = 0; i < order.size(); ++i) {
-      for (int s = 0; s < n; ++s) {
-        if (parent[s] == order[i]) order.push_back(s);
-      }
-    }
     std::vector<bool> returned(n, false);
-    for (int s : order) {
+    for (int s : icp_.tree_order()) {
       if (!(*held)[s]) continue;
       const int p = parent[s];
       // From the visible part outward: a segment returns with its parent or not at all
@@ -197,15 +207,7 @@ FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& star
     }
     if (!changed) break;
   }
-  for (int s = 0; s < n; ++s) {
-    SegmentFit& f = fit.segments[s];
-    f.matched = base.matched[s];
-    if (base.matched[s] && !visible[s]) {
-      f.out_of_view = true;
-      f.lost = false;
-      f.kept_prediction = false;
-    }
-  }
+  MarkOutOfView(fit, base, visible);
   return fit;
 }
 
@@ -221,12 +223,7 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
   if (!any_chain) return false;
   const ArticulatedIcp& full = SolverFor(visible, true);
   const auto& parent = full.tree_parent();
-  std::vector<int> order = {full.chain().root};
-  for (std::size_t i = 0; i < order.size(); ++i) {
-    for (int s = 0; s < n; ++s) {
-      if (parent[s] == order[i]) order.push_back(s);
-    }
-  }
+  const std::vector<int>& order = full.tree_order();
   // Data the body explains without its out-of-view segments (they ride at a prediction
   // that is no measurement).
   std::vector<bool> unseen(n);
@@ -304,15 +301,7 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
       }
       if (!still) continue;
       explained = icp_.Explain(data, fit.pose).rms;
-      for (int s = 0; s < n; ++s) {
-        SegmentFit& f = fit.segments[s];
-        f.matched = base.matched[s];
-        if (base.matched[s] && !back[s]) {
-          f.out_of_view = true;
-          f.lost = false;
-          f.kept_prediction = false;
-        }
-      }
+      MarkOutOfView(fit, base, back);
     }
     if (explained < best_explained) {
       best_explained = explained;

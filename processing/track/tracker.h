@@ -88,7 +88,8 @@ class VisibilityFitter {
 
  private:
   const ArticulatedIcp& SolverFor(const std::vector<bool>& visible, bool all_active);
-  std::vector<bool> Visible(const PointSet& data, const body::BodyPose& pose) const;
+  /// Visibility from the data points nearest to each segment at the start pose.
+  std::vector<bool> Visible(const ArticulatedIcp::Explained& at_start) const;
   const ArticulatedIcp& icp_;
   TrackerOptions options_;
   std::vector<int> depth_;  ///< anatomical depth of each segment (root 0)
