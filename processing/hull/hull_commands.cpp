@@ -2,7 +2,6 @@
 // HullOptions / SurfaceOptions (defaults shown by --help).
 #include <cstdio>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -21,22 +20,6 @@ struct HullCli {
   HullStageOptions options;
 };
 
-std::vector<double> Numbers(const std::string& text, const char* option) {
-  std::vector<double> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    try {
-      std::size_t used = 0;
-      out.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      throw OptionsError(option, "expected comma-separated numbers, got '" + text + "'");
-    }
-  }
-  return out;
-}
-
 void Run(HullCli& cli) {
   HullStageOptions& o = cli.options;
   if (!cli.take.empty()) {
@@ -44,7 +27,7 @@ void Run(HullCli& cli) {
     if (o.silhouettes_dir.empty()) o.silhouettes_dir = cli.take + "/silhouettes";
   }
   if (!cli.volume.empty()) {
-    const std::vector<double> v = Numbers(cli.volume, "--volume");
+    const std::vector<double> v = ParseNumberList(cli.volume, "--volume");
     if (v.size() != 6) throw OptionsError("--volume", "expected minx,miny,minz,maxx,maxy,maxz");
     o.hull.volume = Eigen::AlignedBox3d(Eigen::Vector3d(v[0], v[1], v[2]), Eigen::Vector3d(v[3], v[4], v[5]));
   }

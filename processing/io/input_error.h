@@ -5,6 +5,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace swimcap::processing {
 
@@ -28,5 +29,9 @@ class OptionsError : public std::invalid_argument {
   OptionsError(const std::string& option, const std::string& message)
       : std::invalid_argument("option " + option + ": " + message) {}
 };
+
+/// A comma-separated list of numbers given to `option` (e.g. a `--volume` box); throws
+/// OptionsError naming the option and the text when an item is not a number.
+std::vector<double> ParseNumberList(const std::string& text, const std::string& option);
 
 }  // namespace swimcap::processing

@@ -2,7 +2,6 @@
 // IcpOptions (defaults shown by --help).
 #include <cstdio>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -32,20 +31,7 @@ void Run(TrackCli& cli) {
   }
   if (!cli.volume.empty() && !cli.rig.empty()) throw OptionsError("--volume", "give --volume or --rig, not both");
   if (!cli.volume.empty()) {
-    std::vector<double> v;
-    std::stringstream in(cli.volume);
-    std::string item;
-    while (std::getline(in, item, ',')) {
-      std::size_t used = 0;
-      double x = 0;
-      try {
-        x = std::stod(item, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != item.size()) throw OptionsError("--volume", "'" + item + "' is not a number");
-      v.push_back(x);
-    }
+    const std::vector<double> v = ParseNumberList(cli.volume, "--volume");
     if (v.size() != 6) throw OptionsError("--volume", "expected minx,miny,minz,maxx,maxy,maxz");
     o.volume = Eigen::AlignedBox3d(Eigen::Vector3d(v[0], v[1], v[2]), Eigen::Vector3d(v[3], v[4], v[5]));
   }
