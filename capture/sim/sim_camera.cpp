@@ -19,7 +19,7 @@ using capture::Format;
 using capture::PixelFormat;
 
 const std::set<std::string>& CameraKeys() {
-  static const std::set<std::string> keys{"rig", "scene", "motion", "infrared", "noise_sigma", "edge_samples",
+  static const std::set<std::string> keys{"rig", "scene", "motion", "motion_offset_ns", "infrared", "noise_sigma", "edge_samples",
                                           "epoch_ns", "cache_dir", "prerender_frames", "ground_truth_dir"};
   return keys;
 }
@@ -116,6 +116,8 @@ Result<SimCameraConfig> SimCameraConfig::FromOptions(const std::string& device_i
     c.scene.kind = *kind;
   }
   if (auto it = options.find("motion"); it != options.end()) c.motion = it->second;
+  SWIMCAP_ASSIGN_OR_RETURN(const std::int64_t motion_offset, Number<std::int64_t>(options, "motion_offset_ns", 0));
+  c.motion_offset = Nanoseconds(motion_offset);
   SWIMCAP_ASSIGN_OR_RETURN(const int infrared, Number<int>(options, "infrared", 0));
   c.scene.infrared = infrared != 0;
   SWIMCAP_ASSIGN_OR_RETURN(const std::int64_t seed, Number<std::int64_t>(options, "seed", 1));
@@ -162,7 +164,7 @@ SimCamera::~SimCamera() {
 Result<std::unique_ptr<SimCamera>> SimCamera::Create(SimCameraConfig config) {
   const CameraModel* model = config.rig.Find(config.camera_name);
   if (model == nullptr) return MakeError(ErrorCode::kNotFound, "sim camera '{}': not in the rig", config.camera_name);
-  auto motion = MakeMotion(config.motion, *config.rig.volume);
+  auto motion = MakeMotion(config.motion, *config.rig.volume, config.motion_offset);
   if (!motion) return motion.error().Context(fmt::format("sim camera '{}'", config.camera_name));
   CameraModel camera = *model;
   std::unique_ptr<SimCamera> out(new SimCamera(std::move(config), std::move(camera)));
@@ -244,6 +246,8 @@ Status SimCamera::Start(capture::FrameSink* sink) {
     nlohmann::json j = config_.faults.ToJson();
     j["camera"] = camera_.name;
     j["epoch_ns"] = epoch.ns();
+    j["motion"] = config_.motion;
+    j["motion_offset_ns"] = config_.motion_offset.count();
     j["period_ns"] = period.count();
     j["first_frame_index"] = first;
     faults << j.dump(2) << "\n";

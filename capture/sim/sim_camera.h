@@ -6,6 +6,8 @@
 //   scene        pool | lab | calibration | control-points (default: pool, or lab when the
 //                rig's volume lies above z = 0)
 //   motion       see MotionNames() (default "ball")
+//   motion_offset_ns  the motion runs this far ahead of scene time (negative: behind;
+//                default 0): where along its lane the swimmer is when a take starts
 //   infrared     0/1, lab: grayscale IR look
 //   seed         world and fault seed
 //   noise_sigma  sensor noise in 8-bit levels (default 1)
@@ -55,6 +57,7 @@ struct SimCameraConfig {
   std::string camera_name;
   SceneOptions scene;
   std::string motion = "ball";
+  Duration motion_offset{0};  ///< see MakeMotion's time_offset
   double noise_sigma = 1.0;
   int edge_samples = 4;
   std::optional<MonotonicTime> epoch;

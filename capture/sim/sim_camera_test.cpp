@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "capture/sim/rigs.h"
+#include "capture/sim/world.h"
 
 namespace swimcap::sim {
 namespace {
@@ -229,6 +230,7 @@ TEST(SimCamera, GroundTruthFilesAreWritten) {
   const auto j = nlohmann::json::parse(faults);
   EXPECT_DOUBLE_EQ(j.at("drift_ppm").get<double>(), -120.0);
   EXPECT_EQ(j.at("period_ns").get<std::int64_t>(), 40000000);
+  EXPECT_EQ(j.at("motion_offset_ns").get<std::int64_t>(), 0);
   std::ifstream csv(dir / "small.truth.csv");
   std::string header, line;
   std::getline(csv, header);
@@ -237,6 +239,30 @@ TEST(SimCamera, GroundTruthFilesAreWritten) {
   while (std::getline(csv, line)) ++lines;
   EXPECT_GE(lines, 3);
   fs::remove_all(dir);
+}
+
+// motion_offset_ns moves the motion along its own time line: the crawl at scene time t is
+// the plain crawl at t + offset (truth and pictures alike), and the cache key differs.
+TEST(SimCameraConfig, MotionOffsetShiftsTheMotionAndItsKey) {
+  auto config = SimCameraConfig::FromOptions("lat-1", {{"motion", "crawl"}, {"motion_offset_ns", "-4900000000"}});
+  ASSERT_TRUE(config) << config.error().message;
+  EXPECT_EQ(config->motion_offset, Milliseconds(-4900));
+  const Eigen::AlignedBox3d volume = *config->rig.volume;
+  const auto plain = MakeMotion("crawl", volume).ValueOrThrow();
+  const auto shifted = MakeMotion("crawl", volume, config->motion_offset).ValueOrThrow();
+  EXPECT_NE(plain->name(), shifted->name());
+  const auto a = shifted->Joints(Milliseconds(3500));
+  const auto b = plain->Joints(Milliseconds(-1400));
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_FALSE(a.empty());
+  for (std::size_t k = 0; k < a.size(); ++k) EXPECT_LT((a[k].point_in_world - b[k].point_in_world).norm(), 1e-12);
+  // 1.4 s before the plain crawl's start: its pelvis is 0.35 m further back.
+  EXPECT_NEAR(shifted->Segments(Milliseconds(3500))[0].world_from_segment.translation.x() -
+                  plain->Segments(Duration::zero())[0].world_from_segment.translation.x(),
+              -0.35, 1e-9);
+  auto bad = SimCameraConfig::FromOptions("lat-1", {{"motion_offset_ns", "soon"}});
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("motion_offset_ns"), std::string::npos);
 }
 
 TEST(SimCameraConfig, RejectsBadOptionsByName) {

@@ -98,9 +98,29 @@ class HumanoidMotion final : public Motion {
   std::unique_ptr<body::Motion> motion_;
 };
 
+// Another motion running `offset` ahead of scene time (behind when negative).
+class ShiftedMotion final : public Motion {
+ public:
+  ShiftedMotion(std::unique_ptr<Motion> motion, Duration offset) : motion_(std::move(motion)), offset_(offset) {}
+  std::string name() const override { return fmt::format("{}@{}ns", motion_->name(), offset_.count()); }
+  body::PosedPrimitives Pose(Duration t) const override { return motion_->Pose(t + offset_); }
+  std::vector<JointSample> Joints(Duration t) const override { return motion_->Joints(t + offset_); }
+  std::vector<SegmentSample> Segments(Duration t) const override { return motion_->Segments(t + offset_); }
+
+ private:
+  std::unique_ptr<Motion> motion_;
+  Duration offset_;
+};
+
 }  // namespace
 
-Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume) {
+Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume,
+                                           Duration time_offset) {
+  if (time_offset != Duration::zero()) {
+    auto motion = MakeMotion(name, volume);
+    if (!motion) return motion.error();
+    return std::unique_ptr<Motion>(new ShiftedMotion(std::move(*motion), time_offset));
+  }
   if (name == "none") return std::unique_ptr<Motion>(new NoMotion());
   if (name == "ball") return std::unique_ptr<Motion>(new BallMotion(volume));
   try {

@@ -40,8 +40,12 @@ class Motion {
 /// Motions by name: "none" (empty scene), "ball" (a sphere and a capsule circling through
 /// the volume; a simple target for render and hull tests), "crawl" (the common/body
 /// humanoid's front-crawl stroke, arms through the volume's centre) and "gait" (walking
-/// through the volume along +x). Errors name the unknown motion.
-Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume);
+/// through the volume along +x). Errors name the unknown motion. A non-zero `time_offset`
+/// runs the motion that far ahead of scene time (its pose at scene time t is the one at
+/// t + time_offset; the name, and so World::Key, says so): a negative offset starts the
+/// crawl further back along its lane.
+Result<std::unique_ptr<Motion>> MakeMotion(const std::string& name, const Eigen::AlignedBox3d& volume,
+                                           Duration time_offset = Duration::zero());
 std::vector<std::string> MotionNames();
 
 class World {

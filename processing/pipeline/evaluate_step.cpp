@@ -178,7 +178,8 @@ nlohmann::json RunEvaluate(StageContext& ctx) {
       if (!frame.empty() && !volume.empty()) hull_volume[std::stoll(frame)] = std::stod(volume);
     }
   }
-  auto motion = sim::MakeMotion(ctx.options->truth.motion, ctx.rig.volume.value_or(hull::ReferenceVolume()));
+  auto motion = sim::MakeMotion(ctx.options->truth.motion, ctx.rig.volume.value_or(hull::ReferenceVolume()),
+                                Duration(ReadTruthStageMotionOffset(truth_dir.string())));
   if (!motion) throw StageFailure("evaluate", "", -1, motion.error().message);
   const sim::Scene scene{sim::SceneOptions{}};
   std::vector<std::unique_ptr<sim::Renderer>> renderers;

@@ -11,11 +11,13 @@
 
 #include "processing/io/input_error.h"
 #include "processing/pipeline/stage_options.h"
+#include "processing/pipeline/truth.h"
 
 namespace swimcap::processing::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 class TempDir {
@@ -217,6 +219,29 @@ TEST(MoveColumnsToSummary, BadTablesAreNamed) {
   EXPECT_THAT([&] { MoveColumnsToSummary(path, {"ms"}); }, ::testing::ThrowsMessage<InputError>(HasSubstr("line 2")));
   EXPECT_THAT([&] { MoveColumnsToSummary(dir.path() + "/none.csv", {"ms"}); },
               ::testing::ThrowsMessage<InputError>(HasSubstr("cannot read")));
+}
+
+// The sim's motion offset in <camera>.faults.json: absent (files from before it) is 0, a
+// value is read, a bad one is an error naming the file and the field.
+TEST(TruthFiles, MotionOffsetIsReadFromFaultsJson) {
+  TempDir dir;
+  const std::string path = dir.path() + "/lat-1.faults.json";
+  std::ofstream(path) << R"({"epoch_ns": 5, "period_ns": 40000000})";
+  EXPECT_EQ(ReadTruthMotionOffset(path), 0);
+  EXPECT_EQ(ReadTruthEpoch(path), 5);
+  std::ofstream(path) << R"({"epoch_ns": 5, "motion_offset_ns": -4900000000})";
+  EXPECT_EQ(ReadTruthMotionOffset(path), -4900000000LL);
+  std::ofstream(path) << R"({"epoch_ns": 5, "motion_offset_ns": "late"})";
+  try {
+    ReadTruthMotionOffset(path);
+    FAIL() << "a non-integer motion_offset_ns was accepted";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr(path), HasSubstr("motion_offset_ns")));
+  }
+  // The truth stage's own record of it; a truth folder without one is from before it.
+  EXPECT_EQ(ReadTruthStageMotionOffset(dir.path()), 0);
+  std::ofstream(dir.path() + "/motion.json") << R"({"motion": "crawl", "motion_offset_ns": 7})";
+  EXPECT_EQ(ReadTruthStageMotionOffset(dir.path()), 7);
 }
 
 }  // namespace

@@ -21,5 +21,10 @@ struct TruthFrame {
 std::vector<TruthFrame> ReadTruthFrames(const std::string& truth_csv);
 /// epoch_ns of a <camera>.faults.json. Throws InputError.
 std::int64_t ReadTruthEpoch(const std::string& faults_json);
+/// motion_offset_ns of a <camera>.faults.json (the sim's motion_offset_ns option), 0 when
+/// absent (files from before it). Throws InputError when present and not an integer.
+std::int64_t ReadTruthMotionOffset(const std::string& faults_json);
+/// The motion offset the truth stage used, from its motion.json (TRUTH_DIR/motion.json).
+std::int64_t ReadTruthStageMotionOffset(const std::string& truth_dir);
 
 }  // namespace swimcap::processing::pipeline

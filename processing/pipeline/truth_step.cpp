@@ -62,6 +62,22 @@ std::int64_t ReadTruthEpoch(const std::string& faults_json) {
   return j["epoch_ns"].get<std::int64_t>();
 }
 
+std::int64_t ReadTruthMotionOffset(const std::string& faults_json) {
+  auto text = ReadFileToString(faults_json);
+  if (!text) throw InputError(faults_json, "", text.error().message);
+  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw InputError(faults_json, "", "not a JSON object");
+  if (!j.contains("motion_offset_ns")) return 0;
+  if (!j["motion_offset_ns"].is_number_integer()) throw InputError(faults_json, "motion_offset_ns", "not an integer");
+  return j["motion_offset_ns"].get<std::int64_t>();
+}
+
+std::int64_t ReadTruthStageMotionOffset(const std::string& truth_dir) {
+  const std::string path = (fs::path(truth_dir) / "motion.json").string();
+  if (!fs::exists(path)) return 0;  // a truth stage from before the offset
+  return ReadTruthMotionOffset(path);
+}
+
 std::vector<TruthFrame> ReadTruthFrames(const std::string& truth_csv) {
   const CsvTable t = ReadCsvFile(truth_csv, {"index", "sequence", "delivered", "true_capture_ns", "true_second_field_ns",
                                              "scene_time_ns", "device_time_ns", "true_delivery_ns", "host_time_ns"});
@@ -102,25 +118,31 @@ nlohmann::json RunTruth(StageContext& ctx) {
   const FrameSetTable sets = ReadFrameSets((fs::path(ctx.StageDir(Stage::kTiming)) / "frame_sets.csv").string());
   ctx.progress->StageStart("truth", static_cast<std::int64_t>(sets.sets.size() + ctx.cameras.size()), "items");
 
-  // One world epoch for every camera (else they filmed different worlds).
-  std::int64_t epoch = 0;
+  // One world epoch and motion offset for every camera (else they filmed different worlds).
+  std::int64_t epoch = 0, motion_offset = 0;
   std::string epoch_camera;
   for (const TakeCamera& c : ctx.cameras) {
     const std::string faults = TruthBase(ctx, c) + ".faults.json";
     const std::int64_t e = ReadTruthEpoch(faults);
+    const std::int64_t m = ReadTruthMotionOffset(faults);
     if (epoch_camera.empty()) {
-      epoch = e, epoch_camera = c.rig_name;
-    } else if (e != epoch) {
+      epoch = e, motion_offset = m, epoch_camera = c.rig_name;
+    } else if (e != epoch || m != motion_offset) {
+      const bool epochs = e != epoch;
       throw StageFailure("truth", c.rig_name, -1,
-                         fmt::format("{}: epoch_ns {} differs from {}'s {}: the sim cameras filmed different "
-                                     "worlds (give every camera the same epoch_ns)",
-                                     faults, e, epoch_camera, epoch));
+                         fmt::format("{}: {} {} differs from {}'s {}: the sim cameras filmed different "
+                                     "worlds (give every camera the same {})",
+                                     faults, epochs ? "epoch_ns" : "motion_offset_ns", epochs ? e : m, epoch_camera,
+                                     epochs ? epoch : motion_offset, epochs ? "epoch_ns" : "motion_offset_ns"));
     }
   }
+  WriteText(dir / "motion.json",
+            nlohmann::json({{"motion", ctx.options->truth.motion}, {"motion_offset_ns", motion_offset}}).dump(1) + "\n");
 
   const std::optional<Eigen::AlignedBox3d> volume = ctx.rig.volume;
   // The sim places its motions in the rig's volume (the reference volume without one).
-  auto motion = sim::MakeMotion(ctx.options->truth.motion, volume.value_or(hull::ReferenceVolume()));
+  auto motion = sim::MakeMotion(ctx.options->truth.motion, volume.value_or(hull::ReferenceVolume()),
+                                Duration(motion_offset));
   if (!motion) throw StageFailure("truth", "", -1, motion.error().message);
 
   // True instants of every recorded field (matched by device sequence).
@@ -190,7 +212,10 @@ nlohmann::json RunTruth(StageContext& ctx) {
   WriteText(dir / "joints.csv", joints);
   WriteText(dir / "segments.csv", segments);
 
-  return {{"epoch_ns", epoch}, {"motion", ctx.options->truth.motion}, {"sets", sets.sets.size()}};
+  return {{"epoch_ns", epoch},
+          {"motion", ctx.options->truth.motion},
+          {"motion_offset_ns", motion_offset},
+          {"sets", sets.sets.size()}};
 }
 
 }  // namespace swimcap::processing::pipeline
