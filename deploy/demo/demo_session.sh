@@ -35,7 +35,14 @@ mkdir -p "$out/nodes" "$out/truth" "$out/server"
 
 # id  clock offset (ms)  drift (ppm)  camera:phase_ms  camera:phase_ms
 nodes=("n1 -37 40 lat-1:0 lat-2:13.7" "n2 12 -80 lat-3:7.1 lat-4:31.3" "n3 250 65 bottom-1:19.9 bottom-2:3.3")
-frames=$(python3 -c "print(int(($seconds + 6) * 25))")   # epoch .. T1 with a margin
+# The take starts at scene time $take_scene s (step 3 schedules it there), and the crawl runs
+# $motion_offset_ns ns behind scene time, so at the take's start the pelvis is 1.1 m behind
+# the pool6 volume's centre: swimming 0.25 m/s, the stroking arm stays inside the volume
+# for the whole take (its reach leaves the far end only in its last frames). Without the
+# offset half a 4 s take had the arm past the end of the volume, where no camera measures.
+take_scene=3.5
+motion_offset_ns=$(python3 -c "print(round((-1.1 + 0.75) / 0.25 * 1e9 - $take_scene * 1e9))")
+frames=$(python3 -c "print(int(($seconds + $take_scene + 2.5) * 25))")   # epoch .. T1 with a margin
 
 run=$(( $$ % 1000 )); p=scd${run}
 pids=(); namespaces=(); links=()
@@ -98,6 +105,7 @@ field_order = "bottom-first"
 [cameras.options]
 rig = "$rig"
 motion = "crawl"
+motion_offset_ns = "$motion_offset_ns"
 phase_ns = "$(python3 -c "print(round($2 * 1e6))")"
 cache_dir = "$cache"
 prerender_frames = "$frames"
@@ -122,8 +130,8 @@ done
 [ ${#batch[@]} = 0 ] || wait "${batch[@]}"
 rm -rf "$out/prerender" "$out"/prerender-*.toml
 
-# 2. Server and nodes; the world epoch 6 s ahead (nodes start, sync their clocks for 4.5 s,
-#    then the take is scheduled 250 ms ahead): the take films scene time ~0.5 s onward.
+# 2. Server and nodes; the world epoch 6 s ahead (nodes start and sync their clocks for
+#    4.5 s; the take is scheduled at scene time $take_scene s in step 3).
 epoch=$(python3 -c 'import time; print(time.clock_gettime_ns(time.CLOCK_MONOTONIC) + 6_000_000_000)')
 in_ns srv "$server" --session net --node-output-root "$out/nodes" --log-dir "$out/server" --bind "$server_addr" \
   --node-port "$node_port" --clock-port "$clock_port" --control-port "$ctl_port" "${triggers[@]}" --key "$key" \
@@ -171,8 +179,10 @@ done
 [ "$synced" -ge 3 ] || { echo "demo session: only $synced of 3 nodes synced (logs in $out)" >&2; exit 1; }
 sleep 4.5   # > 4 s of clock-sync samples: drift is fitted
 
-# 3. One scheduled take.
-start=$(ctl start demo)
+# 3. One scheduled take, at scene time $take_scene s (at least 250 ms ahead: a slow clock
+#    sync starts it later, and the swimmer is that much further along).
+lead_ms=$(python3 -c "import time; print(max(250, round(($epoch + $take_scene * 1e9 - time.clock_gettime_ns(time.CLOCK_MONOTONIC)) / 1e6)))")
+start=$(ctl start demo --lead-ms "$lead_ms")
 take=$out/nodes/net/$(python3 -c 'import json,sys; d=json.load(sys.stdin); print(d["take"] + "_" + d["name"])' <<<"$start")
 sleep "$seconds"
 ctl stop >"$out/stop.json"
