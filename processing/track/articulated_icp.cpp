@@ -398,6 +398,22 @@ ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const Bo
   out.distance.resize(d2_of.size());
   for (std::size_t j = 0; j < d2_of.size(); ++j) out.distance[j] = std::sqrt(d2_of[j]);
   out.nearest_segment = std::move(nearest);
+  out.outside_observed = OutsideObserved(pose);
+  return out;
+}
+
+std::vector<double> ArticulatedIcp::OutsideObserved(const BodyPose& pose) const {
+  const std::size_t n = segment_index_.size();
+  std::vector<double> out(n, 0.0);
+  if (!options_.observed) return out;
+  for (std::size_t s = 0; s < n; ++s) {
+    const SegmentIndex& si = *segment_index_[s];
+    if (si.points.empty()) continue;
+    const Rigid3& w = pose.world_from_segment[s];
+    const auto outside = std::count_if(si.points.begin(), si.points.end(),
+                                       [&](const Vector3d& p) { return !options_.observed->contains(w * p); });
+    out[s] = static_cast<double>(outside) / static_cast<double>(si.points.size());
+  }
   return out;
 }
 
@@ -466,7 +482,7 @@ void ArticulatedIcp::Clip(BodyPose& pose) const {
   }
 }
 
-FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) const {
+FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int max_iterations) const {
   const BodyModel& body = *model_.body;
   const int n = static_cast<int>(body.segments.size());
   if (data.points_in_world.empty()) throw std::invalid_argument("ArticulatedIcp::Fit: empty point set");
@@ -548,7 +564,8 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial) con
   std::vector<std::vector<Pair>> thread_pairs(options_.threads);
   double lambda = 1e-3;
   bool coarse = options_.coarse_stride > 1;
-  for (int iteration = 0; iteration < options_.max_iterations; ++iteration) {
+  const int iterations = max_iterations > 0 ? max_iterations : options_.max_iterations;
+  for (int iteration = 0; iteration < iterations; ++iteration) {
     result.iterations = iteration + 1;
     const BodyPose iteration_start = result.pose;
     pose_model(result.pose);

@@ -179,8 +179,8 @@ class ArticulatedIcp {
   /// Fits from `initial` (a pose of every segment; joint slips of `initial` are kept as
   /// the starting point). Throws std::invalid_argument for an empty point set or a pose
   /// of the wrong size or with non-finite values. The result's rotations are projected
-  /// onto SO(3).
-  FitResult Fit(const PointSet& data, const body::BodyPose& initial) const;
+  /// onto SO(3). `max_iterations` > 0 overrides the options' (a short screening fit).
+  FitResult Fit(const PointSet& data, const body::BodyPose& initial, int max_iterations = 0) const;
   /// Joint angle and slip limits applied to a pose (the clipping step), exposed for the
   /// tracker's predictions.
   void Clip(body::BodyPose& pose) const;
@@ -194,10 +194,16 @@ class ArticulatedIcp {
     std::vector<int> nearest_segment;  ///< per data point, -1 when none within max_distance
     std::vector<double> distance;      ///< per data point, capped at max_distance, m
     double rms = 0;                    ///< m
+    /// Per segment, the fraction of its model points outside IcpOptions::observed at
+    /// `pose` (all 0 without a box): a segment mostly outside the carving volume has no
+    /// data to be fitted to, whatever data lies near it.
+    std::vector<double> outside_observed;
   };
   /// Segments flagged in `without` (one flag per segment) are left out, as if they had
   /// no points.
   Explained Explain(const PointSet& data, const body::BodyPose& pose, const std::vector<bool>* without = nullptr) const;
+  /// Explained::outside_observed alone (no matching).
+  std::vector<double> OutsideObserved(const body::BodyPose& pose) const;
 
   const Chain& chain() const { return chain_; }
   const TrackModel& model() const { return model_; }

@@ -95,6 +95,15 @@ void RegisterTrackCommands(CLI::App& app) {
   cmd->add_option("--min-visible-points", o.tracker.min_visible_points,
                   "A chain segment with fewer data points is out of view")
       ->capture_default_str();
+  cmd->add_option("--reacquire-screen-iterations", o.tracker.reacquire_screen_iterations,
+                  "Re-acquisition: a short fit of this many iterations from each template start, and only the "
+                  "--reacquire-candidates best fitted in full (0 = every start in full)")
+      ->capture_default_str();
+  cmd->add_option("--reacquire-candidates", o.tracker.reacquire_candidates, "See --reacquire-screen-iterations")
+      ->capture_default_str();
+  cmd->add_option("--max-outside", o.tracker.max_outside_fraction,
+                  "A chain segment with more of its surface outside the carving box (--volume) is out of view, (0, 1]")
+      ->capture_default_str();
   cmd->add_option("--volume", cli->volume,
                   "The hulls' carving box minx,miny,minz,maxx,maxy,maxz, m: hull points near its faces (caps) are "
                   "dropped and the model is not matched outside it (default: none)");

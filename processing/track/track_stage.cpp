@@ -14,6 +14,7 @@
 #include "common/body/humanoid.h"
 #include "common/body/joints_file.h"
 #include "common/body/motion.h"
+#include "common/body/rotation.h"
 #include "common/body/ply.h"
 #include "processing/io/csv.h"
 #include "processing/io/input_error.h"
@@ -219,6 +220,36 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
       move.rotation = data_axes * flip.asDiagonal() * model_axes.transpose();
       move.translation = data_mean - move.rotation * model_mean;
       if (prone && (move.rotation * Eigen::Vector3d::UnitZ()).dot(up) < 0.5) continue;
+      // A body partly outside the carving volume (the swimmer's legs behind its end) gives
+      // data of only the part inside: the principal frame of the model's own surface
+      // inside the volume is put on the data's (the axes' signs kept nearest the current
+      // placement), which moves what is inside, until the placement settles (along a cut
+      // body each step halves the offset; the demo take's start had the trunk 0.37 m off
+      // and turned without it).
+      if (const auto& box = icp.options().observed) {
+        for (int step = 0; step < 10; ++step) {
+          std::vector<Eigen::Vector3d> inside;
+          for (const Eigen::Vector3d& p : surface) {
+            if (box->contains(move * p)) inside.push_back(p);
+          }
+          if (inside.size() < 10) break;
+          Eigen::Vector3d inside_mean;
+          Eigen::Matrix3d inside_axes;
+          PrincipalFrame(inside, inside_mean, inside_axes);
+          Rigid3 next = move;
+          double closest = -std::numeric_limits<double>::infinity();
+          for (const auto& f : flips) {
+            const Eigen::Matrix3d r = data_axes * f.asDiagonal() * inside_axes.transpose();
+            const double agreement = (r.transpose() * move.rotation).trace();
+            if (agreement > closest) closest = agreement, next.rotation = r;
+          }
+          next.translation = data_mean - next.rotation * inside_mean;
+          const double change = (next.translation - move.translation).norm() +
+                                body::LogSO3(next.rotation * move.rotation.transpose()).norm() * 0.5;
+          move = next;
+          if (change < 1e-3) break;
+        }
+      }
       body::BodyPose start = pose;
       for (auto& w : start.world_from_segment) w = move * w;
       const FitResult fit = fitter.Fit(data, start);

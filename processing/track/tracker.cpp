@@ -50,11 +50,18 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
     : icp_(icp), options_(std::move(options)) {
   if (options_.min_visible_points < 1) throw std::invalid_argument("TrackerOptions: min_visible_points must be >= 1");
   if (!(options_.reacquire_gain >= 0)) throw std::invalid_argument("TrackerOptions: reacquire_gain must be >= 0");
+  if (!(options_.max_anchor_step > 0) || !(options_.max_anchor_turn > 0))
+    throw std::invalid_argument("TrackerOptions: max_anchor_step and max_anchor_turn must be > 0");
+  if (options_.reacquire_screen_iterations < 0)
+    throw std::invalid_argument("TrackerOptions: reacquire_screen_iterations must be >= 0");
+  if (options_.reacquire_candidates < 1) throw std::invalid_argument("TrackerOptions: reacquire_candidates must be >= 1");
   const auto& segments = icp_.model().body->segments;
   depth_.assign(segments.size(), 0);
   for (std::size_t s = 0; s < segments.size(); ++s) {
     for (int p = segments[s].parent; p >= 0; p = segments[p].parent) ++depth_[s];
   }
+  if (!(options_.max_outside_fraction > 0 && options_.max_outside_fraction <= 1))
+    throw std::invalid_argument("TrackerOptions: max_outside_fraction must be in (0, 1]");
   if (!(options_.visible_fraction >= 0 && options_.visible_fraction < 1))
     throw std::invalid_argument("TrackerOptions: visible_fraction must be in [0, 1)");
   typical_.resize(segments.size());
@@ -75,6 +82,22 @@ int VisibilityFitter::OutOfView(const FitResult& fit) {
   int n = 0;
   for (const auto& s : fit.segments) n += s.out_of_view ? 1 : 0;
   return n;
+}
+
+bool VisibilityFitter::AnchorLost(const FitResult& fit, const body::BodyPose* previous) const {
+  const Chain& chain = icp_.chain();
+  for (std::size_t s = 0; s < fit.segments.size(); ++s) {
+    const bool moving = chain.active[s] || static_cast<int>(s) == chain.root;
+    if (!chain.matched[s] || !moving || depth_[s] > proximal_depth_) continue;
+    if (fit.segments[s].lost || fit.segments[s].data_points < options_.min_visible_points) return true;
+    if (previous == nullptr) continue;
+    const Rigid3& a = previous->world_from_segment[s];
+    const Rigid3& b = fit.pose.world_from_segment[s];
+    if ((a.translation - b.translation).norm() > options_.max_anchor_step ||
+        body::LogSO3(NearestRotation(b.rotation * a.rotation.transpose())).norm() > options_.max_anchor_turn)
+      return true;
+  }
+  return false;
 }
 
 int VisibilityFitter::Threshold(int s) const {
@@ -101,7 +124,14 @@ std::vector<bool> VisibilityFitter::Visible(const ArticulatedIcp::Explained& at_
   const auto& counts = at_start.points_per_segment;
   std::vector<bool> visible(counts.size(), true);
   for (std::size_t s = 0; s < counts.size(); ++s) {
-    if (icp_.chain().matched[s] && counts[s] < Threshold(static_cast<int>(s))) visible[s] = false;
+    // The chain's segment nearest the model root (the swim arm's torso, the gait pelvis)
+    // anchors the chain and is always fitted: a prediction gone wrong that moved it off
+    // its points must not make the chain re-root at a limb and carry the body with it
+    // (the demo take's lumbar went 0.5-1.2 m off that way after the arm's correction at
+    // one set was extrapolated through the hand-rooted tree onto the torso).
+    if (!icp_.chain().matched[s] || depth_[s] <= proximal_depth_) continue;
+    if (counts[s] < Threshold(static_cast<int>(s))) visible[s] = false;
+    if (at_start.outside_observed[s] > options_.max_outside_fraction) visible[s] = false;
   }
   return visible;
 }
@@ -197,10 +227,15 @@ FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& star
     }
     fit = SolverFor(visible, false).Fit(data, start);
     bool changed = false;
+    const std::vector<double> outside = icp_.OutsideObserved(fit.pose);
     for (int s = 0; s < n; ++s) {
-      // After the fit only the absolute bound: a fit gone wrong must not declare the
-      // torso out of view because it moved off the torso's points.
-      if (base.matched[s] && visible[s] && fit.segments[s].data_points < options_.min_visible_points) {
+      // After the fit only the absolute bounds, and never for the chain's segment nearest
+      // the model root (the swim arm's torso): a fit gone wrong must not declare the torso
+      // out of view because it moved off the torso's points (the chain would re-root at a
+      // limb and carry the body with it: the demo take's lumbar went 1 m off that way).
+      if (base.matched[s] && visible[s] && depth_[s] > proximal_depth_ &&
+          (fit.segments[s].data_points < options_.min_visible_points ||
+           outside[s] > options_.max_outside_fraction)) {
         visible[s] = false;
         changed = true;
       }
@@ -236,8 +271,8 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
   if (unexplained < options_.min_visible_points) return false;
   std::vector<const body::BodyPose*> sources = {nullptr};  // nullptr: the current links
   for (const auto& pose : options_.reacquire_poses) sources.push_back(&pose);
-  std::optional<FitResult> best;
-  double best_explained = baseline - options_.reacquire_gain;
+  // Each source's start: its links for the out-of-view segments on the fitted visible part.
+  std::vector<body::BodyPose> starts;
   for (const body::BodyPose* source : sources) {
     body::BodyPose start = current.pose;
     std::vector<bool> moved(n, false);
@@ -250,6 +285,27 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
       start.world_from_segment[s] = start.world_from_segment[p] * link;
       moved[s] = true;
     }
+    starts.push_back(std::move(start));
+  }
+  // Screening: a short fit of each start, the best few by explained RMS go on (from where
+  // their short fit stopped, so the full fit costs no more than one from the start).
+  const auto keep = static_cast<std::size_t>(options_.reacquire_candidates);
+  if (options_.reacquire_screen_iterations > 0 && starts.size() > keep) {
+    std::vector<std::pair<double, std::size_t>> ranked;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      FitResult screen = full.Fit(data, starts[k], options_.reacquire_screen_iterations);
+      if (screen.non_finite) continue;
+      starts[k] = std::move(screen.pose);
+      ranked.emplace_back(icp_.Explain(data, starts[k]).rms, k);
+    }
+    std::sort(ranked.begin(), ranked.end());
+    std::vector<body::BodyPose> kept;
+    for (std::size_t k = 0; k < std::min(keep, ranked.size()); ++k) kept.push_back(std::move(starts[ranked[k].second]));
+    starts = std::move(kept);
+  }
+  std::optional<FitResult> best;
+  double best_explained = baseline - options_.reacquire_gain;
+  for (const body::BodyPose& start : starts) {
     FitResult fit = full.Fit(data, start);
     if (fit.non_finite) continue;
     // The returned segments must fit (not lost, enough points) and explain data the
@@ -285,7 +341,8 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
       const SegmentFit& f = fit.segments[s];
       const int p = parent[s];
       const bool ok = (p < 0 || back[p]) && !f.lost && f.data_points >= Threshold(s) &&
-                      2 * fresh[s] >= after.points_per_segment[s];
+                      2 * fresh[s] >= after.points_per_segment[s] &&
+                      after.outside_observed[s] <= options_.max_outside_fraction;
       back[s] = ok;
       (ok ? returned : missing) += 1;
     }
@@ -357,27 +414,36 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
   std::vector<double> window(accepted_rms_.begin(), accepted_rms_.end());
   std::nth_element(window.begin(), window.begin() + static_cast<long>(window.size() / 2), window.end());
   const double bound = options_.retry_rms_ratio * window[window.size() / 2];
-  const bool bad = options_.retry_rms_ratio > 0 && (best.rms > bound || Lost(best) > last_lost_);
+  // A fit that lost the anchor left the body: always doubtful, and worse than any that kept it.
+  const body::BodyPose previous = last;  // `last` may be replaced below
+  auto score = [&](const FitResult& fit) { return Score(fit) + (fitter_.AnchorLost(fit, &previous) ? 1.0 : 0.0); };
+  const bool bad = fitter_.AnchorLost(best, &previous) ||
+                   (options_.retry_rms_ratio > 0 && (best.rms > bound || Lost(best) > last_lost_));
   bool accepted = !bad;
   if (bad) {
     std::vector<body::BodyPose> retries = {last};
     if (history_.size() == 2) retries.push_back(PredictConstantVelocity(icp_, history_.front(), last, true));
-    double best_score = Score(best);
+    double best_score = score(best);
     for (const auto& start : retries) {
       FitResult fit = fitter_.Fit(data, start, &held_);
       ++last_attempts_;
-      if (Score(fit) < best_score) {
-        best_score = Score(fit);
+      if (score(fit) < best_score) {
+        best_score = score(fit);
         best = std::move(fit);
       }
     }
-    accepted = best.rms <= bound;
+    accepted = best.rms <= bound && !fitter_.AnchorLost(best, &previous);
   }
   if (fitter_.Reacquire(data, best)) {
     ++last_attempts_;
     accepted = false;  // no velocity across a re-acquisition
   }
   last_lost_ = Lost(best);
+  if (fitter_.AnchorLost(best, &previous)) {
+    // No fit kept the body: the next frame starts again from the last pose that did (a
+    // broken pose fed forward drifted the demo take's swimmer metres away).
+    return best;
+  }
   Hold(best);
   if (best.rms <= bound) fitter_.Accept(best);
   if (accepted) {

@@ -45,6 +45,11 @@ struct TrackerOptions {
   /// ... or with fewer than this fraction of its typical count (median of its last
   /// visible frames): a hand half out of the water no longer steers the chain, [0, 1).
   double visible_fraction = 0.4;
+  /// ... or with more than this fraction of its model surface outside the carving volume
+  /// (IcpOptions::observed) at the start pose: an arm reaching past the volume's end is
+  /// not fitted to the head's data near it. The chain's segment nearest the model root
+  /// (the swim arm's torso) is exempt: the chain is anchored there. (0, 1]; 1 = off.
+  double max_outside_fraction = 0.5;
   /// Poses (world_from_segment of every segment) whose links re-acquire out-of-view
   /// segments; empty = no re-acquisition search (the start pose's links are still tried).
   std::vector<body::BodyPose> reacquire_poses;
@@ -63,6 +68,17 @@ struct TrackerOptions {
   /// within 5 / 45 mm with it, 78 mm / half coverage without); off for gait, where it
   /// cost the sim gait test 0.5 deg of hip flexion.
   bool partial_reacquire = false;
+  /// Screening: every re-acquisition start is first fitted for this many iterations and
+  /// only the reacquire_candidates best (by explained RMS) are fitted in full and tested
+  /// (0 = every start fitted in full). Nine full fits per frame of an arm out of view were
+  /// 65 % of the demo take's tracking time.
+  int reacquire_screen_iterations = 6;
+  int reacquire_candidates = 2;  ///< >= 1
+  /// A fit whose anchor (the chain's segment nearest the model root) moved more than this
+  /// from the previous frame is doubtful (retried; the least moved kept), m and rad: a
+  /// swimmer's trunk moves 1-8 cm per frame at 25 Hz (0.25-2 m/s).
+  double max_anchor_step = 0.12;
+  double max_anchor_turn = 0.35;  // 20 deg
 };
 
 /// Fits of one frame with the out-of-view handling (used by SequenceTracker and the
@@ -82,6 +98,12 @@ class VisibilityFitter {
   bool Reacquire(const PointSet& data, FitResult& current);
   /// Out-of-view matched segments of a fit.
   static int OutOfView(const FitResult& fit);
+  /// Whether a fit lost the chain's anchor: a matched segment nearest the model root (the
+  /// swim arm's torso, the gait pelvis) lost or reached by fewer than min_visible_points
+  /// data points (the fit has left the body; its residual, over no data, can be 0), or,
+  /// given the previous frame's pose, moved from it by more than max_anchor_step /
+  /// max_anchor_turn (a trunk does not jump between frames).
+  bool AnchorLost(const FitResult& fit, const body::BodyPose* previous = nullptr) const;
   /// Records the data points of the visible segments of an accepted fit (the typical
   /// counts of visible_fraction).
   void Accept(const FitResult& fit);

@@ -1,5 +1,6 @@
 #include "processing/track/tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -100,6 +101,82 @@ TEST(Tracker, OutOfViewSegmentsAreFlaggedAndReacquired) {
       }
     }
   }
+}
+
+// A segment mostly outside the carving volume (IcpOptions::observed) is out of view even
+// with some data of its own inside: a hand reaching past the end of the volume is not
+// fitted to the stub of it the hull keeps. The box here cuts off 70 % of the hand.
+TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Chain chain = Chain::SwimArm(model);
+  const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
+  // The world axis the hand points along, and the plane across it at 30 % of the hand.
+  const Rigid3& hand = truth.world_from_segment[body::kRightHand];
+  const Eigen::Vector3d along = hand.translation - truth.world_from_segment[body::kRightForearm].translation;
+  int axis = 0;
+  along.cwiseAbs().maxCoeff(&axis);
+  const double sign = along[axis] > 0 ? 1 : -1;
+  std::vector<double> coordinate;
+  for (std::size_t i = 0; i < track_model.segment.size(); ++i) {
+    if (track_model.segment[i] == body::kRightHand) coordinate.push_back(sign * (hand * track_model.point_in_segment[i])[axis]);
+  }
+  std::sort(coordinate.begin(), coordinate.end());
+  const double cut = coordinate[coordinate.size() * 3 / 10];
+  Eigen::AlignedBox3d box(Eigen::Vector3d::Constant(-10), Eigen::Vector3d::Constant(10));
+  (sign > 0 ? box.max() : box.min())[axis] = sign * cut;
+  IcpOptions options;
+  options.observed = box;
+  ArticulatedIcp icp(track_model, chain, options);
+  const std::vector<double> outside = icp.OutsideObserved(truth);
+  ASSERT_GT(outside[body::kRightHand], 0.6);
+  ASSERT_LT(outside[body::kRightForearm], 0.3);
+  ASSERT_EQ(outside[body::kTorso], 0.0);
+  PointSet data;
+  for (const auto& s : body::SampleSurface(body::Pose(model, truth), {.points_per_square_metre = 6000, .seed = 7})) {
+    if (!chain.matched[s.segment] || !box.contains(s.point_in_world)) continue;
+    data.points_in_world.push_back(s.point_in_world);
+    data.normals_in_world.push_back(s.normal_in_world);
+  }
+  VisibilityFitter fitter(icp, TrackerOptions{});
+  const FitResult fit = fitter.Fit(data, truth);
+  EXPECT_TRUE(fit.segments[body::kRightHand].out_of_view);
+  for (int s : {body::kTorso, body::kRightUpperArm, body::kRightForearm}) {
+    EXPECT_FALSE(fit.segments[s].out_of_view) << model.segments[s].name;
+    EXPECT_LT((fit.pose.world_from_segment[s].translation - truth.world_from_segment[s].translation).norm(), 0.005)
+        << model.segments[s].name;
+  }
+  // The stub alone has points enough: without the volume rule the hand is fitted to it.
+  TrackerOptions no_rule;
+  no_rule.max_outside_fraction = 1;
+  VisibilityFitter plain(icp, no_rule);
+  EXPECT_FALSE(plain.Fit(data, truth).segments[body::kRightHand].out_of_view);
+}
+
+// The anchor (the swim arm's torso) of a fit: lost when it has no data, or when it moved
+// more than a trunk can between frames (the fit then left the body; the tracker retries
+// it and does not feed it forward).
+TEST(Tracker, AnchorLostWhenTheTorsoHasNoDataOrJumped) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model);
+  const Chain chain = Chain::SwimArm(model);
+  ArticulatedIcp icp(track_model, chain);
+  const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
+  const PointSet data = testing::SampleData(model, truth, chain.matched, 11);
+  VisibilityFitter fitter(icp, TrackerOptions{});
+  FitResult fit = fitter.Fit(data, truth);
+  EXPECT_FALSE(fitter.AnchorLost(fit));
+  EXPECT_FALSE(fitter.AnchorLost(fit, &truth));
+  body::BodyPose moved = truth;
+  for (auto& w : moved.world_from_segment) w.translation.x() += 0.2;  // 20 cm in one frame
+  EXPECT_TRUE(fitter.AnchorLost(fit, &moved));
+  body::BodyPose turned = truth;
+  for (auto& w : turned.world_from_segment) w.rotation = body::ExpSO3(Eigen::Vector3d(0, 0, 0.5)) * w.rotation;
+  EXPECT_TRUE(fitter.AnchorLost(fit, &turned));
+  fit.segments[body::kTorso].data_points = 3;  // the fit slid off the torso's points
+  EXPECT_TRUE(fitter.AnchorLost(fit));
 }
 
 TEST(Tracker, ConstantVelocityPredictionExtrapolatesALink) {
