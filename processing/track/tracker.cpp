@@ -247,10 +247,11 @@ FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& star
 }
 
 bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
-  if (!options_.out_of_view || OutOfView(current) == 0) return false;
+  if (!options_.out_of_view) return false;
   const int n = static_cast<int>(current.segments.size());
   std::vector<bool> visible(n);
   for (int s = 0; s < n; ++s) visible[s] = !current.segments[s].out_of_view;
+  if (std::all_of(visible.begin(), visible.end(), [&](bool v) { return v; })) return false;
   if (std::none_of(visible.begin(), visible.end(), [&](bool v) { return v; })) return false;
   bool any_chain = false;
   const Chain& base = icp_.chain();
@@ -271,21 +272,44 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
   if (unexplained < options_.min_visible_points) return false;
   std::vector<const body::BodyPose*> sources = {nullptr};  // nullptr: the current links
   for (const auto& pose : options_.reacquire_poses) sources.push_back(&pose);
-  // Each source's start: its links for the out-of-view segments on the fitted visible part.
-  std::vector<body::BodyPose> starts;
-  for (const body::BodyPose* source : sources) {
-    body::BodyPose start = current.pose;
-    std::vector<bool> moved(n, false);
-    for (int s : order) {
-      const int p = parent[s];
-      if (p < 0 || (visible[s] && !moved[p])) continue;
-      const body::BodyPose& links = (!visible[s] && source != nullptr) ? *source : current.pose;
-      Rigid3 link = links.world_from_segment[p].Inverse() * links.world_from_segment[s];
-      link.rotation = NearestRotation(link.rotation);
-      start.world_from_segment[s] = start.world_from_segment[p] * link;
-      moved[s] = true;
+  // The limb: visible moving segments between the anchor and the out-of-view ones (the
+  // upper arm of a forearm and hand out of view). A limb left fitted to the wrong data
+  // (the upper arm along the torso's side after the exit, while the arm has entered the
+  // water in front of the head) keeps its out-of-view children from the data they could
+  // explain; template starts that re-place the limb too are tried as well.
+  std::vector<bool> limb(n, false);
+  for (int s = 0; s < n; ++s) {
+    if (visible[s] || !base.matched[s]) continue;
+    for (int a = parent[s]; a >= 0 && depth_[a] > proximal_depth_; a = parent[a]) {
+      if (visible[a] && (base.active[a] || a == base.root)) limb[a] = true;
     }
-    starts.push_back(std::move(start));
+  }
+  const bool has_limb = std::any_of(limb.begin(), limb.end(), [](bool l) { return l; });
+  // Each source's start: its links for the out-of-view segments (and, in limb mode, the
+  // limb) on the fitted rest.
+  struct Start {
+    body::BodyPose pose;
+    bool limb = false;  ///< the limb was re-placed too
+  };
+  std::vector<Start> starts;
+  for (const bool limb_mode : {false, true}) {
+    if (limb_mode && !has_limb) break;
+    for (const body::BodyPose* source : sources) {
+      if (limb_mode && source == nullptr) continue;  // the current links are the first mode's
+      body::BodyPose start = current.pose;
+      std::vector<bool> moved(n, false);
+      for (int s : order) {
+        const int p = parent[s];
+        const bool replaced = !visible[s] || (limb_mode && limb[s]);
+        if (p < 0 || (!replaced && !moved[p])) continue;
+        const body::BodyPose& links = (replaced && source != nullptr) ? *source : current.pose;
+        Rigid3 link = links.world_from_segment[p].Inverse() * links.world_from_segment[s];
+        link.rotation = NearestRotation(link.rotation);
+        start.world_from_segment[s] = start.world_from_segment[p] * link;
+        moved[s] = true;
+      }
+      starts.push_back({std::move(start), limb_mode});
+    }
   }
   // Screening: a short fit of each start, the best few by explained RMS go on (from where
   // their short fit stopped, so the full fit costs no more than one from the start).
@@ -293,20 +317,20 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
   if (options_.reacquire_screen_iterations > 0 && starts.size() > keep) {
     std::vector<std::pair<double, std::size_t>> ranked;
     for (std::size_t k = 0; k < starts.size(); ++k) {
-      FitResult screen = full.Fit(data, starts[k], options_.reacquire_screen_iterations);
+      FitResult screen = full.Fit(data, starts[k].pose, options_.reacquire_screen_iterations);
       if (screen.non_finite) continue;
-      starts[k] = std::move(screen.pose);
-      ranked.emplace_back(icp_.Explain(data, starts[k]).rms, k);
+      starts[k].pose = std::move(screen.pose);
+      ranked.emplace_back(icp_.Explain(data, starts[k].pose).rms, k);
     }
     std::sort(ranked.begin(), ranked.end());
-    std::vector<body::BodyPose> kept;
+    std::vector<Start> kept;
     for (std::size_t k = 0; k < std::min(keep, ranked.size()); ++k) kept.push_back(std::move(starts[ranked[k].second]));
     starts = std::move(kept);
   }
   std::optional<FitResult> best;
   double best_explained = baseline - options_.reacquire_gain;
-  for (const body::BodyPose& start : starts) {
-    FitResult fit = full.Fit(data, start);
+  for (const Start& start : starts) {
+    FitResult fit = full.Fit(data, start.pose);
     if (fit.non_finite) continue;
     // The returned segments must fit (not lost, enough points) and explain data the
     // visible part did not (farther than new_data_distance from the whole body before):
@@ -324,6 +348,10 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
     for (int s = 0; s < n && visible_ok; ++s) {
       const SegmentFit& f = fit.segments[s];
       if (!base.matched[s] || !visible[s]) continue;
+      if (start.limb && limb[s]) {  // re-placed: it must still fit, wherever it went
+        visible_ok = !f.lost && f.data_points >= Threshold(s);
+        continue;
+      }
       const Rigid3 shift = fit.pose.world_from_segment[s] * current.pose.world_from_segment[s].Inverse();
       visible_ok = !f.lost && f.data_points >= Threshold(s) &&
                    body::LogSO3(NearestRotation(shift.rotation)).norm() <= options_.reacquire_max_rotation &&
