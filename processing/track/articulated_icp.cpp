@@ -1,6 +1,7 @@
 #include "processing/track/articulated_icp.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <stdexcept>
@@ -355,6 +356,57 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
 
 ArticulatedIcp::~ArticulatedIcp() = default;
 
+// Segments are visited nearest box first: the first tree search bounds the rest, and
+// most other segments are then skipped on their box alone.
+bool ArticulatedIcp::NearestModelPoint(const BodyPose& pose, const Vector3d& q, double bound_sq,
+                                       const std::vector<bool>* without, int& segment, std::uint32_t& model_index,
+                                       double& distance_sq) const {
+  struct Candidate {
+    double box_sq;
+    int segment;
+    Vector3d local;
+  };
+  constexpr std::size_t kMax = 64;  // the humanoid has 15 segments
+  std::array<Candidate, kMax> candidates;
+  std::size_t count = 0;
+  double best = bound_sq;
+  bool found = false;
+  auto search = [&](const Candidate& c) {
+    std::uint32_t k;
+    double dk;
+    const SegmentIndex& si = *segment_index_[c.segment];
+    if (si.index->NearestWithin(c.local, best, k, dk)) {
+      best = dk;
+      segment = c.segment;
+      model_index = si.model[k];
+      found = true;
+    }
+  };
+  const int n = static_cast<int>(segment_index_.size());
+  for (int s = 0; s < n; ++s) {
+    const SegmentIndex& si = *segment_index_[s];
+    if (!si.index || (without != nullptr && (*without)[s])) continue;
+    const Rigid3& w = pose.world_from_segment[s];
+    Candidate c{0, s, w.rotation.transpose() * (q - w.translation)};
+    c.box_sq = si.box.squaredExteriorDistance(c.local);
+    if (c.box_sq >= best) continue;
+    if (count == kMax) {  // a model with more segments: searched in index order
+      search(c);
+      continue;
+    }
+    // Insertion by box distance (a handful of candidates).
+    std::size_t at = count++;
+    while (at > 0 && candidates[at - 1].box_sq > c.box_sq) {
+      candidates[at] = candidates[at - 1];
+      --at;
+    }
+    candidates[at] = c;
+  }
+  for (std::size_t i = 0; i < count && candidates[i].box_sq < best; ++i) search(candidates[i]);
+  distance_sq = best;
+  return found;
+}
+
 ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const BodyPose& pose,
                                                   const std::vector<bool>* without) const {
   const int n = static_cast<int>(model_.body->segments.size());
@@ -369,21 +421,10 @@ ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const Bo
   std::vector<double> d2_of(data.points_in_world.size(), max_sq);
   ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
     for (std::size_t j = b; j < e; ++j) {
-      const Vector3d& q = data.points_in_world[j];
+      int s = -1;
+      std::uint32_t k;
       double best = max_sq;
-      for (int s = 0; s < n; ++s) {
-        const SegmentIndex& si = *segment_index_[s];
-        if (!si.index || (without != nullptr && (*without)[s])) continue;
-        const Rigid3& w = pose.world_from_segment[s];
-        const Vector3d local = w.rotation.transpose() * (q - w.translation);
-        if (si.box.squaredExteriorDistance(local) >= best) continue;
-        std::uint32_t k;
-        double dk;
-        if (si.index->NearestWithin(local, best, k, dk)) {
-          best = dk;
-          nearest[j] = s;
-        }
-      }
+      if (NearestModelPoint(pose, data.points_in_world[j], max_sq, without, s, k, best)) nearest[j] = s;
       d2_of[j] = best;
     }
   });
@@ -514,28 +555,10 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
   // Nearest model point (TrackModel index) of a data point over every segment with
   // points, or over the matched ones only when all are matched.
   const double max_sq = options_.max_distance * options_.max_distance;
-  std::vector<int> searched;
-  for (int s = 0; s < n; ++s) {
-    if (segment_index_[s]->index) searched.push_back(s);
-  }
   auto nearest_model = [&](const BodyPose& pose, const Vector3d& q, std::uint32_t& model_index, double& d2) {
-    double best = max_sq;
-    bool found = false;
-    for (int s : searched) {
-      const SegmentIndex& si = *segment_index_[s];
-      const Rigid3& w = pose.world_from_segment[s];
-      const Vector3d local = w.rotation.transpose() * (q - w.translation);
-      if (si.box.squaredExteriorDistance(local) >= best) continue;
-      std::uint32_t k;
-      double dk;
-      if (si.index->NearestWithin(local, best, k, dk)) {
-        best = dk;
-        model_index = si.model[k];
-        found = true;
-      }
-    }
-    d2 = best;
-    return found;
+    int segment = -1;
+    d2 = max_sq;
+    return NearestModelPoint(pose, q, max_sq, nullptr, segment, model_index, d2);
   };
   std::vector<std::int32_t> matched_slot(model_.segment.size(), -1);  // model index -> k
   for (std::size_t k = 0; k < model_points.size(); ++k) matched_slot[model_points[k]] = static_cast<std::int32_t>(k);

@@ -215,6 +215,11 @@ class ArticulatedIcp {
 
  private:
   struct SegmentIndex;
+  /// Nearest model point to world point `q` at `pose` over every segment with points
+  /// (less those flagged in `without`) closer than sqrt(bound_sq); false when none.
+  bool NearestModelPoint(const body::BodyPose& pose, const Eigen::Vector3d& q, double bound_sq,
+                         const std::vector<bool>* without, int& segment, std::uint32_t& model_index,
+                         double& distance_sq) const;
   const TrackModel& model_;
   Chain chain_;
   IcpOptions options_;
