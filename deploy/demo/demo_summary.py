@@ -32,6 +32,34 @@ def rows(path):
         return list(csv.DictReader(f))
 
 
+def in_volume_rmse(take, track):
+    """Per joint of the comparison, (RMSE mm, sets) over the sets whose true joint centre lies in
+    the track stage's carving volume: ground truth alone decides what was measurable."""
+    processed = os.path.join(take, "processed")
+    volume = (track or {}).get("options", {}).get("volume")
+    truth_rows = rows(os.path.join(processed, "truth", "joints.csv"))
+    est_rows = rows(os.path.join(processed, "kinematics", "joints.csv"))
+    times = [int(r["time_ns"]) for r in rows(os.path.join(processed, "kinematics", "frame_times.csv"))]
+    joints = [r["joint"] for r in rows(os.path.join(processed, "kinematics", "comparison.csv")) if r["joint"] != "overall"]
+    if not volume or len(volume) != 6 or not truth_rows or len(est_rows) != len(times) or not joints:
+        return {}
+    truth = {}
+    for r in truth_rows:
+        truth[(int(r["scene_time_ns"]), r["joint"])] = [float(r[a]) for a in "xyz"]
+    out = {}
+    for j in joints:
+        sq, n = 0.0, 0
+        for t, e in zip(times, est_rows):
+            p = truth.get((t, j))
+            if p is None or f"{j}_x_m" not in e or not all(volume[i] <= p[i] <= volume[i + 3] for i in range(3)):
+                continue
+            sq += sum((float(e[f"{j}_{a}_m"]) - p[i]) ** 2 for i, a in enumerate("xyz"))
+            n += 1
+        if n:
+            out[j] = ((sq / n) ** 0.5 * 1000, n)
+    return out
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--take", required=True)
@@ -116,6 +144,14 @@ def main():
             lines.append(f"    {per}; in mm")
             if "overall" in coverage:
                 figures["joint_coverage"] = coverage["overall"]
+            measurable = in_volume_rmse(take, track)
+            if measurable:
+                lines.append("  the same over the sets where the true joint lies inside the carving volume (whatever the "
+                             "tracker flagged; the arm above the water is not measurable):")
+                lines.append("    " + ", ".join(f"{j} {e:.1f} ({n} sets)" for j, (e, n) in sorted(measurable.items()))
+                             + "; in mm")
+                for j, (e, n) in measurable.items():
+                    figures[f"joint_rmse_in_volume_mm_{j}"] = e
     lines.append("wall time per stage")
     total = 0.0
     walls = []
