@@ -15,14 +15,20 @@
 namespace swimcap::track {
 namespace {
 
+// The crawl, its model and the hand-rooted swim chain the tests here track.
+struct SwimArmSetup {
+  body::FrontCrawlMotion swim;
+  const body::BodyModel& model = swim.model();
+  TrackModel track_model = BuildTrackModel(model);
+  Chain chain = Chain::SwimArm(model);
+};
+
 // A short crawl sequence of surface samples (no hull): 16 frames at 25 Hz (0.64 s, the
 // downsweep and insweep of the right arm), the hand-rooted swim chain initialized from the
 // ground truth of frame 0, then tracked.
 TEST(Tracker, TracksACrawlSequenceOfSurfaceSamples) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
-  const Chain chain = Chain::SwimArm(model);
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
   ArticulatedIcp icp(track_model, chain);
   std::vector<PointSet> frames;
   std::vector<body::BodyPose> truth;
@@ -64,10 +70,8 @@ TEST(Tracker, TracksACrawlSequenceOfSurfaceSamples) {
 // of view (not lost) and keep fitting the upper arm and torso; from frame 8 the samples
 // are back and the hand and forearm must be re-acquired and tracked within 5 mm.
 TEST(Tracker, OutOfViewSegmentsAreFlaggedAndReacquired) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
-  const Chain chain = Chain::SwimArm(model);
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
   ArticulatedIcp icp(track_model, chain);
   std::vector<body::BodyPose> truth;
   SequenceTracker tracker(icp);
@@ -107,10 +111,8 @@ TEST(Tracker, OutOfViewSegmentsAreFlaggedAndReacquired) {
 // with some data of its own inside: a hand reaching past the end of the volume is not
 // fitted to the stub of it the hull keeps. The box here cuts off 70 % of the hand.
 TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
-  const Chain chain = Chain::SwimArm(model);
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
   const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
   // The world axis the hand points along, and the plane across it at 30 % of the hand.
   const Rigid3& hand = truth.world_from_segment[body::kRightHand];
@@ -158,10 +160,8 @@ TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
 // more than a trunk can between frames (the fit then left the body; the tracker retries
 // it and does not feed it forward).
 TEST(Tracker, AnchorLostWhenTheTorsoHasNoDataOrJumped) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model);
-  const Chain chain = Chain::SwimArm(model);
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
   ArticulatedIcp icp(track_model, chain);
   const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
   const PointSet data = testing::SampleData(model, truth, chain.matched, 11);
