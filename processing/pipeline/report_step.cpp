@@ -126,10 +126,10 @@ class Plotter {
     {
       std::ofstream out(script);
       out << "set encoding utf8\nset datafile missing 'nan'\n";
-      out << fmt::format("set terminal svg size {},{} dynamic font 'Sans,11'\nset output '{}'\n", width, height,
+      out << fmt::format("set terminal svg size {},{} dynamic noenhanced font 'Sans,11'\nset output '{}'\n", width, height,
                          svg.string());
       out << body << "\nunset output\n";
-      out << fmt::format("set terminal pngcairo size {},{} font 'Sans,10'\nset output '{}'\nreplot\nunset output\n",
+      out << fmt::format("set terminal pngcairo size {},{} noenhanced font 'Sans,10'\nset output '{}'\nreplot\nunset output\n",
                          width, height, png.string());
       if (!out.flush()) throw InputError(script.string(), "", "write failed");
     }
