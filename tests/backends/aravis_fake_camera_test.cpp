@@ -1,6 +1,6 @@
 // The aravis backend against a real GigE Vision peer: arv-fake-gv-camera-0.8 on 127.0.0.1,
-// started and killed (by PID) by this test. See /work/shared/TESTING.md: plain socket,
-// 4 MiB receive buffer and 1400-byte packets give complete 512x512 Mono8 frames at 50 fps;
+// started and killed (by PID) by this test. As the project brief's TESTING.md found: plain
+// socket, 4 MiB receive buffer and 1400-byte packets give complete 512x512 Mono8 frames at 50 fps;
 // -r N drops N GVSP packets per thousand; SIGKILL mid-stream is a disconnect.
 // Serialized with every other fake-camera test (CTest RESOURCE_LOCK fake_gige).
 #include <unistd.h>
