@@ -294,6 +294,12 @@ std::optional<Error> CheckYamlShape(const std::string& text, const Context& ctx)
             return fail("nothing may follow '---' on its line");
           continue;
         }
+        // '...' ends a document that never began: nothing may follow it (OpenCV 4.6's
+        // parser loops forever on "---", "...", then a "-" line; found by fuzz_rig).
+        if (line.rfind("...", 0) == 0) {
+          state = State::kAfterEnd;
+          continue;
+        }
         if (first != 0) return fail("top-level keys must start in column 1");
         state = State::kContent;
         break;
