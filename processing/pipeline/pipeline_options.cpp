@@ -77,6 +77,7 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
   o.track.max_iterations = track.Get<int>("max_iterations", o.track.max_iterations, {1, 1000});
   o.track.threads = track.Get<int>("threads", o.track.threads, {1, 64});
   o.track.match_pelvis_head = track.Get<bool>("match_pelvis_head", o.track.match_pelvis_head);
+  o.track.reacquire_backoff = track.Get<int>("reacquire_backoff", o.track.reacquire_backoff, {0, 1000});
 
   config::ConfigTable kinematics = reader.Table("kinematics");
   o.kinematics.cutoff_hz = kinematics.Get<double>("cutoff_hz", o.kinematics.cutoff_hz, {0.0, 100.0});

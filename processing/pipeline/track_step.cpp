@@ -42,6 +42,7 @@ nlohmann::json TrackOptionsJson(const StageContext& ctx) {
   const Eigen::AlignedBox3d v = TrackVolume(ctx);
   return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
           {"max_iterations", t.max_iterations}, {"match_pelvis_head", t.match_pelvis_head},
+          {"reacquire_backoff", t.reacquire_backoff},
           {"volume", {v.min().x(), v.min().y(), v.min().z(), v.max().x(), v.max().y(), v.max().z()}}};
 }
 
@@ -65,6 +66,7 @@ nlohmann::json RunTrack(StageContext& ctx) {
   o.model_sampling.points_per_square_metre = t.samples_per_m2;
   o.volume = TrackVolume(ctx);
   o.match_pelvis_head = t.match_pelvis_head;
+  o.tracker.reacquire_backoff = t.reacquire_backoff;
   o.Check();
   ctx.progress->StageStart("track", ctx.last_set - ctx.first_set + 1, "frames");
   const track::TrackStageSummary s =
@@ -91,6 +93,8 @@ nlohmann::json RunTrack(StageContext& ctx) {
   return {{"frames", s.frames},
           {"diverged", s.diverged},
           {"mean_rms_mm", s.mean_rms_mm},
+          {"reacquire_searches", s.reacquire_searches},
+          {"reacquired", s.reacquired},
           {"mean_ms_per_frame", s.mean_ms_per_frame},
           {"max_ms_per_frame", times["ms"]["max"]}};
 }

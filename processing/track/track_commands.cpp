@@ -47,9 +47,10 @@ void Run(TrackCli& cli) {
   else throw OptionsError("--matching", "expected symmetric, data-to-model or model-to-data, got '" + cli.matching + "'");
   const TrackStageSummary s = RunTrackStage(o, stderr);
   std::printf("track: %d frames -> %s (poses.csv, joints.csv, fit.csv, track.csv); %.1f ms/frame (%.1f frames/s), "
-              "mean residual %.2f mm, %d frames with a segment out of view%s\n",
+              "mean residual %.2f mm, %d frames with a segment out of view (%d re-acquisition searches, %d "
+              "accepted)%s\n",
               s.frames, o.out_dir.c_str(), s.mean_ms_per_frame, 1e3 / std::max(s.mean_ms_per_frame, 1e-9),
-              s.mean_rms_mm, s.out_of_view,
+              s.mean_rms_mm, s.out_of_view, s.reacquire_searches, s.reacquired,
               s.diverged ? (", " + std::to_string(s.diverged) + " FRAMES WITH A LOST SEGMENT (see fit.csv)").c_str() : "");
 }
 
@@ -100,6 +101,12 @@ void RegisterTrackCommands(CLI::App& app) {
                   "--reacquire-candidates best fitted in full (0 = every start in full)")
       ->capture_default_str();
   cmd->add_option("--reacquire-candidates", o.tracker.reacquire_candidates, "See --reacquire-screen-iterations")
+      ->capture_default_str();
+  cmd->add_option("--reacquire-backoff", o.tracker.reacquire_backoff,
+                  "After a re-acquisition search that returned nothing, this many frames search again only when "
+                  "the unexplained data grew by --reacquire-growth or the out-of-view segments changed (0 = every frame)")
+      ->capture_default_str();
+  cmd->add_option("--reacquire-growth", o.tracker.reacquire_growth, "See --reacquire-backoff, >= 1")
       ->capture_default_str();
   cmd->add_option("--max-outside", o.tracker.max_outside_fraction,
                   "A chain segment with more of its surface outside the carving box (--volume) is out of view, (0, 1]")

@@ -39,6 +39,8 @@ void TrackStageOptions::Check() const {
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
+  if (tracker.reacquire_backoff < 0) throw OptionsError("reacquire-backoff", "must be >= 0");
+  if (!(tracker.reacquire_growth >= 1)) throw OptionsError("reacquire-growth", "must be >= 1");
   if (!(volume_margin >= 0)) throw OptionsError("volume-margin", "must be >= 0");
   if (volume) {
     const Eigen::Vector3d extent = volume->max() - volume->min();
@@ -412,6 +414,8 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   WriteOrThrow(joints, joints_path);
   WriteOrThrow(fits, fit_path);
   WriteOrThrow(track, track_path);
+  summary.reacquire_searches = tracker.reacquire_searches();
+  summary.reacquired = tracker.reacquired();
   summary.mean_ms_per_frame = total_ms / summary.frames;
   summary.mean_rms_mm = 1e3 * total_rms / summary.frames;
   return summary;

@@ -93,6 +93,8 @@ struct TrackStageSummary {
   int low_confidence = 0;         ///< frames where a segment kept its predicted pose
   int retried = 0;                ///< frames fitted again from other starts (tracker.h)
   int out_of_view = 0;            ///< frames with a chain segment out of view (tracker.h)
+  int reacquire_searches = 0;     ///< re-acquisition searches (tracker.h)
+  int reacquired = 0;             ///< ... of them accepted
   double mean_rms_mm = 0;         ///< mean data-to-model RMS over frames, mm
   double mean_ms_per_frame = 0;   ///< fitting time only (no file I/O)
 };

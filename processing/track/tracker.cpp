@@ -1,6 +1,7 @@
 #include "processing/track/tracker.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "common/body/rotation.h"
@@ -55,6 +56,8 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
   if (options_.reacquire_screen_iterations < 0)
     throw std::invalid_argument("TrackerOptions: reacquire_screen_iterations must be >= 0");
   if (options_.reacquire_candidates < 1) throw std::invalid_argument("TrackerOptions: reacquire_candidates must be >= 1");
+  if (options_.reacquire_backoff < 0) throw std::invalid_argument("TrackerOptions: reacquire_backoff must be >= 0");
+  if (!(options_.reacquire_growth >= 1)) throw std::invalid_argument("TrackerOptions: reacquire_growth must be >= 1");
   const auto& segments = icp_.model().body->segments;
   depth_.assign(segments.size(), 0);
   for (std::size_t s = 0; s < segments.size(); ++s) {
@@ -246,7 +249,8 @@ FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& star
   return fit;
 }
 
-bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
+bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int min_unexplained, Search* search) {
+  if (search != nullptr) *search = {};
   if (!options_.out_of_view) return false;
   const int n = static_cast<int>(current.segments.size());
   std::vector<bool> visible(n);
@@ -269,7 +273,9 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current) {
   // Nothing new to explain: no search (most frames of an arm above the water).
   int unexplained = 0;
   for (double d : before.distance) unexplained += d > options_.new_data_distance ? 1 : 0;
-  if (unexplained < options_.min_visible_points) return false;
+  if (search != nullptr) search->unexplained = unexplained;
+  if (unexplained < std::max(options_.min_visible_points, min_unexplained)) return false;
+  if (search != nullptr) search->searched = true;
   std::vector<const body::BodyPose*> sources = {nullptr};  // nullptr: the current links
   for (const auto& pose : options_.reacquire_poses) sources.push_back(&pose);
   // The limb: visible moving segments between the anchor and the out-of-view ones (the
@@ -422,12 +428,39 @@ void SequenceTracker::Hold(const FitResult& fit) {
     held_[s] = fit.segments[s].out_of_view && (chain.active[s] || static_cast<int>(s) == chain.root);
 }
 
+bool SequenceTracker::ReacquireWithBackoff(const PointSet& data, FitResult& fit) {
+  std::vector<bool> unseen(fit.segments.size());
+  for (std::size_t s = 0; s < unseen.size(); ++s) unseen[s] = fit.segments[s].out_of_view;
+  int min_unexplained = 0;
+  if (backoff_left_ > 0 && unseen == backoff_unseen_) {
+    min_unexplained = static_cast<int>(std::ceil(options_.reacquire_growth * backoff_unexplained_));
+  } else {
+    backoff_left_ = 0;
+  }
+  VisibilityFitter::Search search;
+  const bool accepted = fitter_.Reacquire(data, fit, min_unexplained, &search);
+  searches_ += search.searched ? 1 : 0;
+  if (accepted) {
+    ++reacquired_;
+    backoff_left_ = 0;
+    return true;
+  }
+  if (search.searched && options_.reacquire_backoff > 0) {
+    backoff_left_ = options_.reacquire_backoff;
+    backoff_unexplained_ = search.unexplained;
+    backoff_unseen_ = std::move(unseen);
+  } else if (backoff_left_ > 0) {
+    --backoff_left_;
+  }
+  return false;
+}
+
 FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* first_pose) {
   last_attempts_ = 1;
   if (history_.empty()) {
     if (first_pose == nullptr) throw std::invalid_argument("SequenceTracker::Next: the first frame needs a start pose");
     FitResult fit = fitter_.Fit(data, *first_pose);
-    if (fitter_.Reacquire(data, fit)) ++last_attempts_;
+    if (ReacquireWithBackoff(data, fit)) ++last_attempts_;
     fitter_.Accept(fit);
     history_ = {fit.pose};
     accepted_rms_ = {fit.rms};
@@ -462,7 +495,7 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
     }
     accepted = best.rms <= bound && !fitter_.AnchorLost(best, &previous);
   }
-  if (fitter_.Reacquire(data, best)) {
+  if (ReacquireWithBackoff(data, best)) {
     ++last_attempts_;
     accepted = false;  // no velocity across a re-acquisition
   }

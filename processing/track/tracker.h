@@ -12,12 +12,14 @@
 // recovery): it is neither matched nor moved by the fit, rides with its tree parent at
 // its predicted link, and is flagged `out_of_view`. The chain is re-rooted at the
 // visible active segment nearest the model's root when its root is out of view (the
-// torso for a hand-rooted swim arm). While segments are out of view, every frame tries to
-// re-acquire them: each re-acquisition posture's links for those segments (the crawl's
-// template postures) put on the fitted visible part, a fit each of the whole chain, and
-// the best kept when it fits the returned segments (residual <= lost_rms, enough points)
-// and explains the data better (Explain().rms at least reacquire_gain lower) with data
-// of its own (at least half of each returned segment's points were unexplained before).
+// torso for a hand-rooted swim arm). While segments are out of view, frames try to
+// re-acquire them (every frame, or after a search that returned nothing only once the
+// unexplained data grew or reacquire_backoff frames passed): each re-acquisition
+// posture's links for those segments (the crawl's template postures) put on the fitted
+// visible part, a fit each of the whole chain, and the best kept when it fits the
+// returned segments (residual <= lost_rms, enough points) and explains the data better
+// (Explain().rms at least reacquire_gain lower) with data of its own (at least half of
+// each returned segment's points were unexplained before).
 #pragma once
 
 #include <deque>
@@ -74,6 +76,13 @@ struct TrackerOptions {
   /// 65 % of the demo take's tracking time.
   int reacquire_screen_iterations = 6;
   int reacquire_candidates = 2;  ///< >= 1
+  /// Back-off: after a search that returned nothing, the next this many frames search
+  /// again only when the data the visible body leaves unexplained has grown by
+  /// reacquire_growth or the out-of-view segments changed (an arm above the water leaves
+  /// the same few splash points unexplained frame after frame; an arm entering the water
+  /// adds its own). 0 = search every frame.
+  int reacquire_backoff = 3;  ///< >= 0
+  double reacquire_growth = 1.25;  ///< >= 1
   /// A fit whose anchor (the chain's segment nearest the model root) moved more than this
   /// from the previous frame is doubtful (retried; the least moved kept), m and rad: a
   /// swimmer's trunk moves 1-8 cm per frame at 25 Hz (0.25-2 m/s).
@@ -93,9 +102,15 @@ class VisibilityFitter {
   /// many points reach them: they return only through Reacquire, which checks that they
   /// explain data of their own.
   FitResult Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held = nullptr);
+  /// What a Reacquire call did.
+  struct Search {
+    bool searched = false;  ///< candidates were fitted
+    int unexplained = 0;  ///< data points farther than new_data_distance from the visible body
+  };
   /// When `current` has out-of-view segments: the re-acquisition search (see above);
-  /// returns true and replaces `current` when a candidate is accepted.
-  bool Reacquire(const PointSet& data, FitResult& current);
+  /// returns true and replaces `current` when a candidate is accepted. No search when
+  /// fewer than max(min_visible_points, min_unexplained) data points are unexplained.
+  bool Reacquire(const PointSet& data, FitResult& current, int min_unexplained = 0, Search* search = nullptr);
   /// Out-of-view matched segments of a fit.
   static int OutOfView(const FitResult& fit);
   /// Whether a fit lost the chain's anchor: a matched segment nearest the model root (the
@@ -130,6 +145,9 @@ class SequenceTracker {
   FitResult Next(const PointSet& data, const body::BodyPose* first_pose = nullptr);
   /// Fits of the last frame tried (1 = no retry).
   int last_attempts() const { return last_attempts_; }
+  /// Re-acquisition searches so far (candidates fitted), and those accepted.
+  int reacquire_searches() const { return searches_; }
+  int reacquired() const { return reacquired_; }
 
  private:
   void Hold(const FitResult& fit);
@@ -141,6 +159,12 @@ class SequenceTracker {
   int last_attempts_ = 0;
   int last_lost_ = 0;  ///< lost segments of the previous frame
   std::vector<bool> held_;  ///< segments out of view in the previous frame
+  // Back-off after a search that returned nothing (TrackerOptions::reacquire_backoff).
+  int searches_ = 0, reacquired_ = 0;
+  int backoff_left_ = 0;  ///< frames it still holds
+  int backoff_unexplained_ = 0;  ///< unexplained points of that search
+  std::vector<bool> backoff_unseen_;  ///< out-of-view segments of that search
+  bool ReacquireWithBackoff(const PointSet& data, FitResult& fit);
 };
 
 /// Tracks `frames` in order starting from `first_pose` (manual initialization, e.g. a

@@ -107,6 +107,62 @@ TEST(Tracker, OutOfViewSegmentsAreFlaggedAndReacquired) {
   }
 }
 
+// The back-off: an arm out of view next to a splash the body cannot explain (a small
+// blob of hull points, the same every frame) is searched for once every
+// reacquire_backoff + 1 frames, not every frame; when the arm comes back its own points
+// make it return at once.
+TEST(Tracker, ReacquisitionBacksOffWhileTheUnexplainedDataStaysTheSame) {
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
+  ArticulatedIcp icp(track_model, chain);
+  std::vector<body::BodyPose> truth;
+  for (int f = 0; f < 12; ++f) truth.push_back(swim.PoseAt(Milliseconds(200 + 40 * f)));
+  constexpr int kGone = 3, kBack = 9;  // hand and forearm out of view in [kGone, kBack)
+  auto frame = [&](int f) {
+    body::SurfaceSamplingOptions sampling;
+    sampling.points_per_square_metre = 6000;
+    sampling.seed = 500 + f;
+    PointSet data;
+    const bool gone = f >= kGone && f < kBack;
+    for (const auto& s : body::SampleSurface(body::Pose(model, truth[f]), sampling)) {
+      if (!chain.matched[s.segment]) continue;
+      if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
+      data.points_in_world.push_back(s.point_in_world);
+      data.normals_in_world.push_back(s.normal_in_world);
+    }
+    // The splash: 40 points within 2 cm, 0.6 m below the pelvis of frame 0.
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-0.02, 0.02);
+    const Eigen::Vector3d splash = truth[0].world_from_segment[body::kPelvis].translation + Eigen::Vector3d(0, 0, -0.6);
+    for (int k = 0; k < 40; ++k) {
+      data.points_in_world.push_back(splash + Eigen::Vector3d(u(rng), u(rng), u(rng)));
+      data.normals_in_world.push_back(Eigen::Vector3d::UnitZ());
+    }
+    return data;
+  };
+  for (const int backoff : {0, 3}) {
+    TrackerOptions options;
+    options.reacquire_backoff = backoff;
+    SequenceTracker tracker(icp, options);
+    for (int f = 0; f < 12; ++f) {
+      const FitResult fit = tracker.Next(frame(f), &truth[0]);
+      const bool gone = f >= kGone && f < kBack;
+      EXPECT_EQ(fit.segments[body::kRightHand].out_of_view, gone) << "backoff " << backoff << " frame " << f;
+      if (f == kBack - 1) {
+        // Searched in every frame out of view, or in kGone and kGone + 4.
+        EXPECT_EQ(tracker.reacquire_searches(), backoff == 0 ? kBack - kGone : 2) << "backoff " << backoff;
+        EXPECT_EQ(tracker.reacquired(), 0);
+      }
+      if (f >= kBack) {
+        for (int s : {body::kRightHand, body::kRightForearm}) {
+          const double e = (fit.pose.world_from_segment[s].translation - truth[f].world_from_segment[s].translation).norm();
+          EXPECT_LT(e, 0.005) << "backoff " << backoff << " frame " << f << " " << model.segments[s].name;
+        }
+      }
+    }
+  }
+}
+
 // A segment mostly outside the carving volume (IcpOptions::observed) is out of view even
 // with some data of its own inside: a hand reaching past the end of the volume is not
 // fitted to the stub of it the hull keeps. The box here cuts off 70 % of the hand.
