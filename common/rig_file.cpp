@@ -282,6 +282,14 @@ std::optional<Error> CheckYamlShape(const std::string& text, const Context& ctx)
       return Error{ErrorCode::kInvalidArgument,
                    fmt::format("{}:{}: {}", ctx.source(), line_number, message)};
     };
+    // A document marker ('---', '...') alone on its line, or followed by a comment.
+    const auto marker_alone = [&] {
+      const std::size_t rest = line.find_first_not_of(' ', 3);
+      return rest == std::string::npos || line[rest] == '#';
+    };
+    // OpenCV 4.6's parser loops forever on a '-' after a '...' on the same line (fuzz_rig).
+    const bool end_marker = line.rfind("...", 0) == 0;
+    if (end_marker && !marker_alone()) return fail("nothing may follow '...' on its line");
     switch (state) {
       case State::kBeforeContent:
         if (blank) continue;
@@ -289,14 +297,12 @@ std::optional<Error> CheckYamlShape(const std::string& text, const Context& ctx)
         if (line.rfind("<?xml", 0) == 0 || line[first] == '{' || line[first] == '[')
           return fail("rig files are YAML with a block map at the top level (no XML, JSON or flow style)");
         if (line.rfind("---", 0) == 0) {
-          const std::size_t rest = line.find_first_not_of(' ', 3);
-          if (rest != std::string::npos && line[rest] != '#')
-            return fail("nothing may follow '---' on its line");
+          if (!marker_alone()) return fail("nothing may follow '---' on its line");
           continue;
         }
         // '...' ends a document that never began: nothing may follow it (OpenCV 4.6's
         // parser loops forever on "---", "...", then a "-" line; found by fuzz_rig).
-        if (line.rfind("...", 0) == 0) {
+        if (end_marker) {
           state = State::kAfterEnd;
           continue;
         }
@@ -304,7 +310,7 @@ std::optional<Error> CheckYamlShape(const std::string& text, const Context& ctx)
         state = State::kContent;
         break;
       case State::kContent:
-        if (line.rfind("...", 0) == 0) state = State::kAfterEnd;
+        if (end_marker) state = State::kAfterEnd;
         break;
       case State::kAfterEnd:
         if (!blank) return fail("only one YAML document is allowed (content after '...')");

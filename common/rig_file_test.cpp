@@ -325,6 +325,8 @@ TEST(RigFile, RejectsShapesThatHangOpenCvsParser) {
       {"%YAML:1.0\n---\ncameras: []\n...\n--", "pool/rig.yaml:5: only one YAML document"},
       // An empty document ('---' then '...') followed by a "-" line (found by fuzz_rig).
       {"%YAML:1.\n---\n...\n-", "pool/rig.yaml:4: only one YAML document"},
+      // ... or on the line of a '...' after content (found by fuzz_rig).
+      {"%YAML:1.0\n---\nrig_format%YAML:1.0\n...-rig_f--\n\n", "pool/rig.yaml:4: nothing may follow '...'"},
       {std::string("%YAML:1.0\n---\ncameras: []\n\0--", 29), "pool/rig.yaml: contains NUL bytes"},
       {"<?xml version=\"1.0\"?>\n<opencv_storage></opencv_storage>\n", "pool/rig.yaml:1: rig files are YAML"},
       {"{ \"cameras\": [] }", "pool/rig.yaml:1: rig files are YAML"},
