@@ -7,6 +7,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/SVD>
@@ -140,6 +141,10 @@ Result<CameraModel> ReadCamera(const cv::FileNode& node, int index, Context& ctx
     if (c == '/' || static_cast<unsigned char>(c) < 0x20)
       return ctx.Fail("name", "must not contain '/' or control characters (it names files)");
   }
+  // OpenCV's FileStorage writer takes a string that starts with one of these for the start
+  // or end of a map or sequence (a rig accepted with one could not be written; fuzz_rig).
+  if (std::string_view("{}[]").find(camera.name.front()) != std::string_view::npos)
+    return ctx.Fail("name", "must not start with '{', '}', '[' or ']'");
   ctx.SetCamera("'" + camera.name + "'");
 
   Intrinsics& in = camera.intrinsics;

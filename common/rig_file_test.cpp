@@ -242,6 +242,8 @@ TEST(RigFile, RejectsWrongTypes) {
 
 TEST(RigFile, RejectsOutOfRangeValues) {
   ExpectRejected(CameraYaml({{"image_width", "0"}}), "image_width", "must be in [1, 65535]");
+  // Read as a string, but OpenCV's writer would take it for the end of a map (fuzz_rig).
+  ExpectRejected(CameraYaml({{"name", "}w1"}}), "name", "must not start with '{', '}', '[' or ']'", "camera #0");
   ExpectRejected(CameraYaml({{"image_height", "-576"}}), "image_height", "got -576");
   ExpectRejected(CameraYaml({{"camera_matrix", Matrix(3, 3, "0, 0, 360, 0, 800, 288, 0, 0, 1")}}),
                  "camera_matrix", "focal lengths must be positive");

@@ -3,6 +3,7 @@
 // reads back to the same rig.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -13,8 +14,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   auto rig = swimcap::ReadRigFromString(text, "fuzz.yaml");
   if (!rig.ok()) return 0;
   auto written = swimcap::WriteRigToString(*rig);
-  if (!written.ok()) std::abort();  // accepted input must be writable
+  if (!written.ok()) {  // accepted input must be writable
+    std::fprintf(stderr, "accepted but not writable: %s\n", written.error().ToString().c_str());
+    std::abort();
+  }
   auto again = swimcap::ReadRigFromString(*written, "rewritten.yaml");
+  if (!again.ok()) std::fprintf(stderr, "written but not readable: %s\n%s\n", again.error().ToString().c_str(), written->c_str());
   if (!again.ok() || again->cameras.size() != rig->cameras.size()) std::abort();
   for (std::size_t i = 0; i < rig->cameras.size(); ++i) {
     const auto& a = rig->cameras[i];
