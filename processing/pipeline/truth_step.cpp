@@ -51,25 +51,34 @@ void WriteText(const fs::path& path, const std::string& text) {
   if (!out.flush()) throw InputError(path.string(), "", "write failed");
 }
 
+nlohmann::json ReadJsonObject(const std::string& path) {
+  auto text = ReadFileToString(path);
+  if (!text) throw InputError(path, "", text.error().message);
+  nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw InputError(path, "", "not a JSON object");
+  return j;
+}
+
+std::int64_t EpochOf(const nlohmann::json& faults, const std::string& path) {
+  if (!faults.contains("epoch_ns") || !faults["epoch_ns"].is_number_integer())
+    throw InputError(path, "epoch_ns", "missing");
+  return faults["epoch_ns"].get<std::int64_t>();
+}
+
+std::int64_t MotionOffsetOf(const nlohmann::json& faults, const std::string& path) {
+  if (!faults.contains("motion_offset_ns")) return 0;
+  if (!faults["motion_offset_ns"].is_number_integer()) throw InputError(path, "motion_offset_ns", "not an integer");
+  return faults["motion_offset_ns"].get<std::int64_t>();
+}
+
 }  // namespace
 
 std::int64_t ReadTruthEpoch(const std::string& faults_json) {
-  auto text = ReadFileToString(faults_json);
-  if (!text) throw InputError(faults_json, "", text.error().message);
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw InputError(faults_json, "", "not a JSON object");
-  if (!j.contains("epoch_ns") || !j["epoch_ns"].is_number_integer()) throw InputError(faults_json, "epoch_ns", "missing");
-  return j["epoch_ns"].get<std::int64_t>();
+  return EpochOf(ReadJsonObject(faults_json), faults_json);
 }
 
 std::int64_t ReadTruthMotionOffset(const std::string& faults_json) {
-  auto text = ReadFileToString(faults_json);
-  if (!text) throw InputError(faults_json, "", text.error().message);
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw InputError(faults_json, "", "not a JSON object");
-  if (!j.contains("motion_offset_ns")) return 0;
-  if (!j["motion_offset_ns"].is_number_integer()) throw InputError(faults_json, "motion_offset_ns", "not an integer");
-  return j["motion_offset_ns"].get<std::int64_t>();
+  return MotionOffsetOf(ReadJsonObject(faults_json), faults_json);
 }
 
 std::int64_t ReadTruthStageMotionOffset(const std::string& truth_dir) {
@@ -123,18 +132,22 @@ nlohmann::json RunTruth(StageContext& ctx) {
   std::string epoch_camera;
   for (const TakeCamera& c : ctx.cameras) {
     const std::string faults = TruthBase(ctx, c) + ".faults.json";
-    const std::int64_t e = ReadTruthEpoch(faults);
-    const std::int64_t m = ReadTruthMotionOffset(faults);
+    const nlohmann::json j = ReadJsonObject(faults);
+    const std::int64_t e = EpochOf(j, faults);
+    const std::int64_t m = MotionOffsetOf(j, faults);
     if (epoch_camera.empty()) {
       epoch = e, motion_offset = m, epoch_camera = c.rig_name;
-    } else if (e != epoch || m != motion_offset) {
-      const bool epochs = e != epoch;
-      throw StageFailure("truth", c.rig_name, -1,
-                         fmt::format("{}: {} {} differs from {}'s {}: the sim cameras filmed different "
-                                     "worlds (give every camera the same {})",
-                                     faults, epochs ? "epoch_ns" : "motion_offset_ns", epochs ? e : m, epoch_camera,
-                                     epochs ? epoch : motion_offset, epochs ? "epoch_ns" : "motion_offset_ns"));
+      continue;
     }
+    const auto differs = [&](const char* field, std::int64_t value, std::int64_t first) {
+      if (value == first) return;
+      throw StageFailure("truth", c.rig_name, -1,
+                         fmt::format("{}: {} {} differs from {}'s {}: the sim cameras filmed different worlds "
+                                     "(give every camera the same {})",
+                                     faults, field, value, epoch_camera, first, field));
+    };
+    differs("epoch_ns", e, epoch);
+    differs("motion_offset_ns", m, motion_offset);
   }
   WriteText(dir / "motion.json",
             nlohmann::json({{"motion", ctx.options->truth.motion}, {"motion_offset_ns", motion_offset}}).dump(1) + "\n");
