@@ -52,9 +52,12 @@
 #include <opencv2/core.hpp>
 
 #include "common/camera.h"
-#include "processing/hull/worker_pool.h"
+#include "processing/io/worker_pool.h"
 
 namespace swimcap::processing::hull {
+
+using io::RunTasks;
+using io::WorkerPool;
 
 /// The reference study's volume of interest (pool6): 2.07 x 1.07 x 1.40 m below the
 /// surface, centred on the lane.

@@ -10,6 +10,8 @@ swimcap_add_library(process_track
 # runs it in 1 s; the sanitizer presets leave it out (see CMakePresets.json).
 swimcap_add_test(processing/track_icp SOURCES articulated_icp_test.cpp
   LIBS swimcap::process_track LABELS threads slow TIMEOUT 120)
+swimcap_add_test(processing/track_icp_threads SOURCES articulated_icp_threads_test.cpp
+  LIBS swimcap::process_track LABELS threads TIMEOUT 120)
 # The basin table: 16 fits, minutes under unoptimized ASan, so labelled `slow` (the
 # sanitizer presets leave it out, see CMakePresets.json).
 swimcap_add_test(processing/track_icp_basin SOURCES articulated_icp_basin_test.cpp

@@ -5,8 +5,9 @@
 #include <cmath>
 #include <functional>
 #include <stdexcept>
+#include <map>
 #include <memory>
-#include <thread>
+#include <mutex>
 #include <unordered_map>
 
 #include <Eigen/Cholesky>
@@ -18,6 +19,7 @@
 #include "common/body/surface.h"
 #include "processing/io/input_error.h"
 #include "processing/io/point_kdtree.h"
+#include "processing/io/worker_pool.h"
 
 namespace swimcap::track {
 namespace {
@@ -84,21 +86,40 @@ Matrix3d Skew(const Vector3d& v) {
   return m;
 }
 
-// Runs body(begin, end, thread) over [0, n) split across `threads` threads.
-void ParallelFor(int threads, std::size_t n, const std::function<void(std::size_t, std::size_t, int)>& body) {
-  threads = std::max(1, std::min<int>(threads, static_cast<int>(n / 256) + 1));
-  if (threads == 1) {
-    body(0, n, 0);
-    return;
+// Data-parallel loops run in fixed blocks (at most kMaxBlocks of at least kMinBlock
+// items) whatever the thread count, and per-block pair lists and partial sums are merged
+// in block order: a fit is the same for any number of threads. The blocks go to the
+// shared worker pool in turn, so a slow block (data near many segments) does not hold
+// an idle thread.
+constexpr int kMaxBlocks = 16;
+constexpr std::size_t kMinBlock = 256;
+
+int Blocks(std::size_t n) { return static_cast<int>(std::clamp<std::size_t>(n / kMinBlock, 1, kMaxBlocks)); }
+
+// Runs body(begin, end, block) over the Blocks(n) blocks of [0, n), on `pool` when given.
+void ParallelFor(processing::io::WorkerPool* pool, std::size_t n,
+                 const std::function<void(std::size_t, std::size_t, int)>& body) {
+  const int blocks = Blocks(n);
+  const std::size_t chunk = (n + blocks - 1) / blocks;
+  processing::io::RunTasks(blocks > 1 ? pool : nullptr, blocks, [&](int b, int) {
+    const auto at = static_cast<std::size_t>(b);
+    body(std::min(n, chunk * at), std::min(n, chunk * (at + 1)), b);
+  });
+}
+
+// One pool per thread count for every solver in the process (a tracker keeps a solver
+// per set of visible segments): threads - 1 workers that sleep between jobs.
+std::shared_ptr<processing::io::WorkerPool> SharedPool(int threads) {
+  if (threads <= 1) return nullptr;
+  static std::mutex mutex;
+  static std::map<int, std::weak_ptr<processing::io::WorkerPool>> pools;
+  std::lock_guard<std::mutex> lock(mutex);
+  std::shared_ptr<processing::io::WorkerPool> pool = pools[threads].lock();
+  if (!pool) {
+    pool = std::make_shared<processing::io::WorkerPool>(threads);
+    pools[threads] = pool;
   }
-  std::vector<std::thread> workers;
-  const std::size_t chunk = (n + threads - 1) / threads;
-  for (int t = 1; t < threads; ++t) {
-    const std::size_t begin = std::min(n, chunk * t), end = std::min(n, chunk * (t + 1));
-    workers.emplace_back([&body, begin, end, t] { body(begin, end, t); });
-  }
-  body(0, std::min(n, chunk), 0);
-  for (auto& w : workers) w.join();
+  return pool;
 }
 
 // Returns the adjacent segments (anatomical parent and children).
@@ -278,6 +299,7 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
   const BodyModel& body = *model_.body;
   chain_.Check(body);
   options_.Check();
+  pool_ = SharedPool(options_.threads);
   const int n = static_cast<int>(body.segments.size());
   const auto adjacent = Adjacency(body);
   tree_parent_.assign(n, -1);
@@ -419,7 +441,7 @@ ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const Bo
   const double max_sq = options_.max_distance * options_.max_distance;
   std::vector<int> nearest(data.points_in_world.size(), -1);
   std::vector<double> d2_of(data.points_in_world.size(), max_sq);
-  ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
+  ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
     for (std::size_t j = b; j < e; ++j) {
       int s = -1;
       std::uint32_t k;
@@ -584,7 +606,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
   };
 
   std::vector<Pair> pairs;
-  std::vector<std::vector<Pair>> thread_pairs(options_.threads);
+  std::vector<std::vector<Pair>> thread_pairs(kMaxBlocks);
   double lambda = 1e-3;
   bool coarse = options_.coarse_stride > 1;
   const int iterations = max_iterations > 0 ? max_iterations : options_.max_iterations;
@@ -597,7 +619,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     // Coarse to fine: every coarse_stride-th point while the pose still moves a lot.
     const std::size_t stride = coarse ? static_cast<std::size_t>(options_.coarse_stride) : 1;
     if (use_d2m) {
-      ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int t) {
+      ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int t) {
         for (std::size_t j = (b + stride - 1) / stride * stride; j < e; j += stride) {
           std::uint32_t i;
           double d2;
@@ -617,7 +639,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     }
     d2m_count = pairs.size();
     if (use_m2d) {
-      ParallelFor(options_.threads, posed.size(), [&](std::size_t b, std::size_t e, int t) {
+      ParallelFor(pool_.get(), posed.size(), [&](std::size_t b, std::size_t e, int t) {
         for (std::size_t k = (b + stride - 1) / stride * stride; k < e; k += stride) {
           if (options_.observed && !options_.observed->contains(posed[k])) continue;  // no data can be there
           std::uint32_t j;
@@ -680,8 +702,8 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     };
 
     auto data_cost = [&](const BodyPose& pose) {
-      std::vector<double> partial(options_.threads, 0.0);
-      ParallelFor(options_.threads, pairs.size(), [&](std::size_t b, std::size_t e, int t) {
+      std::vector<double> partial(kMaxBlocks, 0.0);
+      ParallelFor(pool_.get(), pairs.size(), [&](std::size_t b, std::size_t e, int t) {
         double c = 0;
         Vector3d x, normal;
         for (std::size_t k = b; k < e; ++k) {
@@ -707,10 +729,11 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       // chain length.
       using Mat6 = Eigen::Matrix<double, 6, 6>;
       using Vec6 = Eigen::Matrix<double, 6, 1>;
-      std::vector<std::vector<Mat6>> ms(options_.threads, std::vector<Mat6>(n, Mat6::Zero()));
-      std::vector<std::vector<Vec6>> gs_seg(options_.threads, std::vector<Vec6>(n, Vec6::Zero()));
-      std::vector<double> costs(options_.threads, 0.0);
-      ParallelFor(options_.threads, pairs.size(), [&](std::size_t b, std::size_t e, int t) {
+      const int blocks = Blocks(pairs.size());
+      std::vector<std::vector<Mat6>> ms(blocks, std::vector<Mat6>(n, Mat6::Zero()));
+      std::vector<std::vector<Vec6>> gs_seg(blocks, std::vector<Vec6>(n, Vec6::Zero()));
+      std::vector<double> costs(blocks, 0.0);
+      ParallelFor(pool_.get(), pairs.size(), [&](std::size_t b, std::size_t e, int t) {
         auto& m_seg = ms[t];
         auto& g_seg = gs_seg[t];
         Vector3d x, normal;
@@ -738,11 +761,11 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       Eigen::MatrixXd h = Eigen::MatrixXd::Zero(unknowns, unknowns);
       Eigen::VectorXd g = Eigen::VectorXd::Zero(unknowns);
       double cost = 0;
-      for (int t = 0; t < options_.threads; ++t) cost += costs[t];
+      for (int t = 0; t < blocks; ++t) cost += costs[t];
       for (int s = 0; s < n; ++s) {
         Mat6 m = Mat6::Zero();
         Vec6 gv = Vec6::Zero();
-        for (int t = 0; t < options_.threads; ++t) {
+        for (int t = 0; t < blocks; ++t) {
           m += ms[t][s];
           gv += gs_seg[t][s];
         }
@@ -872,7 +895,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     // Nearest neighbours in parallel, sums in input order (the same for any thread count).
     std::vector<int> segment_of(data.points_in_world.size(), -1);
     std::vector<double> d2_of(data.points_in_world.size(), 0.0);
-    ParallelFor(options_.threads, data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
+    ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
       for (std::size_t j = b; j < e; ++j) {
         std::uint32_t i;
         double d2;
@@ -891,7 +914,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       ++total;
     }
     std::vector<char> reached(posed.size(), 0);
-    ParallelFor(options_.threads, posed.size(), [&](std::size_t b, std::size_t e, int) {
+    ParallelFor(pool_.get(), posed.size(), [&](std::size_t b, std::size_t e, int) {
       for (std::size_t k = b; k < e; ++k) {
         std::uint32_t j;
         double d2;

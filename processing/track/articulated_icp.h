@@ -30,6 +30,10 @@
 #include "common/body/body_model.h"
 #include "common/camera.h"
 
+namespace swimcap::processing::io {
+class WorkerPool;
+}  // namespace swimcap::processing::io
+
 namespace swimcap::track {
 
 /// Surface points of the model, fixed in their segment frames.
@@ -236,6 +240,7 @@ class ArticulatedIcp {
   std::vector<double> slip_limit_;
   std::vector<bool> angle_limited_;
   std::vector<std::shared_ptr<const SegmentIndex>> segment_index_;  ///< per segment, static
+  std::shared_ptr<processing::io::WorkerPool> pool_;  ///< options_.threads > 1: shared by every solver
 };
 
 }  // namespace swimcap::track

@@ -74,6 +74,12 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--matching", cli->matching, "symmetric, data-to-model or model-to-data")->capture_default_str();
   cmd->add_option("--iterations", o.icp.max_iterations, "Correspondence updates per frame")->capture_default_str();
+  cmd->add_option("--convergence", o.icp.convergence_translation,
+                  "Stop a frame's fit when an iteration moves no segment more than this, m")
+      ->capture_default_str();
+  cmd->add_option("--coarse-stride", o.icp.coarse_stride,
+                  "Early iterations use every Nth point until they move less than 1 mm (1 = all)")
+      ->capture_default_str();
   cmd->add_option("--max-distance", o.icp.max_distance, "Correspondences farther apart are dropped, m")
       ->capture_default_str();
   cmd->add_option("--rotation-weight", o.icp.rotation_weight, "LM weight of rotational DOF, m/rad")->capture_default_str();

@@ -1,5 +1,7 @@
 // Worker threads that help the calling thread through a job of independent tasks; the
-// carver starts one pool and keeps it (carving, table building and meshing run on it).
+// hull carver starts one pool and keeps it (carving, table building and meshing run on
+// it), and the articulated ICP shares one per thread count (matching and normal
+// equations run on it, several jobs per iteration).
 // The caller takes tasks too and returns once every task is done; it never waits for a
 // worker that has not started yet (on a loaded machine a worker may wake late: it then
 // finds its job's tasks all taken and goes back to sleep), so a job costs no thread
@@ -8,6 +10,8 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
+#include <cstdint>
 #include <condition_variable>
 #include <exception>
 #include <functional>
@@ -16,7 +20,7 @@
 #include <thread>
 #include <vector>
 
-namespace swimcap::processing::hull {
+namespace swimcap::processing::io {
 
 class WorkerPool {
  public:
@@ -51,9 +55,11 @@ class WorkerPool {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       job_ = job;
+      posted_.fetch_add(1);
     }
     wake_.notify_all();
     Take(*job, 0);
+    Spin([&] { return job->done.load() == count; });
     std::unique_lock<std::mutex> lock(mutex_);
     finished_.wait(lock, [&] { return job->done.load() == count; });
     job_.reset();
@@ -83,15 +89,31 @@ class WorkerPool {
     }
   }
 
+  // Jobs often come in quick runs (the ICP posts several per iteration): a worker that
+  // just finished one, and the caller waiting for the last task, spin for a moment before
+  // they sleep, as a wake-up from the condition variable costs more than a small job.
+  template <typename Ready>
+  static bool Spin(Ready ready) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(kSpinMicroseconds);
+    while (!ready()) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::yield();
+    }
+    return true;
+  }
+
   void Work(int slot) {
     std::shared_ptr<Job> seen;
+    std::uint64_t posted = 0;
     for (;;) {
       std::shared_ptr<Job> job;
+      Spin([&] { return posted_.load() != posted; });
       {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [&] { return stop_ || (job_ && job_ != seen); });
         if (stop_) return;
         job = seen = job_;
+        posted = posted_.load();
       }
       Take(*job, slot);
     }
@@ -100,7 +122,9 @@ class WorkerPool {
   std::mutex run_mutex_;  // one job at a time
   std::mutex mutex_;
   std::condition_variable wake_, finished_;
+  static constexpr int kSpinMicroseconds = 200;
   std::shared_ptr<Job> job_;
+  std::atomic<std::uint64_t> posted_{0};  // jobs posted so far (a spinning worker watches it)
   bool stop_ = false;
   std::vector<std::thread> workers_;
 };
@@ -112,4 +136,4 @@ inline void RunTasks(WorkerPool* pool, int count, const WorkerPool::Task& task) 
   for (int i = 0; i < count; ++i) task(i, 0);
 }
 
-}  // namespace swimcap::processing::hull
+}  // namespace swimcap::processing::io
