@@ -24,6 +24,32 @@ const std::set<std::string>& CameraKeys() {
   return keys;
 }
 
+constexpr const char* kTruthHeader =
+    "index,sequence,delivered,true_capture_ns,true_second_field_ns,scene_time_ns,device_time_ns,true_delivery_ns,"
+    "host_time_ns";
+
+// Whether a Start() continues the ground truth already in `base`.truth.csv: the same world
+// (epoch, period, motion and its offset in `base`.faults.json) and a file of this format.
+// A camera started again in it (a node process restarted during a take, whose take goes
+// on in a part folder) appends, so the record keeps the frames of every start: each start's
+// device sequence begins at 0 again, its frames are told apart by their device timestamps.
+// Anything else (a new session's world, an older or damaged file) starts a new record.
+bool SameWorldRecord(const std::string& base, std::int64_t epoch_ns, std::int64_t period_ns, const std::string& motion,
+                     std::int64_t motion_offset_ns) {
+  std::ifstream csv(base + ".truth.csv");
+  std::string header;
+  if (!csv || !std::getline(csv, header) || header != kTruthHeader) return false;
+  std::ifstream in(base + ".faults.json");
+  if (!in) return false;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return false;
+  const auto same = [&](const char* key, std::int64_t value) {
+    return j.contains(key) && j[key].is_number_integer() && j[key].get<std::int64_t>() == value;
+  };
+  return same("epoch_ns", epoch_ns) && same("period_ns", period_ns) && same("motion_offset_ns", motion_offset_ns) &&
+         j.contains("motion") && j["motion"].is_string() && j["motion"].get<std::string>() == motion;
+}
+
 Result<Rig> LoadRig(const capture::DeviceOptions& options) {
   auto it = options.find("rig");
   const std::string name = it == options.end() ? "pool6" : it->second;
@@ -242,6 +268,8 @@ Status SimCamera::Start(capture::FrameSink* sink) {
     std::error_code ec;
     std::filesystem::create_directories(config_.ground_truth_dir, ec);
     const std::string base = config_.ground_truth_dir + "/" + camera_.name;
+    const bool continues =
+        SameWorldRecord(base, epoch.ns(), period.count(), config_.motion, config_.motion_offset.count());
     std::ofstream faults(base + ".faults.json");
     nlohmann::json j = config_.faults.ToJson();
     j["camera"] = camera_.name;
@@ -251,13 +279,12 @@ Status SimCamera::Start(capture::FrameSink* sink) {
     j["period_ns"] = period.count();
     j["first_frame_index"] = first;
     faults << j.dump(2) << "\n";
-    truth_csv_.open(base + ".truth.csv", std::ios::trunc);
+    truth_csv_.open(base + ".truth.csv", continues ? std::ios::app : std::ios::trunc);
     if (!faults || !truth_csv_) {
       return MakeError(ErrorCode::kIo, "sim camera '{}': cannot write ground truth in {}", camera_.name,
                        config_.ground_truth_dir);
     }
-    truth_csv_ << "index,sequence,delivered,true_capture_ns,true_second_field_ns,scene_time_ns,device_time_ns,"
-                  "true_delivery_ns,host_time_ns\n";
+    if (!continues) truth_csv_ << kTruthHeader << "\n";
   }
   delivered_ = 0;
   dropped_ = 0;

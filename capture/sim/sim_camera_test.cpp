@@ -1,6 +1,7 @@
 #include "capture/sim/sim_camera.h"
 
 #include <condition_variable>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -238,6 +239,67 @@ TEST(SimCamera, GroundTruthFilesAreWritten) {
   int lines = 0;
   while (std::getline(csv, line)) ++lines;
   EXPECT_GE(lines, 3);
+  fs::remove_all(dir);
+}
+
+// A camera started again in the same world (a node process restarted during a take: a new
+// SimCamera with the same epoch) continues the ground truth, so the frames of both starts
+// are in it, each start's sequence from 0; a camera of another world starts a new record.
+TEST(SimCamera, RestartInTheSameWorldContinuesTheGroundTruth) {
+  const fs::path dir = fs::temp_directory_path() / ("swimcap_sim_restart_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  SimCameraConfig config = SmallConfig();
+  config.ground_truth_dir = dir.string();
+  const MonotonicTime epoch = NowMonotonic() - Seconds(1);  // the world is already running
+  auto run = [&](MonotonicTime world) {
+    SimCameraConfig c = config;
+    c.epoch = world;
+    auto camera = SimCamera::Create(c).ValueOrThrow();
+    ASSERT_TRUE(camera->Open(SmallFormat(PixelFormat::kMono8)));
+    CollectingSink sink;
+    ASSERT_TRUE(camera->Start(&sink));
+    ASSERT_TRUE(sink.WaitFrames(3));
+    ASSERT_TRUE(camera->Stop());
+  };
+  struct Row {
+    std::int64_t index, sequence, device_ns;
+  };
+  auto rows = [&] {
+    std::ifstream csv(dir / "small.truth.csv");
+    std::string line;
+    std::vector<Row> out;
+    int headers = 0;
+    while (std::getline(csv, line)) {
+      if (line.rfind("index,", 0) == 0) {
+        ++headers;
+        continue;
+      }
+      Row r{};
+      EXPECT_EQ(std::sscanf(line.c_str(), "%ld,%ld,%*d,%*d,%*d,%*d,%ld", &r.index, &r.sequence, &r.device_ns), 3)
+          << line;
+      out.push_back(r);
+    }
+    EXPECT_EQ(headers, 1);
+    return out;
+  };
+  run(epoch);
+  const std::size_t first_run = rows().size();
+  ASSERT_GE(first_run, 3u);
+  run(epoch);
+  const std::vector<Row> both = rows();
+  ASSERT_GE(both.size(), first_run + 3);
+  EXPECT_EQ(both[first_run].sequence, 0);  // the second start's first frame
+  EXPECT_GT(both[first_run].index, both[first_run - 1].index);
+  EXPECT_GT(both[first_run].device_ns, both[first_run - 1].device_ns);
+  for (std::size_t i = 1; i < both.size(); ++i) {
+    if (i == first_run) continue;
+    EXPECT_EQ(both[i].sequence, both[i - 1].sequence + 1) << i;
+  }
+  run(epoch - Seconds(3));  // another world (another epoch): a new record
+  const std::vector<Row> fresh = rows();
+  ASSERT_GE(fresh.size(), 3u);
+  EXPECT_LT(fresh.size(), both.size());
+  EXPECT_EQ(fresh.front().sequence, 0);
   fs::remove_all(dir);
 }
 

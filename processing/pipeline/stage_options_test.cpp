@@ -244,5 +244,58 @@ TEST(TruthFiles, MotionOffsetIsReadFromFaultsJson) {
   EXPECT_EQ(ReadTruthStageMotionOffset(dir.path()), 7);
 }
 
+// A node restarted during a take: the rest of the take is in part2 with the device
+// sequence from 0 again, and the sim's record holds both starts. Every recorded frame gets
+// its own start's truth (matched on sequence and device time), a frame of neither is an
+// error naming the part's frames.csv and the frame.
+TEST(TruthFiles, FramesOfARestartedNodeMatchTheirOwnStart) {
+  timing::CameraParts parts;
+  parts.frames_csv = {"take/n1/lat-1.frames.csv", "take/n1/part2/lat-1.frames.csv"};
+  std::vector<TruthFrame> truth;
+  auto frame_of = [](std::int64_t k) {  // world frame k, 40 ms apart
+    TruthFrame f;
+    f.delivered = true;
+    f.device_time_ns = 40'000'000 * k;
+    f.true_capture_ns = 1'000'000'000 + 40'000'000 * k;
+    f.true_second_field_ns = f.true_capture_ns + 20'000'000;
+    f.scene_time_ns = 40'000'000 * k;
+    return f;
+  };
+  auto add_start = [&](std::int64_t first, int frames) {
+    for (int s = 0; s < frames; ++s) {
+      TruthFrame f = frame_of(first + s);
+      f.sequence = static_cast<std::uint64_t>(s);
+      truth.push_back(f);
+    }
+  };
+  add_start(10, 6);  // first process: world frames 10..15
+  add_start(40, 5);  // restarted: world frames 40..44, sequence from 0
+  auto record = [](std::int64_t index, std::uint64_t sequence, std::int64_t k) {
+    capture::recording::FrameRecord r;
+    r.index = index;
+    r.sequence = sequence;
+    r.device_ns = 40'000'000 * k;
+    return r;
+  };
+  parts.part_begin = {0, 4};
+  parts.frames = {record(0, 0, 10), record(1, 1, 11), record(2, 2, 12), record(3, 3, 13),
+                  record(4, 0, 40), record(5, 1, 41), record(6, 2, 42)};
+  capture::recording::FrameRecord dropped = record(-1, 3, 43);
+  dropped.status = capture::recording::FrameStatus::kDroppedDevice;
+  parts.frames.push_back(dropped);  // no picture: no truth needed
+  const std::vector<RecordedFrameTruth> matched = MatchRecordedFrames(parts, truth, "truth/lat-1.truth.csv");
+  ASSERT_EQ(matched.size(), 7u);
+  const std::int64_t world[] = {10, 11, 12, 13, 40, 41, 42};
+  for (std::size_t i = 0; i < matched.size(); ++i) {
+    EXPECT_EQ(matched[i].frame, static_cast<std::int64_t>(i));
+    EXPECT_EQ(matched[i].truth.true_capture_ns, frame_of(world[i]).true_capture_ns) << i;
+  }
+  parts.frames.push_back(record(7, 9, 49));  // a frame the record does not have
+  EXPECT_THAT([&] { MatchRecordedFrames(parts, truth, "truth/lat-1.truth.csv"); },
+              ::testing::ThrowsMessage<InputError>(AllOf(HasSubstr("take/n1/part2/lat-1.frames.csv"),
+                                                         HasSubstr("frame 7"), HasSubstr("sequence 9"),
+                                                         HasSubstr("truth/lat-1.truth.csv"))));
+}
+
 }  // namespace
 }  // namespace swimcap::processing::pipeline

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "processing/timing/take_parts.h"
+
 namespace swimcap::processing::pipeline {
 
 /// One line of <camera>.truth.csv.
@@ -15,7 +17,25 @@ struct TruthFrame {
   std::int64_t true_capture_ns = 0;       ///< first field, true CLOCK_MONOTONIC
   std::int64_t true_second_field_ns = 0;
   std::int64_t scene_time_ns = 0;
+  std::int64_t device_time_ns = 0;        ///< the camera's own timestamp of the frame
 };
+
+/// A recorded frame of a camera (its media index over every part folder of the node) and
+/// its line of the sim's record.
+struct RecordedFrameTruth {
+  std::int64_t frame = 0;
+  TruthFrame truth;
+};
+
+/// The truth of every recorded frame (frames.csv lines with a picture) of a camera read
+/// across its part folders. A node restarted during a take records the rest of it in
+/// <node>/part2, ... and its sim camera, started again in the same world, continues the
+/// record with each start's device sequence from 0: frames are matched on device sequence
+/// and device timestamp together. Throws InputError naming the part's frames.csv and the
+/// frame when one is not in `truth` (read from `truth_csv`).
+std::vector<RecordedFrameTruth> MatchRecordedFrames(const timing::CameraParts& parts,
+                                                    const std::vector<TruthFrame>& truth,
+                                                    const std::string& truth_csv);
 
 /// Throws InputError naming the file and line.
 std::vector<TruthFrame> ReadTruthFrames(const std::string& truth_csv);

@@ -98,7 +98,31 @@ std::vector<TruthFrame> ReadTruthFrames(const std::string& truth_csv) {
     f.true_capture_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 3)));
     f.true_second_field_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 4)));
     f.scene_time_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 5)));
+    f.device_time_ns = static_cast<std::int64_t>(std::stoll(t.Text(r, 6)));
     out.push_back(f);
+  }
+  return out;
+}
+
+std::vector<RecordedFrameTruth> MatchRecordedFrames(const timing::CameraParts& parts,
+                                                    const std::vector<TruthFrame>& truth,
+                                                    const std::string& truth_csv) {
+  std::map<std::pair<std::uint64_t, std::int64_t>, const TruthFrame*> by_frame;  // (sequence, device ns)
+  for (const TruthFrame& f : truth) by_frame[{f.sequence, f.device_time_ns}] = &f;
+  std::vector<RecordedFrameTruth> out;
+  for (std::size_t i = 0; i < parts.frames.size(); ++i) {
+    const capture::recording::FrameRecord& r = parts.frames[i];
+    if (r.index < 0) continue;
+    auto it = by_frame.find({r.sequence, r.device_ns});
+    if (it == by_frame.end()) {
+      std::size_t part = 0;
+      while (part + 1 < parts.part_begin.size() && parts.part_begin[part + 1] <= i) ++part;
+      const std::string csv = part < parts.frames_csv.size() ? parts.frames_csv[part] : std::string();
+      throw InputError(csv, fmt::format("frame {}", r.index),
+                       fmt::format("sequence {} with device time {} ns is not in {}", r.sequence, r.device_ns,
+                                   truth_csv));
+    }
+    out.push_back({r.index, *it->second});
   }
   return out;
 }
@@ -117,6 +141,8 @@ std::vector<std::string> TruthInputs(const StageContext& ctx) {
     in.push_back(base + ".truth.csv");
     in.push_back(base + ".faults.json");
     in.push_back(c.frames_csv);
+    for (const std::string& f : c.part_files)  // a restarted node's parts (their frames.csv and manifests)
+      if (f.ends_with(".csv") || f.ends_with("manifest.json")) in.push_back(f);
   }
   in.push_back(ctx.options->take.rig);  // (timing's outputs come in through its digest)
   return in;
@@ -164,24 +190,19 @@ nlohmann::json RunTruth(StageContext& ctx) {
   std::map<std::string, std::map<std::pair<std::int64_t, int>, std::int64_t>> true_field;
   for (const TakeCamera& c : ctx.cameras) {
     const std::string truth_csv = TruthBase(ctx, c) + ".truth.csv";
-    std::map<std::uint64_t, TruthFrame> by_sequence;
-    for (const TruthFrame& f : ReadTruthFrames(truth_csv)) by_sequence[f.sequence] = f;
-    auto text = ReadFileToString(c.frames_csv);
-    if (!text) throw InputError(c.frames_csv, "", text.error().message);
-    auto frames = capture::recording::ParseFramesCsv(*text, c.frames_csv);
-    if (!frames) throw InputError("", "", frames.error().message);
-    for (const auto& r : frames->records) {
-      if (r.index < 0) continue;
-      auto it = by_sequence.find(r.sequence);
-      if (it == by_sequence.end())
-        throw StageFailure("truth", c.rig_name, -1,
-                           fmt::format("{}: frame {} (sequence {}) is not in {}", c.frames_csv, r.index, r.sequence,
-                                       truth_csv));
-      const TruthFrame& t = it->second;
-      true_field[c.rig_name][{r.index, 0}] = t.true_capture_ns;
-      true_field[c.rig_name][{r.index, 1}] = t.true_second_field_ns;
-      fields += fmt::format("{},{},0,{},{}\n", c.rig_name, r.index, t.true_capture_ns, t.scene_time_ns);
-      fields += fmt::format("{},{},1,{},{}\n", c.rig_name, r.index, t.true_second_field_ns,
+    const timing::CameraParts parts = timing::ReadCameraParts(c.node_dir, c.camera);
+    std::vector<RecordedFrameTruth> recorded;
+    try {
+      recorded = MatchRecordedFrames(parts, ReadTruthFrames(truth_csv), truth_csv);
+    } catch (const InputError& e) {
+      throw StageFailure("truth", c.rig_name, -1, e.what());
+    }
+    for (const RecordedFrameTruth& r : recorded) {
+      const TruthFrame& t = r.truth;
+      true_field[c.rig_name][{r.frame, 0}] = t.true_capture_ns;
+      true_field[c.rig_name][{r.frame, 1}] = t.true_second_field_ns;
+      fields += fmt::format("{},{},0,{},{}\n", c.rig_name, r.frame, t.true_capture_ns, t.scene_time_ns);
+      fields += fmt::format("{},{},1,{},{}\n", c.rig_name, r.frame, t.true_second_field_ns,
                             t.scene_time_ns + (t.true_second_field_ns - t.true_capture_ns));
     }
     ctx.progress->Advance();
