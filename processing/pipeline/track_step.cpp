@@ -42,7 +42,7 @@ nlohmann::json TrackOptionsJson(const StageContext& ctx) {
   const Eigen::AlignedBox3d v = TrackVolume(ctx);
   return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
           {"max_iterations", t.max_iterations}, {"match_pelvis_head", t.match_pelvis_head},
-          {"reacquire_backoff", t.reacquire_backoff},
+          {"reacquire_backoff", t.reacquire_backoff}, {"midline_crossing", t.midline_crossing},
           {"volume", {v.min().x(), v.min().y(), v.min().z(), v.max().x(), v.max().y(), v.max().z()}}};
 }
 
@@ -67,6 +67,7 @@ nlohmann::json RunTrack(StageContext& ctx) {
   o.volume = TrackVolume(ctx);
   o.match_pelvis_head = t.match_pelvis_head;
   o.tracker.reacquire_backoff = t.reacquire_backoff;
+  o.midline_crossing = t.midline_crossing;
   o.Check();
   ctx.progress->StageStart("track", ctx.last_set - ctx.first_set + 1, "frames");
   const track::TrackStageSummary s =

@@ -99,6 +99,9 @@ void RegisterTrackCommands(CLI::App& app) {
   cmd->add_flag("--match-pelvis-head,!--no-match-pelvis-head", o.match_pelvis_head,
                 "Swim chains: also match the pelvis and head (rigid with the torso)")
       ->capture_default_str();
+  cmd->add_option("--midline-crossing", o.midline_crossing,
+                  "Swim chains: the arm's elbow and wrist may cross the torso's midline by this much, m (< 0 = any)")
+      ->capture_default_str();
   cmd->add_option("--min-visible-points", o.tracker.min_visible_points,
                   "A chain segment with fewer data points is out of view")
       ->capture_default_str();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -37,6 +38,7 @@ void TrackStageOptions::Check() const {
     throw OptionsError("frames", "last frame before the first");
   if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
+  if (std::isnan(midline_crossing)) throw OptionsError("midline-crossing", "must be a number");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
   if (tracker.reacquire_backoff < 0) throw OptionsError("reacquire-backoff", "must be >= 0");
@@ -200,6 +202,7 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
   const ArticulatedIcp coarse(track_model, icp.chain(), quick);
   ::swimcap::track::TrackerOptions visibility = tracker_options;
   visibility.reacquire_poses.clear();
+  visibility.workspace = {};  // judged in the fitted torso's frame: no reference for a coarse start
   ::swimcap::track::VisibilityFitter fitter(coarse, visibility);
   const std::array<Eigen::Vector3d, 4> flips = {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1),
                                                 Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(-1, -1, 1)};
@@ -344,6 +347,9 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
   ::swimcap::track::TrackerOptions tracker_options = options.tracker;
   if (options.chain.rfind("swim", 0) == 0) tracker_options.partial_reacquire = true;
+  if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0)
+    tracker_options.workspace =
+        ::swimcap::track::SwimArmWorkspace(model, options.chain != "swim-left", options.midline_crossing);
   if (tracker_options.out_of_view && tracker_options.reacquire_poses.empty()) {
     for (const body::Posture& posture : TemplatePostures(model, options.chain, nullptr)) {
       tracker_options.reacquire_poses.push_back(body::ForwardKinematics(model, posture));

@@ -51,6 +51,9 @@ struct TrackStageOptions {
   /// Swim chains: also match the pelvis and the head (rigid passengers of the torso), so
   /// the torso's slide along its own long axis is pinned by the body's ends.
   bool match_pelvis_head = false;
+  /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline toward
+  /// the other side, m (track::Workspace); < 0 = no limit.
+  double midline_crossing = 0.15;
   /// First-frame pose: a CSV of segment,rx,ry,rz,tx,ty,tz rows (world_from_segment; a
   /// leading time or frame column, as in the simulator's segments.csv or our poses.csv,
   /// is accepted and the rows of its first value are used). "" = automatic: the model's

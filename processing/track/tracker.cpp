@@ -77,6 +77,56 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
     if (pose.world_from_segment.size() != segments.size() || !IsFinite(pose))
       throw std::invalid_argument("TrackerOptions: a re-acquisition pose has the wrong size or is not finite");
   }
+  children_.resize(segments.size());
+  for (std::size_t s = 0; s < segments.size(); ++s)
+    if (segments[s].parent >= 0) children_[segments[s].parent].push_back(static_cast<int>(s));
+  limited_.assign(segments.size(), false);
+  const Workspace& w = options_.workspace;
+  if (w.segment >= 0) {
+    if (w.segment >= static_cast<int>(segments.size()) || !(w.max_crossing >= 0) ||
+        !(std::abs(w.normal_in_segment.norm() - 1) < 1e-6) || !w.point_in_segment.allFinite())
+      throw std::invalid_argument("TrackerOptions: bad workspace (segment, unit normal, max_crossing >= 0)");
+    for (int s : w.limited) {
+      if (s < 0 || s >= static_cast<int>(segments.size()))
+        throw std::invalid_argument("TrackerOptions: workspace limits a segment the model does not have");
+      limited_[s] = true;
+    }
+  }
+}
+
+bool VisibilityFitter::OutsideWorkspace(const body::BodyPose& pose, int s) const {
+  if (!limited_[s]) return false;
+  const Workspace& w = options_.workspace;
+  const Rigid3& frame = pose.world_from_segment[w.segment];
+  auto beyond = [&](int joint) {  // a segment's origin is its joint centre
+    const Eigen::Vector3d local = frame.rotation.transpose() * (pose.world_from_segment[joint].translation - frame.translation);
+    return w.normal_in_segment.dot(local - w.point_in_segment) < -w.max_crossing;
+  };
+  if (beyond(s)) return true;
+  return std::any_of(children_[s].begin(), children_[s].end(), beyond);
+}
+
+Workspace SwimArmWorkspace(const body::BodyModel& model, bool right, double max_crossing) {
+  const int torso = model.FindSegment("torso");
+  const int own = model.FindSegment(right ? "right_upper_arm" : "left_upper_arm");
+  const int other = model.FindSegment(right ? "left_upper_arm" : "right_upper_arm");
+  const std::string side = right ? "right_" : "left_";
+  const int forearm = model.FindSegment(side + "forearm"), hand = model.FindSegment(side + "hand");
+  if (torso < 0 || own < 0 || other < 0 || forearm < 0 || hand < 0)
+    throw std::invalid_argument("SwimArmWorkspace: model lacks torso, upper arm, forearm or hand segments");
+  const body::BodyPose rest = body::ForwardKinematics(model, body::Posture::Rest(model));
+  const Rigid3& t = rest.world_from_segment[torso];
+  auto in_torso = [&](int s) { return Eigen::Vector3d(t.rotation.transpose() * (rest.world_from_segment[s].translation - t.translation)); };
+  const Eigen::Vector3d a = in_torso(own), b = in_torso(other);
+  if (!((a - b).norm() > 1e-6)) throw std::invalid_argument("SwimArmWorkspace: the shoulders coincide");
+  Workspace w;
+  w.segment = torso;
+  w.normal_in_segment = (a - b).normalized();
+  // The sagittal plane: halfway between the shoulders, whatever the model's torso origin.
+  w.point_in_segment = 0.5 * (a + b);
+  w.max_crossing = max_crossing;
+  w.limited = {own, forearm, hand};
+  return w;
 }
 
 VisibilityFitter::~VisibilityFitter() = default;
@@ -189,7 +239,8 @@ void MarkOutOfView(FitResult& fit, const Chain& base, const std::vector<bool>& s
 }
 }  // namespace
 
-FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held) {
+FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held,
+                                bool use_workspace) {
   if (!options_.out_of_view) return icp_.Fit(data, start);
   const Chain& base = icp_.chain();
   const int n = static_cast<int>(base.matched.size());
@@ -238,7 +289,7 @@ FitResult VisibilityFitter::Fit(const PointSet& data, const body::BodyPose& star
       // limb and carry the body with it: the demo take's lumbar went 1 m off that way).
       if (base.matched[s] && visible[s] && depth_[s] > proximal_depth_ &&
           (fit.segments[s].data_points < options_.min_visible_points ||
-           outside[s] > options_.max_outside_fraction)) {
+           outside[s] > options_.max_outside_fraction || (use_workspace && OutsideWorkspace(fit.pose, s)))) {
         visible[s] = false;
         changed = true;
       }
@@ -354,8 +405,8 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
     for (int s = 0; s < n && visible_ok; ++s) {
       const SegmentFit& f = fit.segments[s];
       if (!base.matched[s] || !visible[s]) continue;
-      if (start.limb && limb[s]) {  // re-placed: it must still fit, wherever it went
-        visible_ok = !f.lost && f.data_points >= Threshold(s);
+      if (start.limb && limb[s]) {  // re-placed: it must still fit, in its workspace
+        visible_ok = !f.lost && f.data_points >= Threshold(s) && !OutsideWorkspace(fit.pose, s);
         continue;
       }
       const Rigid3 shift = fit.pose.world_from_segment[s] * current.pose.world_from_segment[s].Inverse();
@@ -376,7 +427,7 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
       const int p = parent[s];
       const bool ok = (p < 0 || back[p]) && !f.lost && f.data_points >= Threshold(s) &&
                       2 * fresh[s] >= after.points_per_segment[s] &&
-                      after.outside_observed[s] <= options_.max_outside_fraction;
+                      after.outside_observed[s] <= options_.max_outside_fraction && !OutsideWorkspace(fit.pose, s);
       back[s] = ok;
       (ok ? returned : missing) += 1;
     }
@@ -459,7 +510,10 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
   last_attempts_ = 1;
   if (history_.empty()) {
     if (first_pose == nullptr) throw std::invalid_argument("SequenceTracker::Next: the first frame needs a start pose");
-    FitResult fit = fitter_.Fit(data, *first_pose);
+    // The workspace is judged in the fitted torso's frame; a first pose from the automatic
+    // start is a coarse placement (shoulder 14-17 cm off in processing/track_stage) whose
+    // torso frame is no reference yet.
+    FitResult fit = fitter_.Fit(data, *first_pose, nullptr, false);
     if (ReacquireWithBackoff(data, fit)) ++last_attempts_;
     fitter_.Accept(fit);
     history_ = {fit.pose};

@@ -32,7 +32,30 @@
 
 namespace swimcap::track {
 
+/// A half-space a tracked limb keeps to, in one segment's frame: the swim arm's elbow and
+/// wrist stay on their own side of the torso's sagittal plane, at most max_crossing past
+/// it (a crawl's pull brings the hand under the body, never to the other shoulder; the
+/// sim's crawl keeps the wrist 5 cm on its own side). A limited segment whose origin or
+/// whose children's origins (its joint centres) lie beyond is out of view in that fit,
+/// and a re-acquisition that puts it there is not taken: the other arm's hull points
+/// (rigid with the torso in the swim chain, so explained by nothing) once drew the right
+/// arm across the body for 13 sets, 0.5-0.9 m off and flagged as tracked.
+struct Workspace {
+  int segment = -1;  ///< the frame of the plane (the torso); < 0 = no limit
+  Eigen::Vector3d point_in_segment = Eigen::Vector3d::Zero();   ///< a point of the plane
+  Eigen::Vector3d normal_in_segment = Eigen::Vector3d::UnitX();  ///< unit, toward the limb's side
+  double max_crossing = 0.15;  ///< m past the plane, >= 0
+  std::vector<int> limited;    ///< segments checked (the arm's upper arm, forearm and hand)
+};
+
+/// The swim arm's workspace (see Workspace) for a humanoid-like model: the plane through
+/// the torso's origin halfway between the shoulders, normal toward `right` or left.
+/// Throws std::invalid_argument when the model lacks torso or arm segments.
+Workspace SwimArmWorkspace(const body::BodyModel& model, bool right, double max_crossing = 0.15);
+
 struct TrackerOptions {
+  /// Where the tracked limb may be (default: anywhere).
+  Workspace workspace;
   /// Retry a frame whose data-to-model RMS exceeds this times the median of the last
   /// accepted frames (<= 0: never retry).
   double retry_rms_ratio = 1.2;
@@ -101,7 +124,9 @@ class VisibilityFitter {
   /// Segments in `held` (out of view in the previous frame) stay out of view here however
   /// many points reach them: they return only through Reacquire, which checks that they
   /// explain data of their own.
-  FitResult Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held = nullptr);
+  /// use_workspace = false: TrackerOptions::workspace does not take segments out of view.
+  FitResult Fit(const PointSet& data, const body::BodyPose& start, const std::vector<bool>* held = nullptr,
+                bool use_workspace = true);
   /// What a Reacquire call did.
   struct Search {
     bool searched = false;  ///< candidates were fitted
@@ -133,6 +158,11 @@ class VisibilityFitter {
   std::vector<std::deque<int>> typical_;  ///< per segment: data points of its last visible frames
   int proximal_depth_ = 0;  ///< depth of the chain's moving matched segment nearest the root
   int Threshold(int s) const;
+  /// Whether segment s is limited by options_.workspace and one of its joint centres at
+  /// `pose` lies beyond it.
+  bool OutsideWorkspace(const body::BodyPose& pose, int s) const;
+  std::vector<bool> limited_;  ///< per segment: in options_.workspace.limited
+  std::vector<std::vector<int>> children_;  ///< anatomical children of each segment
   std::map<std::vector<bool>, std::unique_ptr<ArticulatedIcp>> solvers_;
 };
 

@@ -1,10 +1,12 @@
 #include "processing/track/tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <random>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "common/body/motion.h"
@@ -210,6 +212,80 @@ TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
   no_rule.max_outside_fraction = 1;
   VisibilityFitter plain(icp, no_rule);
   EXPECT_FALSE(plain.Fit(data, truth).segments[body::kRightHand].out_of_view);
+}
+
+// The swim arm's workspace: an arm swung across the body (the wrist mirrored through the
+// torso's midline, where the other arm's data drew it on a demo take) is out of view with
+// the limit and tracked without it; over a whole crawl cycle of exact samples the limit
+// never takes the arm out of view.
+TEST(Tracker, ArmAcrossTheMidlineIsOutOfView) {
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
+  const Workspace workspace = SwimArmWorkspace(model, true);
+  ASSERT_EQ(workspace.segment, body::kTorso);
+  ASSERT_EQ(workspace.limited.size(), 3u);
+  TrackerOptions limited;
+  limited.workspace = workspace;
+  ArticulatedIcp icp(track_model, chain);
+  auto samples = [&](const body::BodyPose& pose) {
+    PointSet data;
+    for (const auto& s : body::SampleSurface(body::Pose(model, pose), {.points_per_square_metre = 4000, .seed = 3})) {
+      if (!chain.matched[s.segment]) continue;
+      data.points_in_world.push_back(s.point_in_world);
+      data.normals_in_world.push_back(s.normal_in_world);
+    }
+    return data;
+  };
+  auto lateral = [&](const body::BodyPose& pose, int segment) {  // toward the arm's own side, m
+    const Rigid3& t = pose.world_from_segment[workspace.segment];
+    const Eigen::Vector3d local = t.rotation.transpose() * (pose.world_from_segment[segment].translation - t.translation);
+    return workspace.normal_in_segment.dot(local - workspace.point_in_segment);
+  };
+  const std::array<int, 3> arm = {body::kRightUpperArm, body::kRightForearm, body::kRightHand};
+  double closest = 1;
+  for (int k = 0; k < 20; ++k) {
+    const body::BodyPose truth = swim.PoseAt(swim.period() * k / 20);
+    closest = std::min({closest, lateral(truth, body::kRightForearm), lateral(truth, body::kRightHand)});
+    VisibilityFitter fitter(icp, limited);
+    const FitResult fit = fitter.Fit(samples(truth), truth);
+    for (int s : arm) EXPECT_FALSE(fit.segments[s].out_of_view) << "phase " << k << " " << model.segments[s].name;
+  }
+  std::printf("crawl: the right elbow and wrist stay >= %.3f m on their own side of the midline\n", closest);
+  EXPECT_GT(closest, -workspace.max_crossing);
+
+  // The arm swung about the shoulder until the wrist points at its mirror image.
+  body::BodyPose across = swim.PoseAt(Milliseconds(360));
+  const Rigid3& torso = across.world_from_segment[body::kTorso];
+  const Eigen::Vector3d n = torso.rotation * workspace.normal_in_segment;
+  const Eigen::Vector3d plane = torso * workspace.point_in_segment;
+  const Eigen::Vector3d shoulder = across.world_from_segment[body::kRightUpperArm].translation;
+  const Eigen::Vector3d wrist = across.world_from_segment[body::kRightHand].translation;
+  const Eigen::Vector3d mirrored = wrist - 2 * n.dot(wrist - plane) * n - 0.2 * n;
+  const Eigen::Matrix3d swing =
+      Eigen::Quaterniond::FromTwoVectors(wrist - shoulder, mirrored - shoulder).toRotationMatrix();
+  for (int s : arm) {
+    Rigid3& w = across.world_from_segment[s];
+    w.translation = shoulder + swing * (w.translation - shoulder);
+    w.rotation = swing * w.rotation;
+  }
+  ASSERT_LT(lateral(across, body::kRightHand), -workspace.max_crossing - 0.05);
+  const PointSet data = samples(across);
+  VisibilityFitter plain(icp, TrackerOptions{});
+  const FitResult free = plain.Fit(data, across);
+  EXPECT_FALSE(free.segments[body::kRightHand].out_of_view);
+  EXPECT_FALSE(free.segments[body::kRightForearm].out_of_view);
+  VisibilityFitter fitter(icp, limited);
+  const FitResult fit = fitter.Fit(data, across);
+  EXPECT_TRUE(fit.segments[body::kRightHand].out_of_view);
+  EXPECT_TRUE(fit.segments[body::kRightForearm].out_of_view);
+  EXPECT_LT((fit.pose.world_from_segment[body::kTorso].translation - across.world_from_segment[body::kTorso].translation).norm(),
+            0.01);
+
+  Workspace bad = workspace;
+  bad.normal_in_segment *= 2;
+  TrackerOptions bad_options;
+  bad_options.workspace = bad;
+  EXPECT_THROW(VisibilityFitter(icp, bad_options), std::invalid_argument);
 }
 
 // The anchor (the swim arm's torso) of a fit: lost when it has no data, or when it moved
