@@ -38,14 +38,6 @@ class Index {
       : cloud_{&points}, tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(12)) {
     tree_.buildIndex();
   }
-  // Nearest point and its squared distance; false when the cloud is empty.
-  bool Nearest(const Vector3d& query, std::uint32_t& index, double& distance_sq) const {
-    if (cloud_.points->empty()) return false;
-    nanoflann::KNNResultSet<double, std::uint32_t> result(1);
-    result.init(&index, &distance_sq);
-    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
-    return true;
-  }
   // Nearest point closer than sqrt(bound_sq); false when there is none.
   bool NearestWithin(const Vector3d& query, double bound_sq, std::uint32_t& index, double& distance_sq) const {
     if (cloud_.points->empty()) return false;
@@ -380,7 +372,25 @@ ArticulatedIcp::~ArticulatedIcp() = default;
 
 // Segments are visited nearest box first: the first tree search bounds the rest, and
 // most other segments are then skipped on their box alone.
-bool ArticulatedIcp::NearestModelPoint(const BodyPose& pose, const Vector3d& q, double bound_sq,
+ArticulatedIcp::PosedBounds ArticulatedIcp::Bounds(const BodyPose& pose) const {
+  PosedBounds b;
+  const std::size_t n = segment_index_.size();
+  b.centre.assign(n, Vector3d::Zero());
+  b.radius.assign(n, 0.0);
+  for (std::size_t s = 0; s < n; ++s) {
+    const SegmentIndex& si = *segment_index_[s];
+    if (!si.index) continue;
+    b.centre[s] = pose.world_from_segment[s] * si.box.center();
+    b.radius[s] = 0.5 * si.box.sizes().norm();
+  }
+  return b;
+}
+
+// A segment whose bounding sphere is already farther than the bound is skipped before its
+// box (the box lies inside the sphere, so its test would skip it too; the slack keeps
+// rounding from ever skipping one the box test keeps).
+bool ArticulatedIcp::NearestModelPoint(const PosedBounds& bounds, const BodyPose& pose, const Vector3d& q,
+                                       double bound_sq,
                                        const std::vector<bool>* without, int& segment, std::uint32_t& model_index,
                                        double& distance_sq) const {
   struct Candidate {
@@ -408,6 +418,8 @@ bool ArticulatedIcp::NearestModelPoint(const BodyPose& pose, const Vector3d& q, 
   for (int s = 0; s < n; ++s) {
     const SegmentIndex& si = *segment_index_[s];
     if (!si.index || (without != nullptr && (*without)[s])) continue;
+    const double gap = (q - bounds.centre[s]).norm() - bounds.radius[s];
+    if (gap > 0 && gap * gap > best * (1 + 1e-9) + 1e-12) continue;
     const Rigid3& w = pose.world_from_segment[s];
     Candidate c{0, s, w.rotation.transpose() * (q - w.translation)};
     c.box_sq = si.box.squaredExteriorDistance(c.local);
@@ -441,12 +453,13 @@ ArticulatedIcp::Explained ArticulatedIcp::Explain(const PointSet& data, const Bo
   const double max_sq = options_.max_distance * options_.max_distance;
   std::vector<int> nearest(data.points_in_world.size(), -1);
   std::vector<double> d2_of(data.points_in_world.size(), max_sq);
+  const PosedBounds bounds = Bounds(pose);
   ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
     for (std::size_t j = b; j < e; ++j) {
       int s = -1;
       std::uint32_t k;
       double best = max_sq;
-      if (NearestModelPoint(pose, data.points_in_world[j], max_sq, without, s, k, best)) nearest[j] = s;
+      if (NearestModelPoint(bounds, pose, data.points_in_world[j], max_sq, without, s, k, best)) nearest[j] = s;
       d2_of[j] = best;
     }
   });
@@ -577,10 +590,11 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
   // Nearest model point (TrackModel index) of a data point over every segment with
   // points, or over the matched ones only when all are matched.
   const double max_sq = options_.max_distance * options_.max_distance;
-  auto nearest_model = [&](const BodyPose& pose, const Vector3d& q, std::uint32_t& model_index, double& d2) {
+  auto nearest_model = [&](const PosedBounds& bounds, const BodyPose& pose, const Vector3d& q,
+                           std::uint32_t& model_index, double& d2) {
     int segment = -1;
     d2 = max_sq;
-    return NearestModelPoint(pose, q, max_sq, nullptr, segment, model_index, d2);
+    return NearestModelPoint(bounds, pose, q, max_sq, nullptr, segment, model_index, d2);
   };
   std::vector<std::int32_t> matched_slot(model_.segment.size(), -1);  // model index -> k
   for (std::size_t k = 0; k < model_points.size(); ++k) matched_slot[model_points[k]] = static_cast<std::int32_t>(k);
@@ -619,11 +633,12 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     // Coarse to fine: every coarse_stride-th point while the pose still moves a lot.
     const std::size_t stride = coarse ? static_cast<std::size_t>(options_.coarse_stride) : 1;
     if (use_d2m) {
+      const PosedBounds bounds = Bounds(result.pose);
       ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int t) {
         for (std::size_t j = (b + stride - 1) / stride * stride; j < e; j += stride) {
           std::uint32_t i;
           double d2;
-          if (!nearest_model(result.pose, data.points_in_world[j], i, d2)) continue;
+          if (!nearest_model(bounds, result.pose, data.points_in_world[j], i, d2)) continue;
           if (matched_slot[i] < 0) continue;  // nearest to a passenger segment
           const auto k = static_cast<std::uint32_t>(matched_slot[i]);
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
@@ -644,7 +659,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
           if (options_.observed && !options_.observed->contains(posed[k])) continue;  // no data can be there
           std::uint32_t j;
           double d2;
-          if (!data_index.Nearest(posed[k], j, d2) || d2 > max_sq) continue;
+          if (!data_index.NearestWithin(posed[k], max_sq, j, d2)) continue;  // the bound prunes the search
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
           thread_pairs[t].push_back({model_points[k], data.points_in_world[j]});
         }
@@ -895,11 +910,12 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     // Nearest neighbours in parallel, sums in input order (the same for any thread count).
     std::vector<int> segment_of(data.points_in_world.size(), -1);
     std::vector<double> d2_of(data.points_in_world.size(), 0.0);
+    const PosedBounds bounds = Bounds(result.pose);
     ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
       for (std::size_t j = b; j < e; ++j) {
         std::uint32_t i;
         double d2;
-        if (!nearest_model(result.pose, data.points_in_world[j], i, d2) || matched_slot[i] < 0) continue;
+        if (!nearest_model(bounds, result.pose, data.points_in_world[j], i, d2) || matched_slot[i] < 0) continue;
         segment_of[j] = model_.segment[model_points[static_cast<std::uint32_t>(matched_slot[i])]];
         d2_of[j] = d2;
       }
@@ -918,7 +934,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       for (std::size_t k = b; k < e; ++k) {
         std::uint32_t j;
         double d2;
-        reached[k] = data_index.Nearest(posed[k], j, d2) && d2 <= max_sq;
+        reached[k] = data_index.NearestWithin(posed[k], max_sq, j, d2);
       }
     });
     for (std::size_t k = 0; k < posed.size(); ++k) {

@@ -219,9 +219,18 @@ class ArticulatedIcp {
 
  private:
   struct SegmentIndex;
-  /// Nearest model point to world point `q` at `pose` over every segment with points
-  /// (less those flagged in `without`) closer than sqrt(bound_sq); false when none.
-  bool NearestModelPoint(const body::BodyPose& pose, const Eigen::Vector3d& q, double bound_sq,
+  /// Per segment with points: the world sphere around its point box at a pose (a query is
+  /// first tested against it, before it is moved into the segment's frame).
+  struct PosedBounds {
+    std::vector<Eigen::Vector3d> centre;
+    std::vector<double> radius;
+  };
+  PosedBounds Bounds(const body::BodyPose& pose) const;
+  /// Nearest model point to world point `q` at `pose` (`bounds` = Bounds(pose)) over every
+  /// segment with points (less those flagged in `without`) closer than sqrt(bound_sq);
+  /// false when none.
+  bool NearestModelPoint(const PosedBounds& bounds, const body::BodyPose& pose, const Eigen::Vector3d& q,
+                         double bound_sq,
                          const std::vector<bool>* without, int& segment, std::uint32_t& model_index,
                          double& distance_sq) const;
   const TrackModel& model_;
