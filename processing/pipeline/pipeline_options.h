@@ -108,6 +108,8 @@ struct TrackStageOptions {
   /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline, m
   /// (track::Workspace; < 0 = no limit).
   double midline_crossing = 0.15;
+  /// Swim chains: the tightest the elbow may fold, deg (track::Workspace::min_fold).
+  double min_elbow_angle = 40;
 };
 
 struct KinematicsStageOptions {

@@ -102,6 +102,9 @@ void RegisterTrackCommands(CLI::App& app) {
   cmd->add_option("--midline-crossing", o.midline_crossing,
                   "Swim chains: the arm's elbow and wrist may cross the torso's midline by this much, m (< 0 = any)")
       ->capture_default_str();
+  cmd->add_option("--min-elbow-angle", o.min_elbow_angle,
+                  "Swim chains: the tightest the elbow may fold, deg between upper arm and forearm (180 = straight)")
+      ->capture_default_str();
   cmd->add_option("--min-visible-points", o.tracker.min_visible_points,
                   "A chain segment with fewer data points is out of view")
       ->capture_default_str();

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <regex>
 #include <thread>
 
@@ -39,6 +40,7 @@ void TrackStageOptions::Check() const {
   if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
   if (std::isnan(midline_crossing)) throw OptionsError("midline-crossing", "must be a number");
+  if (!(min_elbow_angle >= 0 && min_elbow_angle < 180)) throw OptionsError("min-elbow-angle", "must be in [0, 180)");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
   if (tracker.reacquire_backoff < 0) throw OptionsError("reacquire-backoff", "must be >= 0");
@@ -350,6 +352,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0)
     tracker_options.workspace =
         ::swimcap::track::SwimArmWorkspace(model, options.chain != "swim-left", options.midline_crossing);
+  tracker_options.workspace.min_fold = options.min_elbow_angle * std::numbers::pi / 180;
   if (tracker_options.out_of_view && tracker_options.reacquire_poses.empty()) {
     for (const body::Posture& posture : TemplatePostures(model, options.chain, nullptr)) {
       tracker_options.reacquire_poses.push_back(body::ForwardKinematics(model, posture));

@@ -54,6 +54,9 @@ struct TrackStageOptions {
   /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline toward
   /// the other side, m (track::Workspace); < 0 = no limit.
   double midline_crossing = 0.15;
+  /// Swim chains: the tightest the elbow may fold, deg between upper arm and forearm
+  /// (track::Workspace::min_fold; 180 = straight), [0, 180); with midline_crossing < 0 off too.
+  double min_elbow_angle = 40;
   /// First-frame pose: a CSV of segment,rx,ry,rz,tx,ty,tz rows (world_from_segment; a
   /// leading time or frame column, as in the simulator's segments.csv or our poses.csv,
   /// is accepted and the rows of its first value are used). "" = automatic: the model's

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 #include "common/body/rotation.h"
@@ -81,6 +82,7 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
   for (std::size_t s = 0; s < segments.size(); ++s)
     if (segments[s].parent >= 0) children_[segments[s].parent].push_back(static_cast<int>(s));
   limited_.assign(segments.size(), false);
+  hinge_.assign(segments.size(), false);
   const Workspace& w = options_.workspace;
   if (w.segment >= 0) {
     if (w.segment >= static_cast<int>(segments.size()) || !(w.max_crossing >= 0) ||
@@ -90,6 +92,12 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
       if (s < 0 || s >= static_cast<int>(segments.size()))
         throw std::invalid_argument("TrackerOptions: workspace limits a segment the model does not have");
       limited_[s] = true;
+    }
+    if (!(w.min_fold >= 0 && w.min_fold < std::numbers::pi)) throw std::invalid_argument("TrackerOptions: workspace min_fold must be in [0, pi)");
+    for (int s : w.hinges) {
+      if (s < 0 || s >= static_cast<int>(segments.size()) || !limited_[s] || segments[s].parent < 0)
+        throw std::invalid_argument("TrackerOptions: a workspace hinge must be a limited segment with a parent");
+      hinge_[s] = true;
     }
   }
 }
@@ -102,8 +110,22 @@ bool VisibilityFitter::OutsideWorkspace(const body::BodyPose& pose, int s) const
     const Eigen::Vector3d local = frame.rotation.transpose() * (pose.world_from_segment[joint].translation - frame.translation);
     return w.normal_in_segment.dot(local - w.point_in_segment) < -w.max_crossing;
   };
-  if (beyond(s)) return true;
-  return std::any_of(children_[s].begin(), children_[s].end(), beyond);
+  if (beyond(s) || std::any_of(children_[s].begin(), children_[s].end(), beyond)) return true;
+  // A hinge folded too tight: the hinge itself and its limited children.
+  auto folded = [&](int h) {
+    if (!hinge_[h]) return false;
+    const int parent = icp_.model().body->segments[h].parent;
+    const Eigen::Vector3d joint = pose.world_from_segment[h].translation;
+    for (int c : children_[h]) {
+      const Eigen::Vector3d a = pose.world_from_segment[parent].translation - joint;
+      const Eigen::Vector3d b = pose.world_from_segment[c].translation - joint;
+      if (a.norm() > 1e-9 && b.norm() > 1e-9 && std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) < w.min_fold)
+        return true;
+    }
+    return false;
+  };
+  const int parent = icp_.model().body->segments[s].parent;
+  return folded(s) || (parent >= 0 && folded(parent));
 }
 
 Workspace SwimArmWorkspace(const body::BodyModel& model, bool right, double max_crossing) {
@@ -126,6 +148,7 @@ Workspace SwimArmWorkspace(const body::BodyModel& model, bool right, double max_
   w.point_in_segment = 0.5 * (a + b);
   w.max_crossing = max_crossing;
   w.limited = {own, forearm, hand};
+  w.hinges = {forearm};
   return w;
 }
 

@@ -46,10 +46,18 @@ struct Workspace {
   Eigen::Vector3d normal_in_segment = Eigen::Vector3d::UnitX();  ///< unit, toward the limb's side
   double max_crossing = 0.15;  ///< m past the plane, >= 0
   std::vector<int> limited;    ///< segments checked (the arm's upper arm, forearm and hand)
+  /// Hinges among them: a segment whose joint folds tighter than min_fold (the angle at its
+  /// origin between its parent's and its child's origins: the elbow between shoulder and
+  /// wrist, pi = straight) is out of view with its limited children. A folded-back forearm
+  /// (elbow 4-33 deg) explained the entering arm's data on three demo-like takes while the
+  /// sim's crawl keeps the elbow at 50-158 deg; a human elbow flexes to about 145 deg
+  /// clinical, 35 deg here.
+  std::vector<int> hinges;
+  double min_fold = 0.70;  ///< rad (40 deg), [0, pi)
 };
 
-/// The swim arm's workspace (see Workspace) for a humanoid-like model: the plane through
-/// the torso's origin halfway between the shoulders, normal toward `right` or left.
+/// The swim arm's workspace (see Workspace) for a humanoid-like model: the plane halfway
+/// between the shoulders, normal toward `right` or left; the elbow a hinge.
 /// Throws std::invalid_argument when the model lacks torso or arm segments.
 Workspace SwimArmWorkspace(const body::BodyModel& model, bool right, double max_crossing = 0.15);
 
@@ -162,6 +170,7 @@ class VisibilityFitter {
   /// `pose` lies beyond it.
   bool OutsideWorkspace(const body::BodyPose& pose, int s) const;
   std::vector<bool> limited_;  ///< per segment: in options_.workspace.limited
+  std::vector<bool> hinge_;    ///< per segment: in options_.workspace.hinges
   std::vector<std::vector<int>> children_;  ///< anatomical children of each segment
   std::map<std::vector<bool>, std::unique_ptr<ArticulatedIcp>> solvers_;
 };

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <random>
 
 #include <Eigen/Geometry>
@@ -215,10 +216,11 @@ TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
 }
 
 // The swim arm's workspace: an arm swung across the body (the wrist mirrored through the
-// torso's midline, where the other arm's data drew it on a demo take) is out of view with
-// the limit and tracked without it; over a whole crawl cycle of exact samples the limit
-// never takes the arm out of view.
-TEST(Tracker, ArmAcrossTheMidlineIsOutOfView) {
+// torso's midline, where the other arm's data drew it on a demo take), and a forearm
+// folded back onto the upper arm, are out of view with the limits and tracked without
+// them; over a whole crawl cycle of exact samples the limits never take the arm out of
+// view.
+TEST(Tracker, ArmAcrossTheMidlineOrFoldedBackIsOutOfView) {
   const SwimArmSetup setup;
   const auto& [swim, model, track_model, chain] = setup;
   const Workspace workspace = SwimArmWorkspace(model, true);
@@ -281,9 +283,35 @@ TEST(Tracker, ArmAcrossTheMidlineIsOutOfView) {
   EXPECT_LT((fit.pose.world_from_segment[body::kTorso].translation - across.world_from_segment[body::kTorso].translation).norm(),
             0.01);
 
+  // The forearm folded back about the elbow to 20 deg between upper arm and forearm.
+  body::BodyPose folded = swim.PoseAt(Milliseconds(360));
+  const Eigen::Vector3d elbow = folded.world_from_segment[body::kRightForearm].translation;
+  const Eigen::Vector3d to_shoulder = folded.world_from_segment[body::kRightUpperArm].translation - elbow;
+  const Eigen::Vector3d to_wrist = folded.world_from_segment[body::kRightHand].translation - elbow;
+  const double angle = std::acos(to_shoulder.normalized().dot(to_wrist.normalized()));
+  ASSERT_GT(angle, workspace.min_fold + 0.3);
+  const Eigen::Matrix3d fold(
+      Eigen::AngleAxisd(-(angle - 20 * std::numbers::pi / 180), to_shoulder.cross(to_wrist).normalized()));
+  for (int s : {body::kRightForearm, body::kRightHand}) {
+    Rigid3& w = folded.world_from_segment[s];
+    w.translation = elbow + fold * (w.translation - elbow);
+    w.rotation = fold * w.rotation;
+  }
+  const PointSet folded_data = samples(folded);
+  const FitResult bent = VisibilityFitter(icp, TrackerOptions{}).Fit(folded_data, folded);
+  EXPECT_FALSE(bent.segments[body::kRightForearm].out_of_view);
+  const FitResult held = VisibilityFitter(icp, limited).Fit(folded_data, folded);
+  EXPECT_TRUE(held.segments[body::kRightForearm].out_of_view);
+  EXPECT_TRUE(held.segments[body::kRightHand].out_of_view);
+  EXPECT_FALSE(held.segments[body::kRightUpperArm].out_of_view);
+
   Workspace bad = workspace;
   bad.normal_in_segment *= 2;
   TrackerOptions bad_options;
+  bad_options.workspace = bad;
+  EXPECT_THROW(VisibilityFitter(icp, bad_options), std::invalid_argument);
+  bad = workspace;
+  bad.hinges = {body::kRightForearm, body::kPelvis};  // not limited, and no parent
   bad_options.workspace = bad;
   EXPECT_THROW(VisibilityFitter(icp, bad_options), std::invalid_argument);
 }
