@@ -620,7 +620,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
   };
 
   std::vector<Pair> pairs;
-  std::vector<std::vector<Pair>> thread_pairs(kMaxBlocks);
+  std::vector<std::vector<Pair>> block_pairs(kMaxBlocks);
   double lambda = 1e-3;
   bool coarse = options_.coarse_stride > 1;
   const int iterations = max_iterations > 0 ? max_iterations : options_.max_iterations;
@@ -629,7 +629,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     const BodyPose iteration_start = result.pose;
     pose_model(result.pose);
     // --- correspondences
-    for (auto& tp : thread_pairs) tp.clear();
+    for (auto& tp : block_pairs) tp.clear();
     // Coarse to fine: every coarse_stride-th point while the pose still moves a lot.
     const std::size_t stride = coarse ? static_cast<std::size_t>(options_.coarse_stride) : 1;
     if (use_d2m) {
@@ -642,13 +642,13 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
           if (matched_slot[i] < 0) continue;  // nearest to a passenger segment
           const auto k = static_cast<std::uint32_t>(matched_slot[i]);
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
-          thread_pairs[t].push_back({model_points[k], data.points_in_world[j]});
+          block_pairs[t].push_back({model_points[k], data.points_in_world[j]});
         }
       });
     }
     std::size_t d2m_count = 0;
     pairs.clear();
-    for (auto& tp : thread_pairs) {
+    for (auto& tp : block_pairs) {
       pairs.insert(pairs.end(), tp.begin(), tp.end());
       tp.clear();
     }
@@ -661,10 +661,10 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
           double d2;
           if (!data_index.NearestWithin(posed[k], max_sq, j, d2)) continue;  // the bound prunes the search
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
-          thread_pairs[t].push_back({model_points[k], data.points_in_world[j]});
+          block_pairs[t].push_back({model_points[k], data.points_in_world[j]});
         }
       });
-      for (auto& tp : thread_pairs) pairs.insert(pairs.end(), tp.begin(), tp.end());
+      for (auto& tp : block_pairs) pairs.insert(pairs.end(), tp.begin(), tp.end());
     }
     if (pairs.empty()) break;
     const double pair_scale = 1.0 / static_cast<double>(pairs.size());

@@ -349,10 +349,11 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
   ::swimcap::track::TrackerOptions tracker_options = options.tracker;
   if (options.chain.rfind("swim", 0) == 0) tracker_options.partial_reacquire = true;
-  if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0)
+  if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0) {
     tracker_options.workspace =
         ::swimcap::track::SwimArmWorkspace(model, options.chain != "swim-left", options.midline_crossing);
-  tracker_options.workspace.min_fold = options.min_elbow_angle * std::numbers::pi / 180;
+    tracker_options.workspace.min_fold = options.min_elbow_angle * std::numbers::pi / 180;
+  }
   if (tracker_options.out_of_view && tracker_options.reacquire_poses.empty()) {
     for (const body::Posture& posture : TemplatePostures(model, options.chain, nullptr)) {
       tracker_options.reacquire_poses.push_back(body::ForwardKinematics(model, posture));

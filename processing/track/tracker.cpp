@@ -116,8 +116,8 @@ bool VisibilityFitter::OutsideWorkspace(const body::BodyPose& pose, int s) const
     if (!hinge_[h]) return false;
     const int parent = icp_.model().body->segments[h].parent;
     const Eigen::Vector3d joint = pose.world_from_segment[h].translation;
+    const Eigen::Vector3d a = pose.world_from_segment[parent].translation - joint;
     for (int c : children_[h]) {
-      const Eigen::Vector3d a = pose.world_from_segment[parent].translation - joint;
       const Eigen::Vector3d b = pose.world_from_segment[c].translation - joint;
       if (a.norm() > 1e-9 && b.norm() > 1e-9 && std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) < w.min_fold)
         return true;
