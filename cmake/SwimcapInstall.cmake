@@ -58,6 +58,8 @@ set(CPACK_DEBIAN_PACKAGE_SECTION video)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 # Runtime libraries found by dpkg-shlibdeps (dpkg-dev) from the installed binaries ...
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# Stripped, as Debian ships binaries: the build trees keep the line tables for backtraces.
+set(CPACK_STRIP_FILES ON)
 # ... plus what the daemons use but do not link: ffprobe for checks, chrony for the clock,
 # systemd for the units, sysusers and udev rules.
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd, adduser")

@@ -54,6 +54,9 @@ listen = "127.0.0.1:$CONSOLE_PORT"
 token = "$CONSOLE_TOKEN"
 expected_nodes = ["n1", "n2"]
 notes_file = "$WORK/server/console_notes.jsonl"
+# The nodes record a few MiB under $WORK: the 2 GiB default would block Start on a test
+# machine short of disk, which is not what this test is about (console/state tests it).
+low_disk_mib = 64
 TOML
 
 # The nodes' rig (pool6 at 160x120), made while the server starts.

@@ -23,7 +23,7 @@ done
 echo "built programs: ${built[*]}"
 
 # ---- 1. cmake --install ---------------------------------------------------------------------
-DESTDIR=$tmp/dest cmake --install "$build" --prefix /usr >"$tmp/install.log" 2>&1 || { cat "$tmp/install.log"; fail "cmake --install"; }
+DESTDIR=$tmp/dest cmake --install "$build" --prefix /usr --strip >"$tmp/install.log" 2>&1 || { cat "$tmp/install.log"; fail "cmake --install"; }
 d=$tmp/dest/usr
 for f in lib/systemd/system/swimcap-server.service lib/systemd/system/swimcap-client.service \
          lib/sysusers.d/swimcap.conf lib/sysctl.d/60-swimcap.conf lib/udev/rules.d/70-swimcap-cameras.rules \
@@ -74,6 +74,8 @@ for p in "${built[@]}"; do
   "$root/usr/bin/$p" --help >"$tmp/help.txt" 2>&1 || fail "$p --help exited $?: $(head -3 "$tmp/help.txt")"
   grep -qi 'usage\|options' "$tmp/help.txt" || fail "$p --help printed no usage"
   ldd "$root/usr/bin/$p" | grep -q 'not found' && fail "$p has unresolved libraries: $(ldd "$root/usr/bin/$p" | grep 'not found')"
+  # Shipped stripped (CPACK_STRIP_FILES): the build tree's debug sections are 50-200 MB a program.
+  readelf -S "$root/usr/bin/$p" | grep -q '\.debug_' && fail "$p is not stripped in the .deb"
   echo "ok: /usr/bin/$p --help"
 done
 
