@@ -4,10 +4,11 @@
 #include <array>
 #include <cmath>
 #include <functional>
-#include <stdexcept>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <stdexcept>
 #include <unordered_map>
 
 #include <Eigen/Cholesky>
@@ -587,15 +588,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     std::uint32_t model;  // index into model_ arrays
     Vector3d target;      // data point in the world
   };
-  // Nearest model point (TrackModel index) of a data point over every segment with
-  // points, or over the matched ones only when all are matched.
   const double max_sq = options_.max_distance * options_.max_distance;
-  auto nearest_model = [&](const PosedBounds& bounds, const BodyPose& pose, const Vector3d& q,
-                           std::uint32_t& model_index, double& d2) {
-    int segment = -1;
-    d2 = max_sq;
-    return NearestModelPoint(bounds, pose, q, max_sq, nullptr, segment, model_index, d2);
-  };
   std::vector<std::int32_t> matched_slot(model_.segment.size(), -1);  // model index -> k
   for (std::size_t k = 0; k < model_points.size(); ++k) matched_slot[model_points[k]] = static_cast<std::int32_t>(k);
   std::vector<Vector3d> posed(model_points.size()), posed_normals(model_points.size());
@@ -619,6 +612,47 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     normal = w.rotation * model_.normal_in_segment[i];
   };
 
+  // Each point's nearest in the previous iteration: its distance at the new pose bounds the
+  // search from the start (the nearest moves little between iterations), so the trees
+  // prune far more; the nearest found is the same (the previous one unless one is closer).
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> d2m_previous(data.points_in_world.size(), kNone);
+  std::vector<std::uint32_t> m2d_previous(model_points.size(), kNone);
+  // Nearest model point (TrackModel index, kNone beyond max_distance) of data point j.
+  auto nearest_model_of = [&](const PosedBounds& bounds, const BodyPose& pose, std::size_t j, double& d2) {
+    const Vector3d& q = data.points_in_world[j];
+    std::uint32_t i = kNone;
+    d2 = max_sq;
+    if (const std::uint32_t p = d2m_previous[j]; p != kNone) {
+      const double dp = (pose.world_from_segment[model_.segment[p]] * model_.point_in_segment[p] - q).squaredNorm();
+      if (dp < max_sq) {
+        i = p;
+        d2 = dp;
+      }
+    }
+    int segment = -1;
+    std::uint32_t closer;
+    if (NearestModelPoint(bounds, pose, q, d2, nullptr, segment, closer, d2)) i = closer;
+    d2m_previous[j] = i;
+    return i;
+  };
+  // Nearest data point (kNone beyond max_distance) of matched model point k, posed.
+  auto nearest_data_of = [&](std::size_t k, double& d2) {
+    std::uint32_t j = kNone;
+    d2 = max_sq;
+    if (const std::uint32_t p = m2d_previous[k]; p != kNone) {
+      const double dp = (posed[k] - data.points_in_world[p]).squaredNorm();
+      if (dp < max_sq) {
+        j = p;
+        d2 = dp;
+      }
+    }
+    std::uint32_t closer;
+    if (data_index.NearestWithin(posed[k], d2, closer, d2)) j = closer;  // the bound prunes the search
+    m2d_previous[k] = j;
+    return j;
+  };
+
   std::vector<Pair> pairs;
   std::vector<std::vector<Pair>> block_pairs(kMaxBlocks);
   double lambda = 1e-3;
@@ -636,9 +670,9 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       const PosedBounds bounds = Bounds(result.pose);
       ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int t) {
         for (std::size_t j = (b + stride - 1) / stride * stride; j < e; j += stride) {
-          std::uint32_t i;
           double d2;
-          if (!nearest_model(bounds, result.pose, data.points_in_world[j], i, d2)) continue;
+          const std::uint32_t i = nearest_model_of(bounds, result.pose, j, d2);
+          if (i == kNone) continue;
           if (matched_slot[i] < 0) continue;  // nearest to a passenger segment
           const auto k = static_cast<std::uint32_t>(matched_slot[i]);
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
@@ -657,9 +691,9 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       ParallelFor(pool_.get(), posed.size(), [&](std::size_t b, std::size_t e, int t) {
         for (std::size_t k = (b + stride - 1) / stride * stride; k < e; k += stride) {
           if (options_.observed && !options_.observed->contains(posed[k])) continue;  // no data can be there
-          std::uint32_t j;
           double d2;
-          if (!data_index.NearestWithin(posed[k], max_sq, j, d2)) continue;  // the bound prunes the search
+          const std::uint32_t j = nearest_data_of(k, d2);
+          if (j == kNone) continue;
           if (data_normals && posed_normals[k].dot(data.normals_in_world[j]) < options_.min_normal_dot) continue;
           block_pairs[t].push_back({model_points[k], data.points_in_world[j]});
         }
@@ -910,16 +944,21 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     // Nearest neighbours in parallel, sums in input order (the same for any thread count).
     std::vector<int> segment_of(data.points_in_world.size(), -1);
     std::vector<double> d2_of(data.points_in_world.size(), 0.0);
+    std::vector<double> explained_d2(data.points_in_world.size(), max_sq);
     const PosedBounds bounds = Bounds(result.pose);
     ParallelFor(pool_.get(), data.points_in_world.size(), [&](std::size_t b, std::size_t e, int) {
       for (std::size_t j = b; j < e; ++j) {
-        std::uint32_t i;
         double d2;
-        if (!nearest_model(bounds, result.pose, data.points_in_world[j], i, d2) || matched_slot[i] < 0) continue;
+        const std::uint32_t i = nearest_model_of(bounds, result.pose, j, d2);
+        explained_d2[j] = d2;
+        if (i == kNone || matched_slot[i] < 0) continue;
         segment_of[j] = model_.segment[model_points[static_cast<std::uint32_t>(matched_slot[i])]];
         d2_of[j] = d2;
       }
     });
+    double explained_sq = 0;
+    for (double d2 : explained_d2) explained_sq += d2;
+    result.explained_rms = explained_d2.empty() ? 0 : std::sqrt(explained_sq / static_cast<double>(explained_d2.size()));
     for (std::size_t j = 0; j < segment_of.size(); ++j) {
       const int s = segment_of[j];
       if (s < 0) continue;
@@ -932,9 +971,8 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     std::vector<char> reached(posed.size(), 0);
     ParallelFor(pool_.get(), posed.size(), [&](std::size_t b, std::size_t e, int) {
       for (std::size_t k = b; k < e; ++k) {
-        std::uint32_t j;
         double d2;
-        reached[k] = data_index.NearestWithin(posed[k], max_sq, j, d2);
+        reached[k] = nearest_data_of(k, d2) != kNone;
       }
     });
     for (std::size_t k = 0; k < posed.size(); ++k) {

@@ -165,6 +165,10 @@ struct FitResult {
   /// is flagged kept_prediction and lost. Fit never returns a non-finite pose.
   bool non_finite = false;
   double rms = 0;  ///< data-to-model RMS over all matched segments, m
+  /// RMS over all data of the distance to the nearest model point of any segment, capped
+  /// at max_distance: ArticulatedIcp::Explain(data, pose).rms of the returned pose (to
+  /// rounding), computed with the final residuals at no extra search, m.
+  double explained_rms = 0;
 };
 
 /// The rotation nearest to `m` (SVD projection onto SO(3)). Compositions of rotation

@@ -213,6 +213,73 @@ TEST(ArticulatedIcp, ModelOutsideTheObservedVolumeIsNotPulledIntoIt) {
   EXPECT_LT(e_with, e_without);  // 0.46 against 0.97 mm here; on hulls with caps the slide reached 388 mm
 }
 
+// The searches start from each point's nearest of the previous iteration (a bound, not
+// an answer): the residuals of the fitted pose are those of a brute-force nearest over
+// every model point, and explained_rms is Explain's at that pose (to rounding: a bound
+// from the previous nearest is a world-frame distance, the trees' are in the segment frame). The data has a second
+// arm's worth of noise so that some points are beyond max_distance or nearest to a
+// passenger segment.
+TEST(ArticulatedIcp, WarmStartedNearestPointsAreTheExactOnes) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  const Chain chain = Chain::SwimArm(model);
+  const Posture truth = swim.PostureAt(Milliseconds(400));
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  PointSet data = SampleData(model, truth_pose, std::vector<bool>(model.segments.size(), true), 17, 4000);
+  std::mt19937 rng(12);
+  std::normal_distribution<double> noise(0, 0.03);
+  for (std::size_t j = 0; j < data.points_in_world.size(); j += 7) {
+    data.points_in_world[j] += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  }
+  data.normals_in_world.clear();
+  const BodyPose start = body::ForwardKinematics(
+      model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, 8, 20, rng));
+  IcpOptions options;
+  options.threads = 2;
+  const ArticulatedIcp icp(track_model, chain, options);
+  const FitResult fit = icp.Fit(data, start);
+  ASSERT_GT(fit.iterations, 1);
+
+  const double max_sq = options.max_distance * options.max_distance;
+  const int n = static_cast<int>(model.segments.size());
+  std::vector<int> count(n, 0);
+  std::vector<double> sum(n, 0.0);
+  double explained = 0;
+  int far = 0, passenger = 0;
+  for (const Eigen::Vector3d& q : data.points_in_world) {
+    double best = max_sq;
+    int segment = -1;
+    for (std::size_t i = 0; i < track_model.segment.size(); ++i) {
+      const int s = track_model.segment[i];
+      const double d2 = (fit.pose.world_from_segment[s] * track_model.point_in_segment[i] - q).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        segment = s;
+      }
+    }
+    explained += best;
+    if (segment < 0) {
+      ++far;
+    } else if (!chain.matched[segment]) {
+      ++passenger;
+    } else {
+      ++count[segment];
+      sum[segment] += best;
+    }
+  }
+  EXPECT_GT(far + passenger, 0);
+  for (int s = 0; s < n; ++s) {
+    EXPECT_EQ(fit.segments[s].data_points, count[s]) << model.segments[s].name;
+    if (count[s] > 0) {
+      EXPECT_NEAR(fit.segments[s].rms, std::sqrt(sum[s] / count[s]), 1e-12) << model.segments[s].name;
+    }
+  }
+  const double brute = std::sqrt(explained / static_cast<double>(data.points_in_world.size()));
+  EXPECT_NEAR(fit.explained_rms, brute, 1e-12);
+  EXPECT_NEAR(fit.explained_rms, icp.Explain(data, fit.pose).rms, 1e-12);
+}
+
 TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   body::FrontCrawlMotion swim;
   const TrackModel track_model = BuildTrackModel(swim.model(), kSparse);

@@ -399,8 +399,8 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
     for (std::size_t k = 0; k < starts.size(); ++k) {
       FitResult screen = full.Fit(data, starts[k].pose, options_.reacquire_screen_iterations);
       if (screen.non_finite) continue;
+      ranked.emplace_back(screen.explained_rms, k);
       starts[k].pose = std::move(screen.pose);
-      ranked.emplace_back(icp_.Explain(data, starts[k].pose).rms, k);
     }
     std::sort(ranked.begin(), ranked.end());
     std::vector<Start> kept;
@@ -559,8 +559,10 @@ FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* firs
                    (options_.retry_rms_ratio > 0 && (best.rms > bound || Lost(best) > last_lost_));
   bool accepted = !bad;
   if (bad) {
-    std::vector<body::BodyPose> retries = {last};
-    if (history_.size() == 2) retries.push_back(PredictConstantVelocity(icp_, history_.front(), last, true));
+    // With one pose in the history the prediction is that pose: the fit from it is the one
+    // just made (a fit is deterministic), so only a velocity has something to retry.
+    std::vector<body::BodyPose> retries;
+    if (history_.size() == 2) retries = {last, PredictConstantVelocity(icp_, history_.front(), last, true)};
     double best_score = score(best);
     for (const auto& start : retries) {
       FitResult fit = fitter_.Fit(data, start, &held_);

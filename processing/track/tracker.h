@@ -1,9 +1,11 @@
 // Frame-to-frame tracking: each frame's fit starts from the previous result advanced by a
 // constant-velocity prediction of every link (parent_from_segment in the re-rooted tree).
 // A fit that comes out clearly worse than the recent frames (residual above
-// retry_rms_ratio x their median, or a matched segment newly lost) is retried from the
-// previous pose without the velocity, and from the prediction of the root alone (the
-// links kept), and the best of the fits by residual (+ 10 mm per lost segment) is kept;
+// retry_rms_ratio x their median, or a matched segment newly lost) is retried, when it
+// was predicted with a velocity, from the previous pose without it and from the
+// prediction of the root alone (the links kept) (without a velocity the prediction is the
+// previous pose, and a fit from it the one just made), and the best of the fits by
+// residual (+ 10 mm per lost segment) is kept;
 // a frame still worse than that bound does not feed the velocity of the next.
 //
 // Out of view: a matched segment of the chain that no data reaches (fewer than
