@@ -78,6 +78,7 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
   o.track.threads = track.Get<int>("threads", o.track.threads, {1, 64});
   o.track.match_pelvis_head = track.Get<bool>("match_pelvis_head", o.track.match_pelvis_head);
   o.track.reacquire_backoff = track.Get<int>("reacquire_backoff", o.track.reacquire_backoff, {0, 1000});
+  o.track.reacquire_prescreen = track.Get<int>("reacquire_prescreen", o.track.reacquire_prescreen, {0, 1000});
   o.track.midline_crossing = track.Get<double>("midline_crossing", o.track.midline_crossing, {-1.0, 2.0});
   o.track.min_elbow_angle = track.Get<double>("min_elbow_angle", o.track.min_elbow_angle, {0.0, 179.0});
 

@@ -105,6 +105,9 @@ struct TrackStageOptions {
   /// Re-acquisition back-off, frames (TrackerOptions::reacquire_backoff; 0 = search every
   /// frame with a segment out of view).
   int reacquire_backoff = 3;
+  /// Re-acquisition starts screened, the nearest the unexplained data first
+  /// (TrackerOptions::reacquire_prescreen; 0 = every start).
+  int reacquire_prescreen = 6;
   /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline, m
   /// (track::Workspace; < 0 = no limit).
   double midline_crossing = 0.15;

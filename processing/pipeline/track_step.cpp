@@ -42,7 +42,8 @@ nlohmann::json TrackOptionsJson(const StageContext& ctx) {
   const Eigen::AlignedBox3d v = TrackVolume(ctx);
   return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
           {"max_iterations", t.max_iterations}, {"match_pelvis_head", t.match_pelvis_head},
-          {"reacquire_backoff", t.reacquire_backoff}, {"midline_crossing", t.midline_crossing},
+          {"reacquire_backoff", t.reacquire_backoff}, {"reacquire_prescreen", t.reacquire_prescreen},
+          {"midline_crossing", t.midline_crossing},
           {"min_elbow_angle", t.min_elbow_angle},
           {"volume", {v.min().x(), v.min().y(), v.min().z(), v.max().x(), v.max().y(), v.max().z()}}};
 }
@@ -68,6 +69,7 @@ nlohmann::json RunTrack(StageContext& ctx) {
   o.volume = TrackVolume(ctx);
   o.match_pelvis_head = t.match_pelvis_head;
   o.tracker.reacquire_backoff = t.reacquire_backoff;
+  o.tracker.reacquire_prescreen = t.reacquire_prescreen;
   o.midline_crossing = t.midline_crossing;
   o.min_elbow_angle = t.min_elbow_angle;
   o.Check();

@@ -114,6 +114,10 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--reacquire-candidates", o.tracker.reacquire_candidates, "See --reacquire-screen-iterations")
       ->capture_default_str();
+  cmd->add_option("--reacquire-prescreen", o.tracker.reacquire_prescreen,
+                  "Re-acquisition: only this many starts, those whose re-placed segments lie nearest the data the "
+                  "visible body leaves unexplained, are screened (0 = every start)")
+      ->capture_default_str();
   cmd->add_option("--reacquire-backoff", o.tracker.reacquire_backoff,
                   "After a re-acquisition search that returned nothing, this many frames search again only when "
                   "the unexplained data grew by --reacquire-growth or the out-of-view segments changed (0 = every frame)")

@@ -44,6 +44,7 @@ void TrackStageOptions::Check() const {
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
   if (tracker.reacquire_backoff < 0) throw OptionsError("reacquire-backoff", "must be >= 0");
+  if (tracker.reacquire_prescreen < 0) throw OptionsError("reacquire-prescreen", "must be >= 0");
   if (!(tracker.reacquire_growth >= 1)) throw OptionsError("reacquire-growth", "must be >= 1");
   if (!(volume_margin >= 0)) throw OptionsError("volume-margin", "must be >= 0");
   if (volume) {

@@ -2,12 +2,22 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
+
+#include <nanoflann.hpp>
 
 #include "common/body/rotation.h"
+#include "processing/io/point_kdtree.h"
 
 namespace swimcap::track {
+
+namespace {
+// Every this many model points scores a re-acquisition start (TrackerOptions::reacquire_prescreen).
+constexpr std::size_t kPrescreenStride = 4;
+}  // namespace
 
 body::BodyPose PredictConstantVelocity(const ArticulatedIcp& icp, const body::BodyPose& before,
                                        const body::BodyPose& last, bool root_only) {
@@ -57,6 +67,7 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
   if (options_.reacquire_screen_iterations < 0)
     throw std::invalid_argument("TrackerOptions: reacquire_screen_iterations must be >= 0");
   if (options_.reacquire_candidates < 1) throw std::invalid_argument("TrackerOptions: reacquire_candidates must be >= 1");
+  if (options_.reacquire_prescreen < 0) throw std::invalid_argument("TrackerOptions: reacquire_prescreen must be >= 0");
   if (options_.reacquire_backoff < 0) throw std::invalid_argument("TrackerOptions: reacquire_backoff must be >= 0");
   if (!(options_.reacquire_growth >= 1)) throw std::invalid_argument("TrackerOptions: reacquire_growth must be >= 1");
   const auto& segments = icp_.model().body->segments;
@@ -390,6 +401,52 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
       }
       starts.push_back({std::move(start), limb_mode});
     }
+  }
+  // Pre-ranking: only the starts whose re-placed segments lie nearest data are screened.
+  // An out-of-view segment must return onto data the visible body left unexplained, a
+  // re-placed limb onto any data; a start with its hand in empty water or on the torso's
+  // points rarely survives the screen (17 starts per search were a third of a take's
+  // tracking time).
+  const auto prescreen = static_cast<std::size_t>(options_.reacquire_prescreen);
+  if (prescreen > 0 && starts.size() > prescreen) {
+    std::vector<Eigen::Vector3d> loose;
+    for (std::size_t j = 0; j < before.distance.size(); ++j) {
+      if (before.distance[j] > options_.new_data_distance) loose.push_back(data.points_in_world[j]);
+    }
+    const processing::io::PointCloudAdaptor loose_cloud{&loose}, all_cloud{&data.points_in_world};
+    processing::io::PointKdTree loose_tree(3, loose_cloud, nanoflann::KDTreeSingleIndexAdaptorParams(12));
+    processing::io::PointKdTree all_tree(3, all_cloud, nanoflann::KDTreeSingleIndexAdaptorParams(12));
+    loose_tree.buildIndex();
+    all_tree.buildIndex();
+    const TrackModel& model = icp_.model();
+    const double cap = icp_.options().max_distance * icp_.options().max_distance;
+    auto nearest_sq = [&](const processing::io::PointKdTree& tree, const Eigen::Vector3d& q) {
+      std::uint32_t index = 0;
+      double d2 = cap;
+      nanoflann::KNNResultSet<double, std::uint32_t> result(1);
+      result.init(&index, &d2);
+      d2 = cap;
+      tree.findNeighbors(result, q.data(), nanoflann::SearchParams(32, 0.0f, false));
+      return std::min(d2, cap);
+    };
+    std::vector<std::pair<double, std::size_t>> ranked;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      double sum = 0;
+      int count = 0;
+      for (std::size_t i = 0; i < model.segment.size(); i += kPrescreenStride) {
+        const int s = model.segment[i];
+        const bool out = !visible[s] && base.matched[s];
+        if (!out && !(starts[k].limb && limb[s])) continue;
+        const Eigen::Vector3d q = starts[k].pose.world_from_segment[s] * model.point_in_segment[i];
+        sum += out ? (loose.empty() ? cap : nearest_sq(loose_tree, q)) : nearest_sq(all_tree, q);
+        ++count;
+      }
+      ranked.emplace_back(count > 0 ? sum / count : cap, k);
+    }
+    std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<Start> kept;
+    for (std::size_t k = 0; k < prescreen; ++k) kept.push_back(std::move(starts[ranked[k].second]));
+    starts = std::move(kept);
   }
   // Screening: a short fit of each start, the best few by explained RMS go on (from where
   // their short fit stopped, so the full fit costs no more than one from the start).

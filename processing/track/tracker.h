@@ -109,6 +109,12 @@ struct TrackerOptions {
   /// 65 % of the demo take's tracking time.
   int reacquire_screen_iterations = 6;
   int reacquire_candidates = 2;  ///< >= 1
+  /// Before screening, the starts are ranked by how near their re-placed segments lie to
+  /// data (out-of-view segments to the data the visible body leaves unexplained, a
+  /// re-placed limb to any), and only this many best are screened (0 = every start).
+  /// 6 of the 17 crawl starts: six takes' tracking 9-22 % faster, silent > 50 mm elbow /
+  /// wrist sets 36 / 61 -> 21 / 50 (docs/processing.md).
+  int reacquire_prescreen = 6;  ///< >= 0
   /// Back-off: after a search that returned nothing, the next this many frames search
   /// again only when the data the visible body leaves unexplained has grown by
   /// reacquire_growth or the out-of-view segments changed (an arm above the water leaves

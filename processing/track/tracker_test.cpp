@@ -166,6 +166,53 @@ TEST(Tracker, ReacquisitionBacksOffWhileTheUnexplainedDataStaysTheSame) {
   }
 }
 
+// Pre-ranked re-acquisition: with the crawl's eight template postures (17 starts with the
+// limb re-placed), a forearm and hand gone for 0.4 s come back onto their own data when
+// only the best-ranked start is screened, as when every start is. (From the current
+// links alone, without templates, the hand stays 0.47 m off.)
+TEST(Tracker, PrescreenedReacquisitionStartsNearTheReturningArm) {
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
+  ArticulatedIcp icp(track_model, chain);
+  std::vector<body::BodyPose> templates;
+  for (int k = 0; k < 8; ++k) {
+    body::Posture posture = swim.PostureAt(swim.period() * k / 8);
+    posture.world_from_root.translation.setZero();
+    templates.push_back(body::ForwardKinematics(model, posture));
+  }
+  constexpr int kFrames = 16, kGone = 3, kBack = 13;
+  std::vector<body::BodyPose> truth;
+  for (int f = 0; f < kFrames; ++f) truth.push_back(swim.PoseAt(Milliseconds(200 + 40 * f)));
+  for (const int prescreen : {0, 1}) {
+    TrackerOptions options;
+    options.reacquire_poses = templates;
+    options.reacquire_prescreen = prescreen;
+    SequenceTracker tracker(icp, options);
+    for (int f = 0; f < kFrames; ++f) {
+      body::SurfaceSamplingOptions sampling;
+      sampling.points_per_square_metre = 6000;
+      sampling.seed = 700 + f;
+      PointSet data;
+      const bool gone = f >= kGone && f < kBack;
+      for (const auto& s : body::SampleSurface(body::Pose(model, truth[f]), sampling)) {
+        if (!chain.matched[s.segment]) continue;
+        if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
+        data.points_in_world.push_back(s.point_in_world);
+        data.normals_in_world.push_back(s.normal_in_world);
+      }
+      const FitResult fit = tracker.Next(data, &truth[0]);
+      EXPECT_EQ(fit.segments[body::kRightHand].out_of_view, gone) << "prescreen " << prescreen << " frame " << f;
+      for (int s : {body::kRightHand, body::kRightForearm}) {
+        const double e = (fit.pose.world_from_segment[s].translation - truth[f].world_from_segment[s].translation).norm();
+        if (f >= kBack) {
+          EXPECT_LT(e, 0.005) << "prescreen " << prescreen << " frame " << f << " " << model.segments[s].name;
+        }
+      }
+    }
+    EXPECT_GE(tracker.reacquired(), 1) << "prescreen " << prescreen;
+  }
+}
+
 // A segment mostly outside the carving volume (IcpOptions::observed) is out of view even
 // with some data of its own inside: a hand reaching past the end of the volume is not
 // fitted to the stub of it the hull keeps. The box here cuts off 70 % of the hand.
