@@ -91,6 +91,7 @@ TEST(PipelineConfig, ErrorsNameFileLineAndKey) {
   EXPECT_THAT(ErrorOf(base + "[fields]\nmode = \"blend\"\n"), AllOf(HasSubstr("fields.mode"), HasSubstr("bob")));
   EXPECT_THAT(ErrorOf(base + "[segment.modes]\n\"lat-1\" = \"side\"\n"), HasSubstr("segment.modes.lat-1"));
   EXPECT_THAT(ErrorOf(base + "[track]\ninit = \"truth\"\n"), AllOf(HasSubstr("track.init"), HasSubstr("[truth]")));
+  EXPECT_THAT(ErrorOf(base + "[track]\nreacquire_prescreen = -1\n"), HasSubstr("track.reacquire_prescreen"));
   EXPECT_THAT(ErrorOf("[take]\nrig = \"r.yaml\"\n"), HasSubstr("take.empty"));
   EXPECT_THAT(ErrorOf("[take\n"), HasSubstr("pool/pipeline.toml:1"));
   EXPECT_EQ(ErrorOf(base), "");
@@ -101,6 +102,7 @@ TEST(PipelineConfig, ExampleFileParses) {
   ASSERT_NE(source, nullptr);
   const PipelineOptions o = ReadPipelineConfig(std::string(source) + "/deploy/config/pipeline.example.toml");
   EXPECT_EQ(o.report.overlays, 3);
+  EXPECT_EQ(o.track.reacquire_prescreen, 6);
   EXPECT_TRUE(o.truth.dir.empty());
 }
 
