@@ -15,7 +15,7 @@ PixelMixtures::PixelMixtures(const MixtureParams& params) : p_(params) {
   if (p_.max_modes < 1 || p_.max_modes > 255) throw std::invalid_argument("PixelMixtures: max_modes out of range");
 }
 
-void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
+void PixelMixtures::Prepare(const cv::Mat& frame, float& alpha) {
   if (frozen_) throw std::logic_error("PixelMixtures: Update() after Freeze()");
   if (frame.type() != CV_8UC3) throw std::invalid_argument("PixelMixtures: frames must be CV_8UC3");
   if (used_.empty() || alpha >= 1.f || frame.size() != size_) {
@@ -25,78 +25,119 @@ void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
     used_.assign(static_cast<std::size_t>(size_.area()), 0);
     alpha = std::min(alpha, 1.f);
   }
-  if (mask) mask->create(size_, CV_8UC1);
+}
+
+bool PixelMixtures::UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) const {
   const int K = p_.max_modes;
   const float a = alpha, a1 = 1.f - alpha, prune = -alpha * p_.complexity_reduction;
   const float Tb = p_.var_threshold, Tg = p_.var_threshold_gen, TB = p_.background_ratio;
+  int n = used;
+  const float d0 = px[0], d1 = px[1], d2v = px[2];
+  bool background = false, fits = false;
+  float total = 0.f;
+  int kept = 0;
+  for (int k = 0; k < n; ++k) {
+    float* mode = m + k * kModeFloats;
+    float w = a1 * mode[0] + prune;
+    if (!fits) {
+      const float var = mode[1];
+      const float e0 = mode[2] - d0, e1 = mode[3] - d1, e2 = mode[4] - d2v;
+      const float dist2 = e0 * e0 + e1 * e1 + e2 * e2;
+      if (total < TB && dist2 < Tb * var) background = true;
+      if (dist2 < Tg * var) {
+        fits = true;
+        w += a;
+        const float kk = a / w;
+        mode[2] -= kk * e0, mode[3] -= kk * e1, mode[4] -= kk * e2;
+        mode[1] = std::clamp(var + kk * (dist2 - var), p_.var_min, p_.var_max);
+        mode[0] = w;
+        // Keep the weight order: the updated mode moves up past lighter ones.
+        for (int j = k; j > 0 && m[(j - 1) * kModeFloats] <= m[j * kModeFloats]; --j)
+          std::swap_ranges(m + (j - 1) * kModeFloats, m + j * kModeFloats, m + j * kModeFloats);
+        total += w;
+        continue;
+      }
+    }
+    mode[0] = w;
+    total += w;
+  }
+  // Drop modes whose weight fell below the prune level (keeping the order).
+  for (int k = 0; k < n; ++k) {
+    float* mode = m + k * kModeFloats;
+    if (mode[0] < -prune || mode[0] <= 0.f) {
+      total -= std::max(mode[0], 0.f);
+      continue;
+    }
+    if (kept != k) std::copy(mode, mode + kModeFloats, m + kept * kModeFloats);
+    ++kept;
+  }
+  n = kept;
+  if (n > 0 && total > 0.f) {
+    const float inv = 1.f / total;
+    for (int k = 0; k < n; ++k) m[k * kModeFloats] *= inv;
+  }
+  if (!fits) {
+    int k = n == K ? K - 1 : n++;
+    float* mode = m + k * kModeFloats;
+    if (n == 1) {
+      mode[0] = 1.f;
+    } else {
+      mode[0] = a;
+      for (int j = 0; j < n - 1; ++j) m[j * kModeFloats] *= a1;
+    }
+    mode[1] = p_.var_init;
+    mode[2] = d0, mode[3] = d1, mode[4] = d2v;
+    for (int j = k; j > 0 && m[(j - 1) * kModeFloats] <= a; --j)
+      std::swap_ranges(m + (j - 1) * kModeFloats, m + j * kModeFloats, m + j * kModeFloats);
+  }
+  used = static_cast<std::uint8_t>(n);
+  return background;
+}
+
+void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
+  Prepare(frame, alpha);
+  if (mask) mask->create(size_, CV_8UC1);
+  const std::size_t stride = static_cast<std::size_t>(p_.max_modes) * kModeFloats;
   for (int y = 0; y < size_.height; ++y) {
     const std::uint8_t* px = frame.ptr<std::uint8_t>(y);
     std::uint8_t* out = mask ? mask->ptr<std::uint8_t>(y) : nullptr;
     for (int x = 0; x < size_.width; ++x, px += 3) {
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width) + static_cast<std::size_t>(x);
-      float* m = &model_[i * static_cast<std::size_t>(K) * kModeFloats];
-      int n = used_[i];
-      const float d0 = px[0], d1 = px[1], d2v = px[2];
-      bool background = false, fits = false;
-      float total = 0.f;
-      int kept = 0;
-      for (int k = 0; k < n; ++k) {
-        float* mode = m + k * kModeFloats;
-        float w = a1 * mode[0] + prune;
-        if (!fits) {
-          const float var = mode[1];
-          const float e0 = mode[2] - d0, e1 = mode[3] - d1, e2 = mode[4] - d2v;
-          const float dist2 = e0 * e0 + e1 * e1 + e2 * e2;
-          if (total < TB && dist2 < Tb * var) background = true;
-          if (dist2 < Tg * var) {
-            fits = true;
-            w += a;
-            const float kk = a / w;
-            mode[2] -= kk * e0, mode[3] -= kk * e1, mode[4] -= kk * e2;
-            mode[1] = std::clamp(var + kk * (dist2 - var), p_.var_min, p_.var_max);
-            mode[0] = w;
-            // Keep the weight order: the updated mode moves up past lighter ones.
-            for (int j = k; j > 0 && m[(j - 1) * kModeFloats] <= m[j * kModeFloats]; --j)
-              std::swap_ranges(m + (j - 1) * kModeFloats, m + j * kModeFloats, m + j * kModeFloats);
-            total += w;
-            continue;
-          }
-        }
-        mode[0] = w;
-        total += w;
-      }
-      // Drop modes whose weight fell below the prune level (keeping the order).
-      for (int k = 0; k < n; ++k) {
-        float* mode = m + k * kModeFloats;
-        if (mode[0] < -prune || mode[0] <= 0.f) {
-          total -= std::max(mode[0], 0.f);
-          continue;
-        }
-        if (kept != k) std::copy(mode, mode + kModeFloats, m + kept * kModeFloats);
-        ++kept;
-      }
-      n = kept;
-      if (n > 0 && total > 0.f) {
-        const float inv = 1.f / total;
-        for (int k = 0; k < n; ++k) m[k * kModeFloats] *= inv;
-      }
-      if (!fits) {
-        int k = n == K ? K - 1 : n++;
-        float* mode = m + k * kModeFloats;
-        if (n == 1) {
-          mode[0] = 1.f;
-        } else {
-          mode[0] = a;
-          for (int j = 0; j < n - 1; ++j) m[j * kModeFloats] *= a1;
-        }
-        mode[1] = p_.var_init;
-        mode[2] = d0, mode[3] = d1, mode[4] = d2v;
-        for (int j = k; j > 0 && m[(j - 1) * kModeFloats] <= a; --j)
-          std::swap_ranges(m + (j - 1) * kModeFloats, m + j * kModeFloats, m + j * kModeFloats);
-      }
-      used_[i] = static_cast<std::uint8_t>(n);
+      const bool background = UpdatePixel(&model_[i * stride], used_[i], px, alpha);
       if (out) out[x] = background ? 0 : 255;
     }
+  }
+}
+
+void PixelMixtures::UpdateMany(const std::vector<cv::Mat>& frames, const std::vector<float>& alphas) {
+  if (frames.size() != alphas.size()) throw std::invalid_argument("PixelMixtures: one learning rate per frame");
+  std::size_t first = 0;
+  // A restart (the first frame, or a rate >= 1) resets the model: those frames one by one.
+  while (first < frames.size() && (used_.empty() || alphas[first] >= 1.f)) {
+    Update(frames[first], alphas[first]);
+    ++first;
+  }
+  std::size_t last = first;
+  while (last < frames.size() && alphas[last] < 1.f) {
+    float alpha = alphas[last];
+    Prepare(frames[last], alpha);  // the checks; no restart, the model exists
+    ++last;
+  }
+  // Pixel by pixel, every frame in turn: a pixel's modes stay in cache (the model is 100
+  // bytes a pixel, 20 MB for a 720x288 field, and streaming it per frame bound Update()).
+  const std::size_t stride = static_cast<std::size_t>(p_.max_modes) * kModeFloats;
+  std::vector<const std::uint8_t*> rows(last - first);
+  for (int y = 0; y < size_.height; ++y) {
+    for (std::size_t f = first; f < last; ++f) rows[f - first] = frames[f].ptr<std::uint8_t>(y);
+    for (int x = 0; x < size_.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width) + static_cast<std::size_t>(x);
+      float* m = &model_[i * stride];
+      for (std::size_t f = first; f < last; ++f) UpdatePixel(m, used_[i], rows[f - first] + 3 * x, alphas[f]);
+    }
+  }
+  if (last < frames.size()) {  // a restart later in the batch
+    UpdateMany(std::vector<cv::Mat>(frames.begin() + static_cast<long>(last), frames.end()),
+               std::vector<float>(alphas.begin() + static_cast<long>(last), alphas.end()));
   }
 }
 

@@ -47,6 +47,9 @@ class PixelMixtures {
   /// (>= 1 restarts the model from this frame, as OpenCV does). `mask` (optional) gets the
   /// 0/255 classification made on the way. Frames must all have the first frame's size.
   void Update(const cv::Mat& frame, float alpha, cv::Mat* mask = nullptr);
+  /// Update(frames[i], alphas[i]) for every frame in order, pixel by pixel (the same
+  /// model, several times faster than frame by frame).
+  void UpdateMany(const std::vector<cv::Mat>& frames, const std::vector<float>& alphas);
   /// Builds the frozen tests; Update() afterwards is a logic error (std::logic_error).
   void Freeze();
   bool frozen() const { return frozen_; }
@@ -58,6 +61,12 @@ class PixelMixtures {
   double MeanTestsPerPixel() const;
 
  private:
+  // Checks a learning frame; restarts the model (alpha clamped to 1) on the first frame
+  // or a rate >= 1.
+  void Prepare(const cv::Mat& frame, float& alpha);
+  // One pixel's learning step (modes `m`, `used` of them) on BGR `px`; true = background.
+  bool UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) const;
+
   MixtureParams p_;
   cv::Size size_;
   bool frozen_ = false;

@@ -3,6 +3,7 @@
 // image must agree. Frames: a colour gradient with sensor noise, a patch flickering between
 // two colours (a two-mode background, like caustics), and a dark box moving in front.
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -74,6 +75,42 @@ TEST(GaussianMixture, AgreesWithOpenCvMog2LearnedAndFrozen) {
   EXPECT_LE(bg_max, 1.0);
   EXPECT_GT(foreground, 12 * 40 * 40 * 9 / 10);  // the box is found
   EXPECT_GT(ours.MeanTestsPerPixel(), 1.0);      // the flicker patch has two background modes
+}
+
+// Learning a batch pixel by pixel (the segmenter's way) gives the model frame by frame
+// learning gives, bit for bit: the same background image and the same frozen masks. The
+// batches include the restart of the first frame (rate 1) and one later in a batch.
+TEST(GaussianMixture, LearningInBatchesIsLearningFrameByFrame) {
+  std::mt19937 rng(5);
+  std::vector<cv::Mat> frames;
+  std::vector<float> rates;
+  for (int n = 1; n <= 30; ++n) {
+    frames.push_back(Frame(n % 7, n % 5 == 0, rng));
+    rates.push_back(n == 19 ? 1.f : 1.f / static_cast<float>(n));
+  }
+  PixelMixtures one(MixtureParams{}), many(MixtureParams{});
+  for (std::size_t k = 0; k < frames.size(); ++k) one.Update(frames[k], rates[k]);
+  for (std::size_t b = 0; b < frames.size(); b += 8) {
+    const std::size_t e = std::min(frames.size(), b + 8);
+    many.UpdateMany(std::vector<cv::Mat>(frames.begin() + static_cast<long>(b), frames.begin() + static_cast<long>(e)),
+                    std::vector<float>(rates.begin() + static_cast<long>(b), rates.begin() + static_cast<long>(e)));
+  }
+  one.Freeze();
+  many.Freeze();
+  cv::Mat diff;
+  cv::compare(one.BackgroundImage(), many.BackgroundImage(), diff, cv::CMP_NE);
+  EXPECT_EQ(cv::countNonZero(diff.reshape(1)), 0);
+  EXPECT_EQ(one.MeanTestsPerPixel(), many.MeanTestsPerPixel());
+  for (int t = 0; t < 5; ++t) {
+    const cv::Mat f = Frame(t, true, rng);
+    cv::Mat a, b;
+    one.Classify(f, a);
+    many.Classify(f, b);
+    EXPECT_EQ(Agreement(a, b), 1.0) << t;
+  }
+  PixelMixtures bad(MixtureParams{});
+  EXPECT_THROW(bad.UpdateMany({frames[0], cv::Mat(12, 10, CV_8UC3)}, {1.f, 0.5f}), std::invalid_argument);
+  EXPECT_THROW(bad.UpdateMany({frames[0]}, {1.f, 0.5f}), std::invalid_argument);
 }
 
 TEST(GaussianMixture, MisuseIsRefused) {

@@ -107,16 +107,27 @@ void Segmenter::Learn(const cv::Mat& frame) {
   if (mixtures_) {
     // 1/n for the first `history` frames: every learned frame weighs the same.
     const double rate = 1.0 / std::min(frames_learned_, options_.history);
-    mixtures_->Update(frame, static_cast<float>(rate));
+    // Learned kLearnBatch frames at a time (PixelMixtures::UpdateMany: the same model).
+    pending_.push_back(frame.clone());
+    pending_rates_.push_back(static_cast<float>(rate));
+    if (pending_.size() >= kLearnBatch) FlushLearning();
   } else {
     if (mean_sum_.empty()) mean_sum_ = cv::Mat::zeros(size_, CV_64FC1);
     cv::accumulate(Luma(frame), mean_sum_);
   }
 }
 
+void Segmenter::FlushLearning() {
+  if (pending_.empty()) return;
+  mixtures_->UpdateMany(pending_, pending_rates_);
+  pending_.clear();
+  pending_rates_.clear();
+}
+
 void Segmenter::Freeze() {
   if (frames_learned_ == 0) throw std::invalid_argument("segment: Freeze() with no learned frame");
   if (mixtures_) {
+    FlushLearning();
     mixtures_->Freeze();
     background_ = mixtures_->BackgroundImage();
   } else {

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -90,10 +91,15 @@ class Segmenter {
 
  private:
   void CheckFrame(const cv::Mat& frame) const;
+  void FlushLearning();
+
+  static constexpr std::size_t kLearnBatch = 16;
   void RefineEdges(const cv::Mat& frame, cv::Mat& mask) const;
 
   SegmentOptions options_;
   std::unique_ptr<PixelMixtures> mixtures_;  // colour modes
+  std::vector<cv::Mat> pending_;             // learned frames not yet in mixtures_
+  std::vector<float> pending_rates_;
   cv::Mat mean_sum_;     // CV_64FC1 sum of learned luma (ir mode)
   cv::Mat background_;   // frozen background picture
   cv::Size size_;
