@@ -26,6 +26,22 @@ struct SwimArmSetup {
   Chain chain = Chain::SwimArm(model);
 };
 
+// Surface samples (6000 per m^2) of the chain's matched segments at `pose`, without the
+// right forearm and hand when the arm is `gone` (above the water).
+PointSet ArmSamples(const SwimArmSetup& setup, const body::BodyPose& pose, std::uint64_t seed, bool gone) {
+  body::SurfaceSamplingOptions sampling;
+  sampling.points_per_square_metre = 6000;
+  sampling.seed = seed;
+  PointSet data;
+  for (const auto& s : body::SampleSurface(body::Pose(setup.model, pose), sampling)) {
+    if (!setup.chain.matched[s.segment]) continue;
+    if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
+    data.points_in_world.push_back(s.point_in_world);
+    data.normals_in_world.push_back(s.normal_in_world);
+  }
+  return data;
+}
+
 // A short crawl sequence of surface samples (no hull): 16 frames at 25 Hz (0.64 s, the
 // downsweep and insweep of the right arm), the hand-rooted swim chain initialized from the
 // ground truth of frame 0, then tracked.
@@ -81,17 +97,7 @@ TEST(Tracker, OutOfViewSegmentsAreFlaggedAndReacquired) {
   for (int f = 0; f < 14; ++f) {
     truth.push_back(swim.PoseAt(Milliseconds(200 + 40 * f)));
     const bool gone = f >= 4 && f < 8;
-    body::SurfaceSamplingOptions sampling;
-    sampling.points_per_square_metre = 6000;
-    sampling.seed = 300 + f;
-    PointSet data;
-    for (const auto& s : body::SampleSurface(body::Pose(model, truth.back()), sampling)) {
-      if (!chain.matched[s.segment]) continue;
-      if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
-      data.points_in_world.push_back(s.point_in_world);
-      data.normals_in_world.push_back(s.normal_in_world);
-    }
-    const FitResult fit = tracker.Next(data, &truth[0]);
+    const FitResult fit = tracker.Next(ArmSamples(setup, truth.back(), 300 + f, gone), &truth[0]);
     for (int s : {body::kRightHand, body::kRightForearm}) {
       EXPECT_EQ(fit.segments[s].out_of_view, gone) << "frame " << f << " " << model.segments[s].name;
       EXPECT_FALSE(fit.segments[s].lost) << "frame " << f << " " << model.segments[s].name;
@@ -122,17 +128,7 @@ TEST(Tracker, ReacquisitionBacksOffWhileTheUnexplainedDataStaysTheSame) {
   for (int f = 0; f < 12; ++f) truth.push_back(swim.PoseAt(Milliseconds(200 + 40 * f)));
   constexpr int kGone = 3, kBack = 9;  // hand and forearm out of view in [kGone, kBack)
   auto frame = [&](int f) {
-    body::SurfaceSamplingOptions sampling;
-    sampling.points_per_square_metre = 6000;
-    sampling.seed = 500 + f;
-    PointSet data;
-    const bool gone = f >= kGone && f < kBack;
-    for (const auto& s : body::SampleSurface(body::Pose(model, truth[f]), sampling)) {
-      if (!chain.matched[s.segment]) continue;
-      if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
-      data.points_in_world.push_back(s.point_in_world);
-      data.normals_in_world.push_back(s.normal_in_world);
-    }
+    PointSet data = ArmSamples(setup, truth[f], 500 + f, f >= kGone && f < kBack);
     // The splash: 40 points within 2 cm, 0.6 m below the pelvis of frame 0.
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> u(-0.02, 0.02);
@@ -189,18 +185,8 @@ TEST(Tracker, PrescreenedReacquisitionStartsNearTheReturningArm) {
     options.reacquire_prescreen = prescreen;
     SequenceTracker tracker(icp, options);
     for (int f = 0; f < kFrames; ++f) {
-      body::SurfaceSamplingOptions sampling;
-      sampling.points_per_square_metre = 6000;
-      sampling.seed = 700 + f;
-      PointSet data;
       const bool gone = f >= kGone && f < kBack;
-      for (const auto& s : body::SampleSurface(body::Pose(model, truth[f]), sampling)) {
-        if (!chain.matched[s.segment]) continue;
-        if (gone && (s.segment == body::kRightHand || s.segment == body::kRightForearm)) continue;
-        data.points_in_world.push_back(s.point_in_world);
-        data.normals_in_world.push_back(s.normal_in_world);
-      }
-      const FitResult fit = tracker.Next(data, &truth[0]);
+      const FitResult fit = tracker.Next(ArmSamples(setup, truth[f], 700 + f, gone), &truth[0]);
       EXPECT_EQ(fit.segments[body::kRightHand].out_of_view, gone) << "prescreen " << prescreen << " frame " << f;
       for (int s : {body::kRightHand, body::kRightForearm}) {
         const double e = (fit.pose.world_from_segment[s].translation - truth[f].world_from_segment[s].translation).norm();
