@@ -23,4 +23,33 @@ struct PointCloudAdaptor {
 using PointKdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloudAdaptor>,
                                                         PointCloudAdaptor, 3, std::uint32_t>;
 
+/// A KD-tree over `points` (not copied: they must outlive the index) for bounded
+/// nearest-point queries; an empty set has no nearest point.
+class PointIndex {
+ public:
+  explicit PointIndex(const std::vector<Eigen::Vector3d>& points)
+      : cloud_{&points}, tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(12)) {
+    tree_.buildIndex();
+  }
+  /// The nearest point closer than sqrt(bound_sq) (its index and squared distance);
+  /// false when there is none. The bound prunes the search from the start.
+  bool NearestWithin(const Eigen::Vector3d& query, double bound_sq, std::uint32_t& index, double& distance_sq) const {
+    if (cloud_.points->empty()) return false;
+    nanoflann::KNNResultSet<double, std::uint32_t> result(1);
+    std::uint32_t found = 0;
+    double d2 = 0;
+    result.init(&found, &d2);
+    d2 = bound_sq;  // the search prunes with worstDist() from the start
+    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
+    if (result.size() == 0 || !(d2 < bound_sq)) return false;
+    index = found;
+    distance_sq = d2;
+    return true;
+  }
+
+ private:
+  PointCloudAdaptor cloud_;
+  PointKdTree tree_;
+};
+
 }  // namespace swimcap::processing::io

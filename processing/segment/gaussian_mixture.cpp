@@ -111,33 +111,32 @@ void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
 
 void PixelMixtures::UpdateMany(const std::vector<cv::Mat>& frames, const std::vector<float>& alphas) {
   if (frames.size() != alphas.size()) throw std::invalid_argument("PixelMixtures: one learning rate per frame");
-  std::size_t first = 0;
-  // A restart (the first frame, or a rate >= 1) resets the model: those frames one by one.
-  while (first < frames.size() && (used_.empty() || alphas[first] >= 1.f)) {
-    Update(frames[first], alphas[first]);
-    ++first;
-  }
-  std::size_t last = first;
-  while (last < frames.size() && alphas[last] < 1.f) {
-    float alpha = alphas[last];
-    Prepare(frames[last], alpha);  // the checks; no restart, the model exists
-    ++last;
-  }
-  // Pixel by pixel, every frame in turn: a pixel's modes stay in cache (the model is 100
-  // bytes a pixel, 20 MB for a 720x288 field, and streaming it per frame bound Update()).
   const std::size_t stride = static_cast<std::size_t>(p_.max_modes) * kModeFloats;
-  std::vector<const std::uint8_t*> rows(last - first);
-  for (int y = 0; y < size_.height; ++y) {
-    for (std::size_t f = first; f < last; ++f) rows[f - first] = frames[f].ptr<std::uint8_t>(y);
-    for (int x = 0; x < size_.width; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width) + static_cast<std::size_t>(x);
-      float* m = &model_[i * stride];
-      for (std::size_t f = first; f < last; ++f) UpdatePixel(m, used_[i], rows[f - first] + 3 * x, alphas[f]);
+  std::vector<const std::uint8_t*> rows;
+  for (std::size_t first = 0; first < frames.size();) {
+    // A restart (the first frame, or a rate >= 1) resets the model: that frame alone.
+    if (used_.empty() || alphas[first] >= 1.f) {
+      Update(frames[first], alphas[first]);
+      ++first;
+      continue;
     }
-  }
-  if (last < frames.size()) {  // a restart later in the batch
-    UpdateMany(std::vector<cv::Mat>(frames.begin() + static_cast<long>(last), frames.end()),
-               std::vector<float>(alphas.begin() + static_cast<long>(last), alphas.end()));
+    std::size_t last = first;
+    for (; last < frames.size() && alphas[last] < 1.f; ++last) {
+      float alpha = alphas[last];
+      Prepare(frames[last], alpha);  // the checks; no restart, the model exists
+    }
+    // Pixel by pixel, every frame in turn: a pixel's modes stay in cache (the model is 100
+    // bytes a pixel, 20 MB for a 720x288 field, and streaming it per frame bound Update()).
+    rows.resize(last - first);
+    for (int y = 0; y < size_.height; ++y) {
+      for (std::size_t f = first; f < last; ++f) rows[f - first] = frames[f].ptr<std::uint8_t>(y);
+      for (int x = 0; x < size_.width; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width) + static_cast<std::size_t>(x);
+        float* m = &model_[i * stride];
+        for (std::size_t f = first; f < last; ++f) UpdatePixel(m, used_[i], rows[f - first] + 3 * x, alphas[f]);
+      }
+    }
+    first = last;
   }
 }
 

@@ -92,9 +92,9 @@ class Segmenter {
  private:
   void CheckFrame(const cv::Mat& frame) const;
   void FlushLearning();
-
-  static constexpr std::size_t kLearnBatch = 16;
   void RefineEdges(const cv::Mat& frame, cv::Mat& mask) const;
+
+  static constexpr std::size_t kLearnBatch = 16;  // learned frames per UpdateMany
 
   SegmentOptions options_;
   std::unique_ptr<PixelMixtures> mixtures_;  // colour modes

@@ -14,7 +14,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
-#include <nanoflann.hpp>
 
 #include "common/body/rotation.h"
 #include "common/body/surface.h"
@@ -30,34 +29,7 @@ using body::BodyPose;
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 
-using Cloud = processing::io::PointCloudAdaptor;
-using KdTree = processing::io::PointKdTree;
-
-class Index {
- public:
-  explicit Index(const std::vector<Vector3d>& points)
-      : cloud_{&points}, tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(12)) {
-    tree_.buildIndex();
-  }
-  // Nearest point closer than sqrt(bound_sq); false when there is none.
-  bool NearestWithin(const Vector3d& query, double bound_sq, std::uint32_t& index, double& distance_sq) const {
-    if (cloud_.points->empty()) return false;
-    nanoflann::KNNResultSet<double, std::uint32_t> result(1);
-    std::uint32_t found = 0;
-    double d2 = 0;
-    result.init(&found, &d2);
-    d2 = bound_sq;  // the search prunes with worstDist() from the start
-    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
-    if (result.size() == 0 || !(d2 < bound_sq)) return false;
-    index = found;
-    distance_sq = d2;
-    return true;
-  }
-
- private:
-  Cloud cloud_;
-  KdTree tree_;
-};
+using Index = processing::io::PointIndex;
 
 }  // namespace
 

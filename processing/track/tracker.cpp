@@ -7,8 +7,6 @@
 #include <stdexcept>
 #include <utility>
 
-#include <nanoflann.hpp>
-
 #include "common/body/rotation.h"
 #include "processing/io/point_kdtree.h"
 
@@ -413,21 +411,14 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
     for (std::size_t j = 0; j < before.distance.size(); ++j) {
       if (before.distance[j] > options_.new_data_distance) loose.push_back(data.points_in_world[j]);
     }
-    const processing::io::PointCloudAdaptor loose_cloud{&loose}, all_cloud{&data.points_in_world};
-    processing::io::PointKdTree loose_tree(3, loose_cloud, nanoflann::KDTreeSingleIndexAdaptorParams(12));
-    processing::io::PointKdTree all_tree(3, all_cloud, nanoflann::KDTreeSingleIndexAdaptorParams(12));
-    loose_tree.buildIndex();
-    all_tree.buildIndex();
+    const processing::io::PointIndex loose_index(loose), all_index(data.points_in_world);
     const TrackModel& model = icp_.model();
     const double cap = icp_.options().max_distance * icp_.options().max_distance;
-    auto nearest_sq = [&](const processing::io::PointKdTree& tree, const Eigen::Vector3d& q) {
-      std::uint32_t index = 0;
-      double d2 = cap;
-      nanoflann::KNNResultSet<double, std::uint32_t> result(1);
-      result.init(&index, &d2);
-      d2 = cap;
-      tree.findNeighbors(result, q.data(), nanoflann::SearchParams(32, 0.0f, false));
-      return std::min(d2, cap);
+    auto nearest_sq = [&](const processing::io::PointIndex& index, const Eigen::Vector3d& q) {
+      std::uint32_t j;
+      double d2 = cap;  // capped: none nearer than max_distance counts as max_distance
+      index.NearestWithin(q, cap, j, d2);
+      return d2;
     };
     std::vector<std::pair<double, std::size_t>> ranked;
     for (std::size_t k = 0; k < starts.size(); ++k) {
@@ -438,7 +429,7 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
         const bool out = !visible[s] && base.matched[s];
         if (!out && !(starts[k].limb && limb[s])) continue;
         const Eigen::Vector3d q = starts[k].pose.world_from_segment[s] * model.point_in_segment[i];
-        sum += out ? (loose.empty() ? cap : nearest_sq(loose_tree, q)) : nearest_sq(all_tree, q);
+        sum += nearest_sq(out ? loose_index : all_index, q);
         ++count;
       }
       ranked.emplace_back(count > 0 ? sum / count : cap, k);
