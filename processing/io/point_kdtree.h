@@ -46,6 +46,26 @@ class PointIndex {
     distance_sq = d2;
     return true;
   }
+  /// The nearest and second-nearest points closer than sqrt(bound_sq): how many there
+  /// are (0, 1 or 2), the nearest's index and squared distance, and `second_sq`, the
+  /// second's squared distance or bound_sq when there is none (no other point is closer).
+  int NearestTwoWithin(const Eigen::Vector3d& query, double bound_sq, std::uint32_t& index, double& distance_sq,
+                       double& second_sq) const {
+    second_sq = bound_sq;
+    if (cloud_.points->empty()) return 0;
+    nanoflann::KNNResultSet<double, std::uint32_t> result(2);
+    std::uint32_t found[2] = {0, 0};
+    double d2[2] = {0, 0};
+    result.init(found, d2);
+    d2[1] = bound_sq;  // worstDist() until two are found
+    tree_.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
+    const int count = static_cast<int>(result.size());
+    if (count == 0 || !(d2[0] < bound_sq)) return 0;
+    index = found[0];
+    distance_sq = d2[0];
+    if (count == 2) second_sq = d2[1];
+    return count;
+  }
 
  private:
   PointCloudAdaptor cloud_;

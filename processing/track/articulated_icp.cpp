@@ -51,6 +51,58 @@ Matrix3d Skew(const Vector3d& v) {
   return m;
 }
 
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+// The normal-equation sums of one segment's pairs in its origin twist (w0, v0), split so
+// that a pair costs a rank-one update and a few moments instead of 6x6 products:
+//   plane term  J = [r x n; n]:        M += w J J^T,  g += w plane J;
+//   point term  J = [-[r]x  I] (3x6):  M += w J^T J = w [[|r|^2 I - r r^T, [r]x], [-[r]x, I]],
+//                                      g += w J^T d = w [r x d; d],
+// so the point term needs only sum w, sum w r, sum w r r^T, sum w r x d and sum w d.
+struct SegmentMoments {
+  Mat6 plane_m = Mat6::Zero();  // upper triangle only until Add
+  Vec6 plane_g = Vec6::Zero();
+  double w = 0;
+  Vector3d r = Vector3d::Zero();
+  Matrix3d rr = Matrix3d::Zero();
+  Vector3d r_cross_d = Vector3d::Zero(), d = Vector3d::Zero();
+
+  bool empty() const { return w == 0; }
+  void AddPair(double weight, const Vector3d& arm, const Vector3d& normal, double plane, const Vector3d& offset) {
+    Vec6 j;
+    j.head<3>() = arm.cross(normal);
+    j.tail<3>() = normal;
+    plane_m.selfadjointView<Eigen::Upper>().rankUpdate(j, weight);
+    plane_g.noalias() += (weight * plane) * j;
+    w += weight;
+    r.noalias() += weight * arm;
+    rr.noalias() += (weight * arm) * arm.transpose();
+    r_cross_d.noalias() += weight * arm.cross(offset);
+    d.noalias() += weight * offset;
+  }
+  void Merge(const SegmentMoments& o) {
+    plane_m += o.plane_m;
+    plane_g += o.plane_g;
+    w += o.w;
+    r += o.r;
+    rr += o.rr;
+    r_cross_d += o.r_cross_d;
+    d += o.d;
+  }
+  // M and g of plane + wp * point.
+  void Add(double wp, Mat6& m, Vec6& g) const {
+    m = plane_m.selfadjointView<Eigen::Upper>();
+    m.block<3, 3>(0, 0) += wp * (rr.trace() * Matrix3d::Identity() - rr);
+    m.block<3, 3>(0, 3) += wp * Skew(r);
+    m.block<3, 3>(3, 0) -= wp * Skew(r);
+    m.block<3, 3>(3, 3) += (wp * w) * Matrix3d::Identity();
+    g = plane_g;
+    g.head<3>() += wp * r_cross_d;
+    g.tail<3>() += wp * d;
+  }
+};
+
 // Data-parallel loops run in fixed blocks (at most kMaxBlocks of at least kMinBlock
 // items) whatever the thread count, and per-block pair lists and partial sums are merged
 // in block order: a fit is the same for any number of threads. The blocks go to the
@@ -361,11 +413,12 @@ ArticulatedIcp::PosedBounds ArticulatedIcp::Bounds(const BodyPose& pose) const {
 
 // A segment whose bounding sphere is already farther than the bound is skipped before its
 // box (the box lies inside the sphere, so its test would skip it too; the slack keeps
-// rounding from ever skipping one the box test keeps).
+// rounding from ever skipping one the box test keeps). With `second_sq` the bound that
+// prunes is the second-best distance: a segment is searched while it may hold either.
 bool ArticulatedIcp::NearestModelPoint(const PosedBounds& bounds, const BodyPose& pose, const Vector3d& q,
                                        double bound_sq,
                                        const std::vector<bool>* without, int& segment, std::uint32_t& model_index,
-                                       double& distance_sq) const {
+                                       double& distance_sq, double* second_sq) const {
   struct Candidate {
     double box_sq;
     int segment;
@@ -374,29 +427,47 @@ bool ArticulatedIcp::NearestModelPoint(const PosedBounds& bounds, const BodyPose
   constexpr std::size_t kMax = 64;  // the humanoid has 15 segments
   std::array<Candidate, kMax> candidates;
   std::size_t count = 0;
-  double best = bound_sq;
+  double best = bound_sq, second = bound_sq;
+  double& limit = second_sq != nullptr ? second : best;  // what a candidate must beat
   bool found = false;
   auto search = [&](const Candidate& c) {
     std::uint32_t k;
     double dk;
     const SegmentIndex& si = *segment_index_[c.segment];
-    if (si.index->NearestWithin(c.local, best, k, dk)) {
+    if (second_sq == nullptr) {
+      if (si.index->NearestWithin(c.local, best, k, dk)) {
+        best = dk;
+        segment = c.segment;
+        model_index = si.model[k];
+        found = true;
+      }
+      return;
+    }
+    double dk2;
+    const int got = si.index->NearestTwoWithin(c.local, second, k, dk, dk2);
+    if (got == 0) return;
+    if (dk < best) {  // the segment's nearest is the new best; the old best or its second follows
+      second = std::min(best, dk2);
       best = dk;
       segment = c.segment;
       model_index = si.model[k];
       found = true;
+    } else {
+      second = dk;  // dk < second: only the second place changes
     }
   };
   const int n = static_cast<int>(segment_index_.size());
+  // Skipped when |q - centre| - radius > reach, compared squared (no root per segment).
+  const double reach = std::sqrt(limit * (1 + 1e-9) + 1e-12);
   for (int s = 0; s < n; ++s) {
     const SegmentIndex& si = *segment_index_[s];
     if (!si.index || (without != nullptr && (*without)[s])) continue;
-    const double gap = (q - bounds.centre[s]).norm() - bounds.radius[s];
-    if (gap > 0 && gap * gap > best * (1 + 1e-9) + 1e-12) continue;
+    const double skip_beyond = bounds.radius[s] + reach;
+    if ((q - bounds.centre[s]).squaredNorm() > skip_beyond * skip_beyond) continue;
     const Rigid3& w = pose.world_from_segment[s];
     Candidate c{0, s, w.rotation.transpose() * (q - w.translation)};
     c.box_sq = si.box.squaredExteriorDistance(c.local);
-    if (c.box_sq >= best) continue;
+    if (c.box_sq >= limit) continue;
     if (count == kMax) {  // a model with more segments: searched in index order
       search(c);
       continue;
@@ -409,8 +480,9 @@ bool ArticulatedIcp::NearestModelPoint(const PosedBounds& bounds, const BodyPose
     }
     candidates[at] = c;
   }
-  for (std::size_t i = 0; i < count && candidates[i].box_sq < best; ++i) search(candidates[i]);
+  for (std::size_t i = 0; i < count && candidates[i].box_sq < limit; ++i) search(candidates[i]);
   distance_sq = best;
+  if (second_sq != nullptr) *second_sq = second;
   return found;
 }
 
@@ -584,44 +656,122 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     normal = w.rotation * model_.normal_in_segment[i];
   };
 
-  // Each point's nearest in the previous iteration: its distance at the new pose bounds the
-  // search from the start (the nearest moves little between iterations), so the trees
-  // prune far more; the nearest found is the same (the previous one unless one is closer).
+  // Nearest points are found again only where they may have changed. Each search keeps,
+  // besides the nearest point, the distance `clear` within which no other point lies (the
+  // second-nearest's, or the search radius). A point that has moved by at most m since is
+  // at least clear - m away, so the same point is still the nearest while its new
+  // distance is below that. For model-to-data the move is the model point's own; for
+  // data-to-model it is bounded, per segment whose bounding sphere is within reach, for
+  // the segment's points that could now be within reach of the data point. Otherwise the
+  // search runs again, bounded from the start by the previous nearest's new distance plus
+  // kRecheckMargin, so the trees prune far more. The nearest found is always the one a
+  // full search would find.
   constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-  std::vector<std::uint32_t> d2m_previous(data.points_in_world.size(), kNone);
-  std::vector<std::uint32_t> m2d_previous(model_points.size(), kNone);
+  constexpr double kRecheckMargin = 0.005;
+  const double search_radius = options_.max_distance + kRecheckMargin;
+  struct Nearest {
+    std::uint32_t index = kNone;     // kNone: none within `clear`
+    double clear = -1;               // no other point closer than this (m); < 0: never searched
+    int round = 0;                   // d2m: the search round
+    Vector3d at = Vector3d::Zero();  // m2d: the posed model point at the search
+  };
+  std::vector<Nearest> d2m_state(data.points_in_world.size());
+  std::vector<Nearest> m2d_state(model_points.size());
+  const std::size_t segments = segment_index_.size();
+  // Per search round the pose; and from the current round back to round r, per segment,
+  // back[r * segments + s] = world_from_segment(r) * segment_from_world(now) (where a
+  // world point q now was then, in the segment's frame) and turn[...] = |R(now) - R(r)|.
+  std::vector<BodyPose> round_pose;
+  std::vector<Rigid3> back;
+  std::vector<double> turn;
+  auto advance_to = [&](const BodyPose& pose) {
+    round_pose.push_back(pose);
+    const std::size_t rounds = round_pose.size();
+    back.resize(rounds * segments);
+    turn.resize(rounds * segments);
+    for (std::size_t r = 0; r < rounds; ++r) {
+      for (std::size_t s = 0; s < segments; ++s) {
+        const Rigid3& then = round_pose[r].world_from_segment[s];
+        const Rigid3& now = pose.world_from_segment[s];
+        back[r * segments + s] = then * now.Inverse();
+        // Spectral norm of R(now) - R(r): 2 sin(angle / 2) = sqrt(3 - trace(R(r)^T R(now))).
+        turn[r * segments + s] = std::sqrt(std::max(0.0, 3.0 - (then.rotation.transpose() * now.rotation).trace())) + 1e-9;
+      }
+    }
+  };
+  // Whether no model point but the state's can be nearer than `reach` (m) to data point q
+  // at the current pose (`bounds` = Bounds of it). A point x of segment s now within reach
+  // of q lies within reach of q's place in the segment's frame, so it moved by at most
+  // |q - back q| + turn * reach since the search; it was at least `clear` from q then.
+  auto data_clear = [&](const PosedBounds& bounds, const Nearest& state, const Vector3d& q, double reach) {
+    if (state.clear < 0) return false;
+    const std::size_t at = static_cast<std::size_t>(state.round) * segments;
+    for (std::size_t s = 0; s < segments; ++s) {
+      if (!segment_index_[s]->index) continue;
+      const double beyond = bounds.radius[s] + reach;
+      if ((q - bounds.centre[s]).squaredNorm() > beyond * beyond * (1 + 1e-9) + 1e-12) continue;  // too far
+      const double moved = ((q - back[at + s] * q).norm() + turn[at + s] * reach) * (1 + 1e-9) + 1e-12;
+      if (!(state.clear - moved > reach)) return false;
+    }
+    return true;
+  };
+  // The search bound: the previous nearest's new distance plus the margin.
+  auto search_bound = [&](const Nearest& state, double dp) {
+    if (state.index == kNone || !(dp < search_radius * search_radius)) return search_radius * search_radius;
+    const double r = std::sqrt(dp) + kRecheckMargin;
+    return r * r;
+  };
   // Nearest model point (TrackModel index, kNone beyond max_distance) of data point j.
   auto nearest_model_of = [&](const PosedBounds& bounds, const BodyPose& pose, std::size_t j, double& d2) {
     const Vector3d& q = data.points_in_world[j];
-    std::uint32_t i = kNone;
-    d2 = max_sq;
-    if (const std::uint32_t p = d2m_previous[j]; p != kNone) {
-      const double dp = (pose.world_from_segment[model_.segment[p]] * model_.point_in_segment[p] - q).squaredNorm();
-      if (dp < max_sq) {
-        i = p;
-        d2 = dp;
+    Nearest& state = d2m_state[j];
+    double dp = 0;
+    if (state.index != kNone) {
+      dp = (pose.world_from_segment[model_.segment[state.index]] * model_.point_in_segment[state.index] - q).squaredNorm();
+      if (data_clear(bounds, state, q, std::sqrt(dp))) {
+        d2 = std::min(dp, max_sq);
+        return dp < max_sq ? state.index : kNone;
       }
+    } else if (data_clear(bounds, state, q, options_.max_distance)) {
+      d2 = max_sq;
+      return kNone;
     }
+    const double bound = search_bound(state, dp);
     int segment = -1;
-    std::uint32_t closer;
-    if (NearestModelPoint(bounds, pose, q, d2, nullptr, segment, closer, d2)) i = closer;
-    d2m_previous[j] = i;
+    std::uint32_t found;
+    double found_d2, second_d2;
+    state.index = NearestModelPoint(bounds, pose, q, bound, nullptr, segment, found, found_d2, &second_d2) ? found : kNone;
+    state.clear = std::sqrt(second_d2);
+    state.round = static_cast<int>(round_pose.size()) - 1;
+    const std::uint32_t i = state.index != kNone && found_d2 < max_sq ? state.index : kNone;
+    d2 = i != kNone ? found_d2 : max_sq;
     return i;
   };
   // Nearest data point (kNone beyond max_distance) of matched model point k, posed.
   auto nearest_data_of = [&](std::size_t k, double& d2) {
-    std::uint32_t j = kNone;
-    d2 = max_sq;
-    if (const std::uint32_t p = m2d_previous[k]; p != kNone) {
-      const double dp = (posed[k] - data.points_in_world[p]).squaredNorm();
-      if (dp < max_sq) {
-        j = p;
-        d2 = dp;
+    Nearest& state = m2d_state[k];
+    double dp = 0;
+    if (state.clear >= 0) {
+      const double clear = state.clear - ((posed[k] - state.at).norm() * (1 + 1e-9) + 1e-12);
+      if (state.index != kNone) {
+        dp = (posed[k] - data.points_in_world[state.index]).squaredNorm();
+        if (clear > 0 && dp < clear * clear) {
+          d2 = std::min(dp, max_sq);
+          return dp < max_sq ? state.index : kNone;
+        }
+      } else if (clear > options_.max_distance) {
+        d2 = max_sq;
+        return kNone;
       }
     }
-    std::uint32_t closer;
-    if (data_index.NearestWithin(posed[k], d2, closer, d2)) j = closer;  // the bound prunes the search
-    m2d_previous[k] = j;
+    const double bound = search_bound(state, dp);
+    std::uint32_t found;
+    double found_d2, second_d2;
+    state.index = data_index.NearestTwoWithin(posed[k], bound, found, found_d2, second_d2) > 0 ? found : kNone;
+    state.clear = std::sqrt(second_d2);
+    state.at = posed[k];
+    const std::uint32_t j = state.index != kNone && found_d2 < max_sq ? state.index : kNone;
+    d2 = j != kNone ? found_d2 : max_sq;
     return j;
   };
 
@@ -634,6 +784,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     result.iterations = iteration + 1;
     const BodyPose iteration_start = result.pose;
     pose_model(result.pose);
+    advance_to(result.pose);
     // --- correspondences
     for (auto& tp : block_pairs) tp.clear();
     // Coarse to fine: every coarse_stride-th point while the pose still moves a lot.
@@ -748,18 +899,12 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       // 6x6 moment M_s = sum J0^T W J0 (and g_s) is accumulated over its pairs, and
       // H_ab += T_a^T M_s T_b afterwards: the per-pair cost no longer grows with the
       // chain length.
-      using Mat6 = Eigen::Matrix<double, 6, 6>;
-      using Vec6 = Eigen::Matrix<double, 6, 1>;
       const int blocks = Blocks(pairs.size());
-      std::vector<std::vector<Mat6>> ms(blocks, std::vector<Mat6>(n, Mat6::Zero()));
-      std::vector<std::vector<Vec6>> gs_seg(blocks, std::vector<Vec6>(n, Vec6::Zero()));
+      std::vector<std::vector<SegmentMoments>> moments(blocks, std::vector<SegmentMoments>(n));
       std::vector<double> costs(blocks, 0.0);
       ParallelFor(pool_.get(), pairs.size(), [&](std::size_t b, std::size_t e, int t) {
-        auto& m_seg = ms[t];
-        auto& g_seg = gs_seg[t];
+        auto& seg = moments[t];
         Vector3d x, normal;
-        Eigen::Matrix<double, 3, 6> jp;
-        jp.rightCols<3>().setIdentity();
         double c = 0;
         for (std::size_t k = b; k < e; ++k) {
           const Pair& pair = pairs[k];
@@ -769,13 +914,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
           const double w = Huber(d.norm(), options_.huber_delta);
           const double plane = normal.dot(d);
           c += w * (plane * plane + wp * d.squaredNorm());
-          const Vector3d r = x - result.pose.world_from_segment[s].translation;
-          jp.leftCols<3>() = -Skew(r);
-          Vec6 jn;
-          jn.head<3>() = r.cross(normal);
-          jn.tail<3>() = normal;
-          m_seg[s].noalias() += w * (jn * jn.transpose() + wp * jp.transpose() * jp);
-          g_seg[s].noalias() += w * (jn * plane + wp * jp.transpose() * d);
+          seg[s].AddPair(w, x - result.pose.world_from_segment[s].translation, normal, plane, d);
         }
         costs[t] = c;
       });
@@ -784,13 +923,12 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       double cost = 0;
       for (int t = 0; t < blocks; ++t) cost += costs[t];
       for (int s = 0; s < n; ++s) {
-        Mat6 m = Mat6::Zero();
-        Vec6 gv = Vec6::Zero();
-        for (int t = 0; t < blocks; ++t) {
-          m += ms[t][s];
-          gv += gs_seg[t][s];
-        }
-        if (m.isZero(0)) continue;
+        SegmentMoments sum;
+        for (int t = 0; t < blocks; ++t) sum.Merge(moments[t][s]);
+        if (sum.empty()) continue;
+        Mat6 m;
+        Vec6 gv;
+        sum.Add(wp, m, gv);
         const Vector3d c0 = result.pose.world_from_segment[s].translation;
         const auto& links = active_ancestors_[s];
         std::vector<Mat6> tl(links.size());
@@ -908,6 +1046,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
   int total = 0;
   auto residuals = [&] {
     pose_model(result.pose);
+    advance_to(result.pose);
     for (auto& f : result.segments) f.correspondences = 0;
     std::fill(sum_sq.begin(), sum_sq.end(), 0.0);
     std::fill(d2m_per_segment.begin(), d2m_per_segment.end(), 0);

@@ -232,11 +232,12 @@ class ArticulatedIcp {
   PosedBounds Bounds(const body::BodyPose& pose) const;
   /// Nearest model point to world point `q` at `pose` (`bounds` = Bounds(pose)) over every
   /// segment with points (less those flagged in `without`) closer than sqrt(bound_sq);
-  /// false when none.
+  /// false when none. `second_sq` (optional) gets the second-nearest's squared distance,
+  /// or bound_sq when no second is closer.
   bool NearestModelPoint(const PosedBounds& bounds, const body::BodyPose& pose, const Eigen::Vector3d& q,
                          double bound_sq,
                          const std::vector<bool>* without, int& segment, std::uint32_t& model_index,
-                         double& distance_sq) const;
+                         double& distance_sq, double* second_sq = nullptr) const;
   const TrackModel& model_;
   Chain chain_;
   IcpOptions options_;

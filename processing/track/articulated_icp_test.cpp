@@ -213,12 +213,13 @@ TEST(ArticulatedIcp, ModelOutsideTheObservedVolumeIsNotPulledIntoIt) {
   EXPECT_LT(e_with, e_without);  // 0.46 against 0.97 mm here; on hulls with caps the slide reached 388 mm
 }
 
-// The searches start from each point's nearest of the previous iteration (a bound, not
-// an answer): the residuals of the fitted pose are those of a brute-force nearest over
-// every model point, and explained_rms is Explain's at that pose (to rounding: a bound
-// from the previous nearest is a world-frame distance, the trees' are in the segment frame). The data has a second
-// arm's worth of noise so that some points are beyond max_distance or nearest to a
-// passenger segment.
+// A fit's searches keep each point's previous nearest while no other point can have come
+// closer, and bound the others' searches by it (an answer only when provably the same):
+// the residuals of the fitted pose, both directions, are those of a brute-force nearest
+// over every model / data point, and explained_rms is Explain's at that pose (to
+// rounding: the kept distances are world-frame, the trees' are in the segment frame). The
+// data has a second arm's worth of noise so that some points are beyond max_distance or
+// nearest to a passenger segment.
 TEST(ArticulatedIcp, WarmStartedNearestPointsAreTheExactOnes) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
@@ -226,7 +227,10 @@ TEST(ArticulatedIcp, WarmStartedNearestPointsAreTheExactOnes) {
   const Chain chain = Chain::SwimArm(model);
   const Posture truth = swim.PostureAt(Milliseconds(400));
   const BodyPose truth_pose = body::ForwardKinematics(model, truth);
-  PointSet data = SampleData(model, truth_pose, std::vector<bool>(model.segments.size(), true), 17, 4000);
+  // No hand: its model points' reach to the forearm's data changes as the fit moves them.
+  std::vector<bool> seen(model.segments.size(), true);
+  seen[body::kRightHand] = false;
+  PointSet data = SampleData(model, truth_pose, seen, 17, 4000);
   std::mt19937 rng(12);
   std::normal_distribution<double> noise(0, 0.03);
   for (std::size_t j = 0; j < data.points_in_world.size(); j += 7) {
@@ -269,7 +273,21 @@ TEST(ArticulatedIcp, WarmStartedNearestPointsAreTheExactOnes) {
     }
   }
   EXPECT_GT(far + passenger, 0);
+  // Model-to-data: a matched model point counts when some data point is within reach.
+  std::vector<int> reached(n, 0);
+  for (std::size_t i = 0; i < track_model.segment.size(); ++i) {
+    const int s = track_model.segment[i];
+    if (!chain.matched[s]) continue;
+    const Eigen::Vector3d x = fit.pose.world_from_segment[s] * track_model.point_in_segment[i];
+    for (const Eigen::Vector3d& q : data.points_in_world) {
+      if ((x - q).squaredNorm() < max_sq) {
+        ++reached[s];
+        break;
+      }
+    }
+  }
   for (int s = 0; s < n; ++s) {
+    EXPECT_EQ(fit.segments[s].correspondences, count[s] + reached[s]) << model.segments[s].name;
     EXPECT_EQ(fit.segments[s].data_points, count[s]) << model.segments[s].name;
     if (count[s] > 0) {
       EXPECT_NEAR(fit.segments[s].rms, std::sqrt(sum[s] / count[s]), 1e-12) << model.segments[s].name;
