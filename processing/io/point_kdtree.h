@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -70,6 +71,22 @@ class PointIndex {
  private:
   PointCloudAdaptor cloud_;
   PointKdTree tree_;
+};
+
+/// A PointIndex over its own copy of a point list, so that whatever holds it can be
+/// copied or moved: several fits of the same data share one tree (hold it by shared_ptr).
+class OwnedPointIndex {
+ public:
+  explicit OwnedPointIndex(std::vector<Eigen::Vector3d> points) : points_(std::move(points)), index_(points_) {}
+  OwnedPointIndex(const OwnedPointIndex&) = delete;
+  OwnedPointIndex& operator=(const OwnedPointIndex&) = delete;
+  const PointIndex& index() const { return index_; }
+  /// Whether it indexes exactly `points` (same values, same order).
+  bool Indexes(const std::vector<Eigen::Vector3d>& points) const { return points == points_; }
+
+ private:
+  std::vector<Eigen::Vector3d> points_;
+  PointIndex index_;  // over points_
 };
 
 }  // namespace swimcap::processing::io

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -205,6 +206,11 @@ TrackModel BuildTrackModel(const BodyModel& model, const TrackModelOptions& opti
     }
   }
   return out;
+}
+
+PointSet IndexPoints(PointSet data) {
+  data.index = std::make_shared<const processing::io::OwnedPointIndex>(data.points_in_world);
+  return data;
 }
 
 PointSet SubsampleGrid(const PointSet& data, double spacing) {
@@ -620,7 +626,9 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
   for (std::size_t i = 0; i < model_.segment.size(); ++i) {
     if (chain_.matched[model_.segment[i]]) model_points.push_back(static_cast<std::uint32_t>(i));
   }
-  const Index data_index(data.points_in_world);
+  std::optional<Index> own_index;
+  if (!data.index || !data.index->Indexes(data.points_in_world)) own_index.emplace(data.points_in_world);
+  const Index& data_index = own_index ? *own_index : data.index->index();
 
   FitResult result;
   result.pose = initial;

@@ -29,6 +29,7 @@
 
 #include "common/body/body_model.h"
 #include "common/camera.h"
+#include "processing/io/point_kdtree.h"
 
 namespace swimcap::processing::io {
 class WorkerPool;
@@ -125,7 +126,13 @@ struct IcpOptions {
 struct PointSet {
   std::vector<Eigen::Vector3d> points_in_world;
   std::vector<Eigen::Vector3d> normals_in_world;  ///< empty or one per point
+  /// Optional KD-tree over points_in_world (IndexPoints), shared by every fit of the set;
+  /// a fit whose set's points differ from the indexed ones builds its own.
+  std::shared_ptr<const processing::io::OwnedPointIndex> index;
 };
+
+/// `data` with its KD-tree built (fits then share it instead of each building one).
+PointSet IndexPoints(PointSet data);
 
 /// One point per cell of a `spacing` grid (the first in input order), normals kept;
 /// spacing <= 0 returns the input. Hull surfaces at 1 cm voxels are denser than the fit

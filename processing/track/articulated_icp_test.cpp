@@ -298,6 +298,44 @@ TEST(ArticulatedIcp, WarmStartedNearestPointsAreTheExactOnes) {
   EXPECT_NEAR(fit.explained_rms, icp.Explain(data, fit.pose).rms, 1e-12);
 }
 
+// A shared KD-tree over the data (IndexPoints) gives the fit built without it; one whose
+// points no longer are the set's is not used.
+TEST(ArticulatedIcp, SharedDataIndexGivesTheSameFitAndAStaleOneIsIgnored) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  const Chain chain = Chain::SwimArm(model);
+  const Posture truth = swim.PostureAt(Milliseconds(300));
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  const PointSet data = SampleData(model, truth_pose, chain.matched, 23);
+  std::mt19937 rng(5);
+  const BodyPose start = body::ForwardKinematics(
+      model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, 6, 10, rng));
+  IcpOptions options;
+  options.threads = 1;
+  const ArticulatedIcp icp(track_model, chain, options);
+  auto same = [&](const FitResult& a, const FitResult& b) {
+    for (std::size_t s = 0; s < a.pose.world_from_segment.size(); ++s) {
+      EXPECT_EQ(a.pose.world_from_segment[s].rotation, b.pose.world_from_segment[s].rotation) << s;
+      EXPECT_EQ(a.pose.world_from_segment[s].translation, b.pose.world_from_segment[s].translation) << s;
+    }
+    EXPECT_EQ(a.rms, b.rms);
+  };
+  const PointSet indexed = IndexPoints(data);
+  ASSERT_TRUE(indexed.index);
+  same(icp.Fit(indexed, start), icp.Fit(data, start));
+
+  // Every other point moved 5 cm after indexing: the tree would give the old ones.
+  PointSet stale = indexed, moved = data;
+  for (std::size_t j = 0; j < data.points_in_world.size(); j += 2) {
+    stale.points_in_world[j].x() += 0.05;
+    moved.points_in_world[j].x() += 0.05;
+  }
+  const FitResult fresh = icp.Fit(moved, start);
+  same(icp.Fit(stale, start), fresh);
+  EXPECT_GT(std::abs(fresh.rms - icp.Fit(indexed, start).rms), 1e-4);
+}
+
 TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   body::FrontCrawlMotion swim;
   const TrackModel track_model = BuildTrackModel(swim.model(), kSparse);

@@ -196,6 +196,8 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
                               const std::string& chain_name, const PointSet& data,
                               const ::swimcap::track::TrackerOptions& tracker_options, const Eigen::Vector3d& up,
                               std::FILE* log) {
+  // Every candidate's fit searches the same data: one tree.
+  if (!data.index) return AutomaticStart(track_model, icp, chain_name, IndexPoints(data), tracker_options, up, log);
   const body::BodyModel& model = *track_model.body;
   Eigen::Vector3d data_mean;
   Eigen::Matrix3d data_axes;

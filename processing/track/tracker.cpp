@@ -578,6 +578,8 @@ bool SequenceTracker::ReacquireWithBackoff(const PointSet& data, FitResult& fit)
 }
 
 FitResult SequenceTracker::Next(const PointSet& data, const body::BodyPose* first_pose) {
+  // Every fit of a frame (retries, re-acquisition) searches the same data: one tree.
+  if (!data.index) return Next(IndexPoints(data), first_pose);
   last_attempts_ = 1;
   if (history_.empty()) {
     if (first_pose == nullptr) throw std::invalid_argument("SequenceTracker::Next: the first frame needs a start pose");
