@@ -27,10 +27,13 @@ void PixelMixtures::Prepare(const cv::Mat& frame, float& alpha) {
   }
 }
 
-bool PixelMixtures::UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) const {
-  const int K = p_.max_modes;
-  const float a = alpha, a1 = 1.f - alpha, prune = -alpha * p_.complexity_reduction;
-  const float Tb = p_.var_threshold, Tg = p_.var_threshold_gen, TB = p_.background_ratio;
+namespace {
+// Inlined into both loops, with the parameters as locals (writes through `m` would
+// otherwise make the compiler reload them from the object after every store).
+inline bool UpdateOnePixel(const MixtureParams p, float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) {
+  const int K = p.max_modes;
+  const float a = alpha, a1 = 1.f - alpha, prune = -alpha * p.complexity_reduction;
+  const float Tb = p.var_threshold, Tg = p.var_threshold_gen, TB = p.background_ratio;
   int n = used;
   const float d0 = px[0], d1 = px[1], d2v = px[2];
   bool background = false, fits = false;
@@ -49,7 +52,7 @@ bool PixelMixtures::UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t
         w += a;
         const float kk = a / w;
         mode[2] -= kk * e0, mode[3] -= kk * e1, mode[4] -= kk * e2;
-        mode[1] = std::clamp(var + kk * (dist2 - var), p_.var_min, p_.var_max);
+        mode[1] = std::clamp(var + kk * (dist2 - var), p.var_min, p.var_max);
         mode[0] = w;
         // Keep the weight order: the updated mode moves up past lighter ones.
         for (int j = k; j > 0 && m[(j - 1) * kModeFloats] <= m[j * kModeFloats]; --j)
@@ -85,13 +88,19 @@ bool PixelMixtures::UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t
       mode[0] = a;
       for (int j = 0; j < n - 1; ++j) m[j * kModeFloats] *= a1;
     }
-    mode[1] = p_.var_init;
+    mode[1] = p.var_init;
     mode[2] = d0, mode[3] = d1, mode[4] = d2v;
     for (int j = k; j > 0 && m[(j - 1) * kModeFloats] <= a; --j)
       std::swap_ranges(m + (j - 1) * kModeFloats, m + j * kModeFloats, m + j * kModeFloats);
   }
   used = static_cast<std::uint8_t>(n);
   return background;
+}
+
+}  // namespace
+
+bool PixelMixtures::UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) const {
+  return UpdateOnePixel(p_, m, used, px, alpha);
 }
 
 void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
@@ -112,6 +121,7 @@ void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
 void PixelMixtures::UpdateMany(const std::vector<cv::Mat>& frames, const std::vector<float>& alphas) {
   if (frames.size() != alphas.size()) throw std::invalid_argument("PixelMixtures: one learning rate per frame");
   const std::size_t stride = static_cast<std::size_t>(p_.max_modes) * kModeFloats;
+  const MixtureParams params = p_;
   std::vector<const std::uint8_t*> rows;
   for (std::size_t first = 0; first < frames.size();) {
     // A restart (the first frame, or a rate >= 1) resets the model: that frame alone.
@@ -128,12 +138,27 @@ void PixelMixtures::UpdateMany(const std::vector<cv::Mat>& frames, const std::ve
     // Pixel by pixel, every frame in turn: a pixel's modes stay in cache (the model is 100
     // bytes a pixel, 20 MB for a 720x288 field, and streaming it per frame bound Update()).
     rows.resize(last - first);
+    // Pixels go kInterleave at a time, frame by frame: one pixel's update depends on its
+    // previous one (a chain of divisions and compares), and interleaved independent
+    // pixels let the processor overlap their chains.
+    constexpr int kInterleave = 4;
     for (int y = 0; y < size_.height; ++y) {
       for (std::size_t f = first; f < last; ++f) rows[f - first] = frames[f].ptr<std::uint8_t>(y);
-      for (int x = 0; x < size_.width; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width) + static_cast<std::size_t>(x);
-        float* m = &model_[i * stride];
-        for (std::size_t f = first; f < last; ++f) UpdatePixel(m, used_[i], rows[f - first] + 3 * x, alphas[f]);
+      const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width);
+      for (int x0 = 0; x0 < size_.width; x0 += kInterleave) {
+        const int group = std::min(kInterleave, size_.width - x0);
+        float* m[kInterleave];
+        std::uint8_t used[kInterleave];
+        for (int g = 0; g < group; ++g) {
+          const std::size_t i = row + static_cast<std::size_t>(x0 + g);
+          m[g] = &model_[i * stride];
+          used[g] = used_[i];
+        }
+        for (std::size_t f = first; f < last; ++f) {
+          const std::uint8_t* px = rows[f - first] + 3 * x0;
+          for (int g = 0; g < group; ++g) UpdateOnePixel(params, m[g], used[g], px + 3 * g, alphas[f]);
+        }
+        for (int g = 0; g < group; ++g) used_[row + static_cast<std::size_t>(x0 + g)] = used[g];
       }
     }
     first = last;
