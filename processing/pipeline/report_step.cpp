@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <map>
 #include <set>
 #include <sstream>
@@ -117,8 +118,9 @@ class Plotter {
     if (!out.flush()) throw InputError(p.string(), "", "write failed");
     return p.string();
   }
-  /// Runs gnuplot on `body` (everything after the terminal/output lines) twice: SVG and
-  /// PNG. Returns the SVG text (for inlining).
+  /// Writes the script and starts gnuplot on `body` (everything after the terminal/output
+  /// lines) in the background, twice: SVG and PNG. Returns a marker that Inline() replaces
+  /// with the SVG text (the plots draw while the rest of the page is made, in parallel).
   std::string Plot(const std::string& name, const std::string& body, int width = 900, int height = 320) {
     const fs::path svg = dir_ / "plots" / (name + ".svg");
     const fs::path png = dir_ / "plots" / (name + ".png");
@@ -133,8 +135,25 @@ class Plotter {
                          width, height, png.string());
       if (!out.flush()) throw InputError(script.string(), "", "write failed");
     }
+    const std::string marker = "<!--swimcap plot " + name + "-->";
+    plots_.emplace_back(marker, std::async(std::launch::async, [script, svg] { return RunGnuplot(script, svg); }));
+    return marker;
+  }
+  /// `html` with every plot's marker replaced by its SVG; rethrows a plot's failure.
+  std::string Inline(std::string html) {
+    for (auto& [marker, svg] : plots_) {
+      const std::string text = svg.get();
+      if (const auto at = html.find(marker); at != std::string::npos) html.replace(at, marker.size(), text);
+    }
+    plots_.clear();
+    return html;
+  }
+
+ private:
+  static std::string RunGnuplot(const fs::path& script, const fs::path& svg) {
     const std::string command = "gnuplot '" + script.string() + "' 2>&1";
-    std::FILE* pipe = ::popen(command.c_str(), "r");
+    // "e": close-on-exec, so a gnuplot started by another thread does not hold this pipe.
+    std::FILE* pipe = ::popen(command.c_str(), "re");
     if (pipe == nullptr) throw std::runtime_error("cannot run gnuplot");
     std::string output;
     char buffer[512];
@@ -153,8 +172,10 @@ class Plotter {
     return at == std::string::npos ? s : s.substr(at);
   }
 
- private:
   fs::path dir_;
+  // Marker and SVG of each plot started (a std::async future: its destructor waits, so a
+  // report that fails elsewhere still waits for its gnuplots).
+  std::vector<std::pair<std::string, std::future<std::string>>> plots_;
 };
 
 std::string Figure(const std::string& svg, const std::string& caption, const std::string& png_name) {
@@ -560,7 +581,8 @@ nlohmann::json RunReport(StageContext& ctx) {
   }
   ctx.progress->Advance();
   const std::string html_path = (dir / "report.html").string();
-  if (Status st = WriteFileAtomically(html_path, page.Render()); !st) throw InputError(html_path, "", st.error().message);
+  const std::string html = plot.Inline(page.Render());
+  if (Status st = WriteFileAtomically(html_path, html); !st) throw InputError(html_path, "", st.error().message);
   return {{"html", html_path}};
 }
 

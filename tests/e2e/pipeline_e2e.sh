@@ -112,8 +112,17 @@ html = open(sys.argv[1]).read()
 assert html.count("<svg") >= 5, "plots missing"
 assert "data:image/jpeg;base64," in html, "overlays missing"
 assert not re.search(r'(src|href)="https?:', html), "the report must not fetch anything"
+assert "<!--swimcap plot" not in html, "a plot's marker was not replaced by its SVG"
 print("ok: self-contained report with", html.count("<svg"), "inline plots")
 PY
+# Without gnuplot (its plots run in parallel) the report stage fails saying what to install.
+rm "$take/processed/report/stage.json"
+if PATH=/nonexistent "$process" run "$take" --pipeline "$work/pipeline.toml" --quiet 2>"$work/no-gnuplot.err"; then
+  fail "the report went through without gnuplot"
+fi
+grep -E "stage report: .*gnuplot not found \(install the Debian package gnuplot-nox\)" "$work/no-gnuplot.err" >/dev/null ||
+  { cat "$work/no-gnuplot.err"; fail "the error does not say that gnuplot is missing"; }
+echo "ok: $(head -1 "$work/no-gnuplot.err")"
 
 # 5. A damaged recording: the failure names the stage, the camera and the frame set.
 bad=$work/bad
