@@ -4,6 +4,7 @@
 #include <charconv>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <map>
 #include <memory>
 #include <regex>
@@ -234,18 +235,37 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
   ProgressBar progress("hull", static_cast<long>(selected.size()), log);
   Occupancy occ, largest;
   HullReport previous;
-  std::vector<cv::Mat> sils(n_cams);
-  for (int f : selected) {
+  // A frame's silhouettes are read while the previous frame is carved, and its meshes are
+  // written while the next one is (the carver's threads are busy only in carving and
+  // meshing). Reading needs only the rig, the options and the field table.
+  struct Silhouettes {
+    std::vector<cv::Mat> sils;
+    std::vector<std::string> empty;  // cameras whose silhouette has no inside pixel
+  };
+  auto read_frame = [&](int f) {
+    Silhouettes out;
+    out.sils.resize(static_cast<std::size_t>(n_cams));
     const std::vector<Field> fields = fields_of(f);
-    if (field_native) carver = &carver_for(fields, rig_indices);
-    std::vector<std::string> empty;
     for (int c = 0; c < n_cams; ++c) {
       const CameraModel& full = rig->cameras[rig_indices[c]];
       const std::string path = FramePath(options.silhouettes_dir, full.name, f);
-      sils[c] = field_native ? ReadSilhouette(path, carver->cameras()[c], fields[c])
-                             : FieldRows(ReadSilhouette(path, full), options.hull.field);
-      if (cv::countNonZero(sils[c]) == 0) empty.push_back(full.name);
+      cv::Mat& sil = out.sils[static_cast<std::size_t>(c)];
+      sil = field_native ? ReadSilhouette(path, full.ForField(fields[c]), fields[c])  // the carver's model
+                         : FieldRows(ReadSilhouette(path, full), options.hull.field);
+      if (cv::countNonZero(sil) == 0) out.empty.push_back(full.name);
     }
+    return out;
+  };
+  std::future<Silhouettes> next = std::async(std::launch::async, read_frame, selected.front());
+  std::future<void> written;  // the previous frame's PLY files
+  for (std::size_t n = 0; n < selected.size(); ++n) {
+    const int f = selected[n];
+    const std::vector<Field> fields = fields_of(f);
+    if (field_native) carver = &carver_for(fields, rig_indices);
+    Silhouettes frame = next.get();
+    if (n + 1 < selected.size()) next = std::async(std::launch::async, read_frame, selected[n + 1]);
+    const std::vector<cv::Mat>& sils = frame.sils;
+    const std::vector<std::string>& empty = frame.empty;
     const MonotonicTime t0 = NowMonotonic();
     VoxelRange roi = VoxelRange::All(grid);
     bool used_roi = false;
@@ -272,14 +292,17 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
                                         stats.kept, &carver->pool());
     const MonotonicTime t2 = NowMonotonic();
     const std::string stem = (fs::path(options.out_dir) / fmt::format("frame_{:06}", f)).string();
-    if (Status s = body::WritePlyFile(mesh, stem + ".ply"); !s) throw InputError(stem + ".ply", "", s.error().message);
-    if (options.write_points) {
-      body::Mesh points;
-      points.vertices = mesh.vertices;
-      points.normals = mesh.normals;
-      if (Status s = body::WritePlyFile(points, stem + ".points.ply"); !s)
-        throw InputError(stem + ".points.ply", "", s.error().message);
-    }
+    if (written.valid()) written.get();  // the previous frame's files are written (or their error thrown)
+    written = std::async(std::launch::async, [&options, stem, mesh] {
+      if (Status s = body::WritePlyFile(mesh, stem + ".ply"); !s) throw InputError(stem + ".ply", "", s.error().message);
+      if (options.write_points) {
+        body::Mesh points;
+        points.vertices = mesh.vertices;
+        points.normals = mesh.normals;
+        if (Status s = body::WritePlyFile(points, stem + ".points.ply"); !s)
+          throw InputError(stem + ".points.ply", "", s.error().message);
+      }
+    });
     const double carve_ms = ToMilliseconds(t1 - t0), mesh_ms = ToMilliseconds(t2 - t1);
     std::string empty_list;
     for (const std::string& e : empty) empty_list += (empty_list.empty() ? "" : ";") + e;
@@ -302,6 +325,7 @@ HullStageSummary RunHullStage(const HullStageOptions& options, std::FILE* log) {
     previous = report;
     progress.Advance();
   }
+  if (written.valid()) written.get();
   progress.Finish();
   summary.mean_carve_ms /= summary.frames;
   summary.mean_mesh_ms /= summary.frames;
