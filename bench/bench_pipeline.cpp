@@ -4,16 +4,19 @@
 //
 // Baselines measured in the same run: the take's own duration (the goal is a ratio to it)
 // and the time to only decode every camera's frames once (the floor any pipeline pays).
+// The pipeline runs three times; the figures are the median run's.
 //
 //   bench_pipeline [TAKE_ROOT]   a folder written by deploy/demo/record_sim_take.sh;
 //                                default <build>/bench-pipeline (recorded on first use:
 //                                6 cameras, 2 s)
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "processing/deinterlace/media_source.h"
 #include "processing/pipeline/pipeline.h"
@@ -70,8 +73,22 @@ int Run(int argc, char** argv) {
     decode_s = Now() - t;
   }
 
-  ProgressReporter quiet(ProgressMode::kQuiet, nullptr, false);
-  const RunResult result = RunPipeline(request, quiet);
+  // Three whole runs (every stage forced): this VM's run-to-run scatter is about 10 %, so
+  // the figures are the median run's, with the spread printed.
+  auto counted = [](const RunResult& r) {
+    double product = 0;
+    for (const StageRun& s : r.stages)
+      if (s.stage != "truth" && s.stage != "evaluate") product += s.wall_seconds;
+    return product;
+  };
+  constexpr int kRuns = 3;
+  std::vector<RunResult> runs;
+  for (int i = 0; i < kRuns; ++i) {
+    ProgressReporter quiet(ProgressMode::kQuiet, nullptr, false);
+    runs.push_back(RunPipeline(request, quiet));
+  }
+  std::sort(runs.begin(), runs.end(), [&](const RunResult& a, const RunResult& b) { return counted(a) < counted(b); });
+  const RunResult& result = runs[kRuns / 2];
   const std::optional<StageRecord> timing = ReadStageRecord((take / "processed" / "timing").string());
   const double sets = timing ? timing->summary.value("sets", 0.0) : 0.0;
   const double take_s = sets * 0.040;  // [timing] field_interval 40 ms
@@ -86,8 +103,10 @@ int Run(int argc, char** argv) {
                 s.wall_seconds / decode_s, instrumentation ? "   (ground-truth check, not counted)" : "");
   }
   for (const std::string& f : result.failures) std::printf("FAILED: %s\n", f.c_str());
-  std::printf("pipeline: %.1f s for %.2f s of take = %.2f x the take's duration (goal <= 3x: %s); %.2f x decode-only\n",
-              product, take_s, product / take_s, product / take_s <= 3 ? "met" : "NOT met", product / decode_s);
+  std::printf("pipeline (median of %d runs; fastest %.2f x, slowest %.2f x): %.1f s for %.2f s of take = %.2f x the take's "
+              "duration (goal <= 3x: %s); %.2f x decode-only\n",
+              kRuns, counted(runs.front()) / take_s, counted(runs.back()) / take_s, product, take_s, product / take_s,
+              product / take_s <= 3 ? "met" : "NOT met", product / decode_s);
   return 0;
 }
 
