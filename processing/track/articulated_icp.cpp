@@ -746,8 +746,8 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     }
     const double bound = search_bound(state, dp);
     int segment = -1;
-    std::uint32_t found;
-    double found_d2, second_d2;
+    std::uint32_t found = kNone;
+    double found_d2 = max_sq, second_d2 = 0;
     state.index = NearestModelPoint(bounds, pose, q, bound, nullptr, segment, found, found_d2, &second_d2) ? found : kNone;
     state.clear = std::sqrt(second_d2);
     state.round = static_cast<int>(round_pose.size()) - 1;
@@ -773,8 +773,8 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
       }
     }
     const double bound = search_bound(state, dp);
-    std::uint32_t found;
-    double found_d2, second_d2;
+    std::uint32_t found = kNone;
+    double found_d2 = max_sq, second_d2 = 0;
     state.index = data_index.NearestTwoWithin(posed[k], bound, found, found_d2, second_d2) > 0 ? found : kNone;
     state.clear = std::sqrt(second_d2);
     state.at = posed[k];
