@@ -22,6 +22,7 @@ using testing::kArmJoints;
 using testing::MaxJointError;
 using testing::Perturb;
 using testing::SampleData;
+using testing::SwimArmScene;
 
 // A sparser model surface (2000 points/m^2, ~2.2 cm spacing) than the default: 1 s in
 // release (unoptimized ASan still takes minutes, hence the `slow` label).
@@ -72,22 +73,13 @@ TEST(ArticulatedIcp, SwimArmChainRootedAtTheHandRecoversTheArm) {
 }
 
 TEST(ArticulatedIcp, MatchingDirectionsAllRecoverASmallPerturbation) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model, kSparse);
-  const Chain chain = Chain::SwimArm(model);
-  const Posture truth = swim.PostureAt(Milliseconds(500));
-  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
-  const PointSet data = SampleData(model, truth_pose, chain.matched, 21);
-  std::mt19937 rng(8);
-  const BodyPose start = body::ForwardKinematics(
-      model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, 5, 10, rng));
+  const SwimArmScene scene(kSparse, 500, 21, 6000, 8, 5, 10);
   for (Matching m : {Matching::kDataToModel, Matching::kModelToData, Matching::kSymmetric}) {
     IcpOptions options;
     options.matching = m;
     options.threads = 1;
-    const FitResult fit = ArticulatedIcp(track_model, chain, options).Fit(data, start);
-    EXPECT_LT(MaxJointError(model, fit.pose, truth_pose, kArmJoints), 0.003) << static_cast<int>(m);
+    const FitResult fit = ArticulatedIcp(scene.track_model, scene.chain, options).Fit(scene.data, scene.start);
+    EXPECT_LT(MaxJointError(scene.model, fit.pose, scene.truth_pose, kArmJoints), 0.003) << static_cast<int>(m);
   }
 }
 
@@ -301,19 +293,12 @@ TEST(ArticulatedIcp, WarmStartedNearestPointsAreTheExactOnes) {
 // A shared KD-tree over the data (IndexPoints) gives the fit built without it; one whose
 // points no longer are the set's is not used.
 TEST(ArticulatedIcp, SharedDataIndexGivesTheSameFitAndAStaleOneIsIgnored) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model, kSparse);
-  const Chain chain = Chain::SwimArm(model);
-  const Posture truth = swim.PostureAt(Milliseconds(300));
-  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
-  const PointSet data = SampleData(model, truth_pose, chain.matched, 23);
-  std::mt19937 rng(5);
-  const BodyPose start = body::ForwardKinematics(
-      model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, 6, 10, rng));
+  const SwimArmScene scene(kSparse, 300, 23, 6000, 5, 6, 10);
+  const PointSet& data = scene.data;
+  const BodyPose& start = scene.start;
   IcpOptions options;
   options.threads = 1;
-  const ArticulatedIcp icp(track_model, chain, options);
+  const ArticulatedIcp icp(scene.track_model, scene.chain, options);
   auto same = [&](const FitResult& a, const FitResult& b) {
     for (std::size_t s = 0; s < a.pose.world_from_segment.size(); ++s) {
       EXPECT_EQ(a.pose.world_from_segment[s].rotation, b.pose.world_from_segment[s].rotation) << s;

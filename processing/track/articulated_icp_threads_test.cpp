@@ -1,7 +1,6 @@
 // The articulated ICP's threads: its matching and normal equations run on a worker pool
 // shared by every solver of a thread count. Its own small test so that the TSan preset
 // runs it (processing/track_icp is too slow under the sanitizers).
-#include <random>
 #include <thread>
 #include <vector>
 
@@ -16,11 +15,8 @@ namespace swimcap::track {
 namespace {
 
 using body::BodyPose;
-using body::Posture;
 using testing::kArmJoints;
 using testing::MaxJointError;
-using testing::Perturb;
-using testing::SampleData;
 
 const TrackModelOptions kSparse{.points_per_square_metre = 1000, .seed = 7};
 
@@ -28,16 +24,11 @@ const TrackModelOptions kSparse{.points_per_square_metre = 1000, .seed = 7};
 // is bit for bit the same for any thread count (a take tracked with --workers 1 or 2
 // gives the same trajectories), and solvers running at once share one pool.
 TEST(ArticulatedIcp, FitIsTheSameForAnyThreadCount) {
-  body::FrontCrawlMotion swim;
-  const auto& model = swim.model();
-  const TrackModel track_model = BuildTrackModel(model, kSparse);
-  const Chain chain = Chain::SwimArm(model);
-  const Posture truth = swim.PostureAt(Milliseconds(300));
-  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
-  const PointSet data = SampleData(model, truth_pose, chain.matched, 31, 3000);
-  std::mt19937 rng(4);
-  const BodyPose start = body::ForwardKinematics(
-      model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, 8, 20, rng));
+  const testing::SwimArmScene scene(kSparse, 300, 31, 3000, 4, 8, 20);
+  const TrackModel& track_model = scene.track_model;
+  const Chain& chain = scene.chain;
+  const PointSet& data = scene.data;
+  const BodyPose& start = scene.start;
   std::vector<FitResult> fits;
   for (int threads : {1, 2, 3}) {
     IcpOptions options;
@@ -64,7 +55,7 @@ TEST(ArticulatedIcp, FitIsTheSameForAnyThreadCount) {
           << k << " segment " << s;
     }
   }
-  EXPECT_LT(MaxJointError(model, fits[0].pose, truth_pose, kArmJoints), 0.003);
+  EXPECT_LT(MaxJointError(scene.model, fits[0].pose, scene.truth_pose, kArmJoints), 0.003);
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 // Helpers shared by the articulated ICP tests: surface samples of a posed model, joint
-// errors and random perturbations of a posture.
+// errors, random perturbations of a posture and a perturbed swim arm to fit.
 #pragma once
 
 #include <algorithm>
@@ -9,8 +9,10 @@
 #include <vector>
 
 #include "common/body/humanoid.h"
+#include "common/body/motion.h"
 #include "common/body/rotation.h"
 #include "common/body/surface.h"
+#include "common/time.h"
 #include "processing/track/articulated_icp.h"
 
 namespace swimcap::track::testing {
@@ -60,5 +62,34 @@ inline Posture Perturb(const Posture& truth, const std::vector<int>& joints, dou
 }
 
 inline const std::vector<std::string> kArmJoints = {"right_shoulder", "right_elbow", "right_wrist"};
+
+// The right swim arm `ms` into the crawl: a track model, the swim chain, the true pose,
+// surface samples of the chain's matched segments (`sample_seed`, `density` points/m^2) and
+// a start with the arm's three joints turned by `degrees` and the root moved by `root_mm`
+// (Perturb with `perturb_seed`).
+struct SwimArmScene {
+  SwimArmScene(const TrackModelOptions& model_options, int ms, std::uint64_t sample_seed, double density,
+               unsigned perturb_seed, double degrees, double root_mm)
+      : track_model(BuildTrackModel(model, model_options)),
+        chain(Chain::SwimArm(model)),
+        truth(swim.PostureAt(Milliseconds(ms))),
+        truth_pose(body::ForwardKinematics(model, truth)),
+        data(SampleData(model, truth_pose, chain.matched, sample_seed, density)) {
+    std::mt19937 rng(perturb_seed);
+    start = body::ForwardKinematics(
+        model, Perturb(truth, {body::kRightUpperArm, body::kRightForearm, body::kRightHand}, degrees, root_mm, rng));
+  }
+  SwimArmScene(const SwimArmScene&) = delete;
+  SwimArmScene& operator=(const SwimArmScene&) = delete;
+
+  body::FrontCrawlMotion swim;
+  const body::BodyModel& model = swim.model();
+  TrackModel track_model;
+  Chain chain;
+  Posture truth;
+  BodyPose truth_pose;
+  PointSet data;
+  BodyPose start;
+};
 
 }  // namespace swimcap::track::testing
