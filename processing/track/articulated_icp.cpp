@@ -213,6 +213,11 @@ PointSet IndexPoints(PointSet data) {
   return data;
 }
 
+const processing::io::PointIndex& IndexOf(const PointSet& data, std::optional<processing::io::PointIndex>& own) {
+  if (data.index && data.index->Indexes(data.points_in_world)) return data.index->index();
+  return own.emplace(data.points_in_world);
+}
+
 PointSet SubsampleGrid(const PointSet& data, double spacing) {
   if (!(spacing > 0)) return data;
   const bool normals = data.normals_in_world.size() == data.points_in_world.size();
@@ -627,8 +632,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     if (chain_.matched[model_.segment[i]]) model_points.push_back(static_cast<std::uint32_t>(i));
   }
   std::optional<Index> own_index;
-  if (!data.index || !data.index->Indexes(data.points_in_world)) own_index.emplace(data.points_in_world);
-  const Index& data_index = own_index ? *own_index : data.index->index();
+  const Index& data_index = IndexOf(data, own_index);
 
   FitResult result;
   result.pose = initial;

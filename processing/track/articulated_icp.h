@@ -133,6 +133,9 @@ struct PointSet {
 
 /// `data` with its KD-tree built (fits then share it instead of each building one).
 PointSet IndexPoints(PointSet data);
+/// The KD-tree over data's points: its shared index when that indexes exactly them, else
+/// one built into `own`.
+const processing::io::PointIndex& IndexOf(const PointSet& data, std::optional<processing::io::PointIndex>& own);
 
 /// One point per cell of a `spacing` grid (the first in input order), normals kept;
 /// spacing <= 0 returns the input. Hull surfaces at 1 cm voxels are denser than the fit

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -411,7 +412,9 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
     for (std::size_t j = 0; j < before.distance.size(); ++j) {
       if (before.distance[j] > options_.new_data_distance) loose.push_back(data.points_in_world[j]);
     }
-    const processing::io::PointIndex loose_index(loose), all_index(data.points_in_world);
+    const processing::io::PointIndex loose_index(loose);
+    std::optional<processing::io::PointIndex> own_index;
+    const processing::io::PointIndex& all_index = IndexOf(data, own_index);
     const TrackModel& model = icp_.model();
     const double cap = icp_.options().max_distance * icp_.options().max_distance;
     auto nearest_sq = [&](const processing::io::PointIndex& index, const Eigen::Vector3d& q) {
