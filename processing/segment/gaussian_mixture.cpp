@@ -28,9 +28,10 @@ void PixelMixtures::Prepare(const cv::Mat& frame, float& alpha) {
 }
 
 namespace {
-// Inlined into both loops, with the parameters as locals (writes through `m` would
-// otherwise make the compiler reload them from the object after every store).
-inline bool UpdateOnePixel(const MixtureParams p, float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) {
+// One pixel's learning step (modes `m`, `used` of them) on BGR `px`; true = background.
+// The parameters come by value, as locals (writes through `m` would otherwise make the
+// compiler reload them from the object after every store).
+bool UpdateOnePixel(const MixtureParams p, float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) {
   const int K = p.max_modes;
   const float a = alpha, a1 = 1.f - alpha, prune = -alpha * p.complexity_reduction;
   const float Tb = p.var_threshold, Tg = p.var_threshold_gen, TB = p.background_ratio;
@@ -99,10 +100,6 @@ inline bool UpdateOnePixel(const MixtureParams p, float* m, std::uint8_t& used, 
 
 }  // namespace
 
-bool PixelMixtures::UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) const {
-  return UpdateOnePixel(p_, m, used, px, alpha);
-}
-
 void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
   Prepare(frame, alpha);
   if (mask) mask->create(size_, CV_8UC1);
@@ -112,7 +109,7 @@ void PixelMixtures::Update(const cv::Mat& frame, float alpha, cv::Mat* mask) {
     std::uint8_t* out = mask ? mask->ptr<std::uint8_t>(y) : nullptr;
     for (int x = 0; x < size_.width; ++x, px += 3) {
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(size_.width) + static_cast<std::size_t>(x);
-      const bool background = UpdatePixel(&model_[i * stride], used_[i], px, alpha);
+      const bool background = UpdateOnePixel(p_, &model_[i * stride], used_[i], px, alpha);
       if (out) out[x] = background ? 0 : 255;
     }
   }

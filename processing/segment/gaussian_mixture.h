@@ -64,8 +64,6 @@ class PixelMixtures {
   // Checks a learning frame; restarts the model (alpha clamped to 1) on the first frame
   // or a rate >= 1.
   void Prepare(const cv::Mat& frame, float& alpha);
-  // One pixel's learning step (modes `m`, `used` of them) on BGR `px`; true = background.
-  bool UpdatePixel(float* m, std::uint8_t& used, const std::uint8_t* px, float alpha) const;
 
   MixtureParams p_;
   cv::Size size_;
