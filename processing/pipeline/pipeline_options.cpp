@@ -77,6 +77,7 @@ PipelineOptions Read(config::ConfigReader& reader, const std::string& base_dir) 
   o.track.max_iterations = track.Get<int>("max_iterations", o.track.max_iterations, {1, 1000});
   o.track.threads = track.Get<int>("threads", o.track.threads, {1, 64});
   o.track.match_pelvis_head = track.Get<bool>("match_pelvis_head", o.track.match_pelvis_head);
+  o.track.pelvis_head_joints = track.Get<bool>("pelvis_head_joints", o.track.pelvis_head_joints);
   o.track.reacquire_backoff = track.Get<int>("reacquire_backoff", o.track.reacquire_backoff, {0, 1000});
   o.track.reacquire_prescreen = track.Get<int>("reacquire_prescreen", o.track.reacquire_prescreen, {0, 1000});
   o.track.midline_crossing = track.Get<double>("midline_crossing", o.track.midline_crossing, {-1.0, 2.0});

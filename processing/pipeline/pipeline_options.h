@@ -102,6 +102,9 @@ struct TrackStageOptions {
   /// out of view (the demo take: 38 cm by its end); matching its ends costs ~8 mm of
   /// shoulder accuracy over short sequences (the sim's head turns to breathe).
   bool match_pelvis_head = true;
+  /// Swim chains, with match_pelvis_head: the pelvis and head turn at the lumbar and neck
+  /// joints instead of riding rigid with the torso (track::TrackStageOptions).
+  bool pelvis_head_joints = true;
   /// Re-acquisition back-off, frames (TrackerOptions::reacquire_backoff; 0 = search every
   /// frame with a segment out of view).
   int reacquire_backoff = 3;

@@ -92,6 +92,7 @@ TEST(PipelineConfig, ErrorsNameFileLineAndKey) {
   EXPECT_THAT(ErrorOf(base + "[segment.modes]\n\"lat-1\" = \"side\"\n"), HasSubstr("segment.modes.lat-1"));
   EXPECT_THAT(ErrorOf(base + "[track]\ninit = \"truth\"\n"), AllOf(HasSubstr("track.init"), HasSubstr("[truth]")));
   EXPECT_THAT(ErrorOf(base + "[track]\nreacquire_prescreen = -1\n"), HasSubstr("track.reacquire_prescreen"));
+  EXPECT_THAT(ErrorOf(base + "[track]\npelvis_head_joints = 1\n"), HasSubstr("track.pelvis_head_joints"));
   EXPECT_THAT(ErrorOf("[take]\nrig = \"r.yaml\"\n"), HasSubstr("take.empty"));
   EXPECT_THAT(ErrorOf("[take\n"), HasSubstr("pool/pipeline.toml:1"));
   EXPECT_EQ(ErrorOf(base), "");
@@ -103,6 +104,8 @@ TEST(PipelineConfig, ExampleFileParses) {
   const PipelineOptions o = ReadPipelineConfig(std::string(source) + "/deploy/config/pipeline.example.toml");
   EXPECT_EQ(o.report.overlays, 3);
   EXPECT_EQ(o.track.reacquire_prescreen, 6);
+  EXPECT_TRUE(o.track.match_pelvis_head);
+  EXPECT_TRUE(o.track.pelvis_head_joints);
   EXPECT_TRUE(o.truth.dir.empty());
 }
 

@@ -42,6 +42,7 @@ nlohmann::json TrackOptionsJson(const StageContext& ctx) {
   const Eigen::AlignedBox3d v = TrackVolume(ctx);
   return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
           {"max_iterations", t.max_iterations}, {"match_pelvis_head", t.match_pelvis_head},
+          {"pelvis_head_joints", t.pelvis_head_joints},
           {"reacquire_backoff", t.reacquire_backoff}, {"reacquire_prescreen", t.reacquire_prescreen},
           {"midline_crossing", t.midline_crossing},
           {"min_elbow_angle", t.min_elbow_angle},
@@ -68,6 +69,7 @@ nlohmann::json RunTrack(StageContext& ctx) {
   o.model_sampling.points_per_square_metre = t.samples_per_m2;
   o.volume = TrackVolume(ctx);
   o.match_pelvis_head = t.match_pelvis_head;
+  o.pelvis_head_joints = t.pelvis_head_joints;
   o.tracker.reacquire_backoff = t.reacquire_backoff;
   o.tracker.reacquire_prescreen = t.reacquire_prescreen;
   o.midline_crossing = t.midline_crossing;

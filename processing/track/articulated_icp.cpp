@@ -317,6 +317,8 @@ void IcpOptions::Check() const {
   if (!(coarse_until > 0)) throw OptionsError("coarse_until", "must be > 0");
   if (!(lost_rms > 0)) throw OptionsError("lost_rms", "must be > 0");
   if (lost_min_correspondences < 0) throw OptionsError("lost_min_correspondences", "must be >= 0");
+  if (!(trunk_bend_limit >= 0 && trunk_bend_limit <= std::numbers::pi / 2))
+    throw OptionsError("trunk_bend_limit", "must be in [0, pi/2] rad");
   if (observed && (observed->isEmpty() || !observed->min().allFinite() || !observed->max().allFinite()))
     throw OptionsError("observed", "must be a finite box with min <= max");
 }
@@ -374,6 +376,8 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
   reversed_.assign(n, false);
   slip_limit_.assign(n, options_.translation_limit);
   angle_limited_.assign(n, options_.joint_angle_limits);
+  trunk_.assign(n, false);
+  limits_.assign(n, {});
   for (int s = 0; s < n; ++s) {
     const int p = tree_parent_[s];
     if (p < 0) continue;
@@ -385,9 +389,19 @@ ArticulatedIcp::ArticulatedIcp(const TrackModel& model, Chain chain, IcpOptions 
       anatomical_child_[s] = p;
       reversed_[s] = true;
     }
-    if (body.segments[anatomical_child_[s]].joint.find("shoulder") != std::string::npos) {
+    const std::string& joint = body.segments[anatomical_child_[s]].joint;
+    if (joint.find("shoulder") != std::string::npos) {
       slip_limit_[s] = options_.shoulder_translation_limit;
       angle_limited_[s] = options_.joint_angle_limits && options_.shoulder_angle_limits;
+    }
+    limits_[s] = body.segments[anatomical_child_[s]].limits;
+    if (options_.trunk_angle_limits && (joint == "lumbar" || joint == "neck")) {
+      angle_limited_[s] = true;
+      trunk_[s] = true;
+      for (int d = 0; d < 2; ++d) {  // flexion, adduction; the turn about the long axis keeps its range
+        limits_[s][d].min = std::max(limits_[s][d].min, -options_.trunk_bend_limit);
+        limits_[s][d].max = std::min(limits_[s][d].max, options_.trunk_bend_limit);
+      }
     }
   }
   segment_index_.resize(n);
@@ -572,7 +586,7 @@ void ArticulatedIcp::Clip(BodyPose& pose) const {
     if (!angle_limited_[s]) angles = {};  // nothing to clamp
     double* values[3] = {&angles.flexion, &angles.adduction, &angles.internal_rotation};
     for (int d = 0; d < 3; ++d) {
-      const double clamped = std::clamp(*values[d], joint.limits[d].min, joint.limits[d].max);
+      const double clamped = std::clamp(*values[d], limits_[s][d].min, limits_[s][d].max);
       if (clamped != *values[d]) {
         *values[d] = clamped;
         changed = true;
@@ -583,7 +597,7 @@ void ArticulatedIcp::Clip(BodyPose& pose) const {
       const Matrix3d clamped = body::JointRotationFromClinical(joint, angles);
       // Near gimbal lock of the Z-X-Y decomposition a tiny rotation can clamp to a far
       // one; such corrections are skipped (the soft penalty skips them too).
-      if (body::RotationAngle(joint_rotation.transpose() * clamped) <= options_.max_clip_rotation) {
+      if (trunk_[s] || body::RotationAngle(joint_rotation.transpose() * clamped) <= options_.max_clip_rotation) {
         updated.rotation = reversed_[s] ? Matrix3d(parent.rotation * clamped.transpose())
                                         : Matrix3d(parent.rotation * clamped);
         const Vector3d pivot = child * joint_in_child_[s];
@@ -863,9 +877,9 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
                                                      : Matrix3d(parent.rotation.transpose() * child.rotation);
         body::ClinicalAngles angles = body::ClinicalFromJointRotation(joint, joint_rotation);
         body::ClinicalAngles clamped = angles;
-        clamped.flexion = std::clamp(angles.flexion, joint.limits[0].min, joint.limits[0].max);
-        clamped.adduction = std::clamp(angles.adduction, joint.limits[1].min, joint.limits[1].max);
-        clamped.internal_rotation = std::clamp(angles.internal_rotation, joint.limits[2].min, joint.limits[2].max);
+        clamped.flexion = std::clamp(angles.flexion, limits_[s][0].min, limits_[s][0].max);
+        clamped.adduction = std::clamp(angles.adduction, limits_[s][1].min, limits_[s][1].max);
+        clamped.internal_rotation = std::clamp(angles.internal_rotation, limits_[s][2].min, limits_[s][2].max);
         if (clamped.flexion == angles.flexion && clamped.adduction == angles.adduction &&
             clamped.internal_rotation == angles.internal_rotation) {
           continue;
@@ -874,7 +888,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
         const Matrix3d target = reversed_[s] ? Matrix3d(parent.rotation * target_joint.transpose())
                                              : Matrix3d(parent.rotation * target_joint);
         const Vector3d error = body::LogSO3(child.rotation * target.transpose());
-        if (error.norm() > options_.max_clip_rotation) continue;
+        if (!trunk_[s] && error.norm() > options_.max_clip_rotation) continue;
         const double kj = options_.joint_limit_stiffness;
         cost += kj * error.squaredNorm();
         if (h) {

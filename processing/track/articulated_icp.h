@@ -20,6 +20,7 @@
 
 #include <array>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -96,6 +97,17 @@ struct IcpOptions {
   /// the joint coordinate system wraps for an overhead arm (ISB recommends Y-X-Y for the
   /// humerus), and the crawl's recovery leaves any box of Z-X-Y angles.
   bool shoulder_angle_limits = false;
+  /// Clinical angle limits at the lumbar and neck joints whatever joint_angle_limits says,
+  /// clipped however far out (the trunk's ranges lie far from the Z-X-Y sequence's gimbal
+  /// lock). An active pelvis or head otherwise turns freely about its own long axis: the
+  /// pelvis's ellipsoid is symmetric under a half turn about it, and a swim chain's pelvis
+  /// flipped by 165-180 deg and then let the torso slide 0.3-0.5 m.
+  bool trunk_angle_limits = true;
+  /// ... and there flexion and lateral bending are also held within +-this (rad; 15 deg).
+  /// The sim's crawl bends neither joint (its head is flexed 10 deg); with the model's
+  /// clinical ranges (lumbar flexion to 60, lateral bending to 35 deg) a jointed pelvis and
+  /// head bent while the arm was out of view, and the torso slid 0.45 m along them.
+  double trunk_bend_limit = 15 * std::numbers::pi / 180;
   /// Joint-limit corrections larger than this (rad) are skipped: they come from the
   /// Z-X-Y decomposition near gimbal lock, not from a real limit violation.
   double max_clip_rotation = 0.1;
@@ -263,6 +275,8 @@ class ArticulatedIcp {
   std::vector<bool> reversed_;         ///< tree parent is the anatomical child
   std::vector<double> slip_limit_;
   std::vector<bool> angle_limited_;
+  std::vector<bool> trunk_;  ///< the link is the lumbar or neck joint and trunk_angle_limits is on
+  std::vector<std::array<body::DofLimit, 3>> limits_;  ///< per link: the joint's limits applied
   std::vector<std::shared_ptr<const SegmentIndex>> segment_index_;  ///< per segment, static
   std::shared_ptr<processing::io::WorkerPool> pool_;  ///< options_.threads > 1: shared by every solver
 };

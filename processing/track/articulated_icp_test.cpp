@@ -167,6 +167,94 @@ TEST(ArticulatedIcp, ClipHoldsJointLimitsAndSlip) {
   EXPECT_NEAR(elbow_slip.norm(), 0.01, 1e-9);
 }
 
+// The lumbar and neck are clipped to their ranges even without joint_angle_limits, with
+// flexion and lateral bending held to trunk_bend_limit: a jointed pelvis turned half a
+// turn about its long axis (its ellipsoid looks the same) and bent comes back inside;
+// with trunk_angle_limits off nothing is clipped.
+TEST(ArticulatedIcp, ClipHoldsTheTrunkJointsOfAJointedPelvisAndHead) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  Chain chain = Chain::SwimArm(model);
+  for (int s : {body::kPelvis, body::kHead}) chain.active[s] = chain.matched[s] = true;
+  Posture posture = Posture::Rest(model);
+  // pelvis_from_torso and torso_from_head: a half turn about the long axis (y), bent 40 deg.
+  posture.joint_rotations[body::kTorso] = body::ExpSO3(Eigen::Vector3d(0, 3.0, 0)) * body::RotationZ(0.7);
+  posture.joint_rotations[body::kHead] = body::RotationX(0.7);
+  const BodyPose bent = body::ForwardKinematics(model, posture);
+  const double bend = 15 * M_PI / 180;
+  IcpOptions options;
+  ASSERT_FALSE(options.joint_angle_limits);
+  ASSERT_NEAR(options.trunk_bend_limit, bend, 1e-12);
+  BodyPose pose = bent;
+  ArticulatedIcp(track_model, chain, options).Clip(pose);
+  for (int s : {body::kTorso, body::kHead}) {
+    const body::Segment& joint = model.segments[s];
+    const int p = joint.parent;
+    const body::ClinicalAngles a = body::ClinicalFromJointRotation(
+        joint, pose.world_from_segment[p].rotation.transpose() * pose.world_from_segment[s].rotation);
+    EXPECT_LE(std::abs(a.flexion), bend + 1e-6) << joint.name;
+    EXPECT_LE(std::abs(a.adduction), bend + 1e-6) << joint.name;
+    EXPECT_GE(a.internal_rotation, joint.limits[2].min - 1e-6) << joint.name;
+    EXPECT_LE(a.internal_rotation, joint.limits[2].max + 1e-6) << joint.name;
+  }
+  options.trunk_angle_limits = false;
+  pose = bent;
+  ArticulatedIcp(track_model, chain, options).Clip(pose);
+  for (int s : {body::kPelvis, body::kTorso, body::kHead})
+    EXPECT_TRUE(pose.world_from_segment[s].rotation.isApprox(bent.world_from_segment[s].rotation, 1e-9));
+}
+
+// The crawl rolls the pelvis and head against the torso (the sim: +-16 and +-24 deg). A
+// swim chain whose matched pelvis and head ride rigid at another phase's links rolls the
+// torso toward them; jointed at the lumbar and neck, they follow their own data and the
+// shoulder stays on the truth.
+TEST(ArticulatedIcp, JointedPelvisAndHeadKeepTheTorsoRollOfTheCrawl) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  // The phase where the pelvis is turned furthest from the torso.
+  double turn = 0;
+  Posture truth;
+  for (int ms = 0; ms < 1500; ms += 20) {
+    const Posture p = swim.PostureAt(Milliseconds(ms));
+    const double angle = body::RotationAngle(p.joint_rotations[body::kTorso]);
+    if (angle > turn) turn = angle, truth = p;
+  }
+  ASSERT_GT(turn, 10 * M_PI / 180);
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  // The start: the truth with the pelvis and head at the torso's own orientation.
+  Posture start_posture = truth;
+  start_posture.joint_rotations[body::kTorso] = Eigen::Matrix3d::Identity();
+  start_posture.joint_rotations[body::kHead] = Eigen::Matrix3d::Identity();
+  BodyPose start = body::ForwardKinematics(model, start_posture);
+  // Keep the torso where it is: the pelvis and head move, the rest follows the torso.
+  const swimcap::Rigid3 torso_fix = truth_pose.world_from_segment[body::kTorso] * start.world_from_segment[body::kTorso].Inverse();
+  for (auto& w : start.world_from_segment) w = torso_fix * w;
+  Chain chain = Chain::SwimArm(model);
+  for (int s : {body::kPelvis, body::kHead}) chain.matched[s] = true;
+  const PointSet data = SampleData(model, truth_pose, chain.matched, 11);
+  const std::vector<std::string> shoulder = {"right_shoulder"};
+  const FitResult rigid = ArticulatedIcp(track_model, chain, {}).Fit(data, start);
+  for (int s : {body::kPelvis, body::kHead}) chain.active[s] = true;
+  const FitResult jointed = ArticulatedIcp(track_model, chain, {}).Fit(data, start);
+  const double rigid_error = MaxJointError(model, rigid.pose, truth_pose, shoulder);
+  const double jointed_error = MaxJointError(model, jointed.pose, truth_pose, shoulder);
+  auto torso_turn = [&](const FitResult& fit) {
+    return body::RotationAngle(truth_pose.world_from_segment[body::kTorso].rotation.transpose() *
+                               fit.pose.world_from_segment[body::kTorso].rotation) * 180 / M_PI;
+  };
+  std::printf("pelvis turned %.1f deg against the torso: shoulder %.1f mm, torso %.2f deg off rigid; "
+              "%.1f mm, %.2f deg jointed\n", turn * 180 / M_PI, 1e3 * rigid_error, torso_turn(rigid),
+              1e3 * jointed_error, torso_turn(jointed));
+  // On exact surface samples the arm holds the torso well (on the hulls of the demo-like
+  // takes the rigid ends rolled it up to 17 deg); the bias is still there.
+  EXPECT_GT(rigid_error, 0.002);
+  EXPECT_GT(torso_turn(rigid), 1.5);
+  EXPECT_LT(jointed_error, 0.001);
+  EXPECT_LT(torso_turn(jointed), 0.5);
+}
+
 // A body crossing the end of the carving volume: the data stops at the box. Model
 // points outside the box (IcpOptions::observed) take no pairs, so the fit stays on the
 // truth; without it, model-to-data pairs pull the torso back into the box (a small
@@ -327,6 +415,9 @@ TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   IcpOptions bad;
   bad.max_distance = 0;
   EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad), processing::OptionsError);
+  IcpOptions bad_bend;
+  bad_bend.trunk_bend_limit = -0.1;
+  EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad_bend), processing::OptionsError);
   ArticulatedIcp icp(track_model, Chain::FullBody(swim.model()));
   EXPECT_THROW(icp.Fit(PointSet{}, swim.PoseAt(Duration{0})), std::invalid_argument);
   BodyPose not_finite = swim.PoseAt(Duration{0});

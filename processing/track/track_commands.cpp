@@ -2,6 +2,7 @@
 // IcpOptions (defaults shown by --help).
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@ namespace {
 
 struct TrackCli {
   std::string frames, matching = "symmetric", volume, rig;
+  double trunk_bend_deg = 15;
   TrackStageOptions options;
 };
 
@@ -41,6 +43,9 @@ void Run(TrackCli& cli) {
     if (!rig->volume) throw InputError(cli.rig, "volume", "the rig has no volume (give --volume)");
     o.volume = *rig->volume;
   }
+  if (!(cli.trunk_bend_deg >= 0 && cli.trunk_bend_deg <= 90))
+    throw OptionsError("--trunk-bend-limit", "must be in [0, 90] deg");
+  o.icp.trunk_bend_limit = cli.trunk_bend_deg * std::numbers::pi / 180;
   if (cli.matching == "symmetric") o.icp.matching = ::swimcap::track::Matching::kSymmetric;
   else if (cli.matching == "data-to-model") o.icp.matching = ::swimcap::track::Matching::kDataToModel;
   else if (cli.matching == "model-to-data") o.icp.matching = ::swimcap::track::Matching::kModelToData;
@@ -98,6 +103,12 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--match-pelvis-head,!--no-match-pelvis-head", o.match_pelvis_head,
                 "Swim chains: also match the pelvis and head (rigid with the torso)")
+      ->capture_default_str();
+  cmd->add_flag("--pelvis-head-joints,!--rigid-pelvis-head", o.pelvis_head_joints,
+                "Swim chains with --match-pelvis-head: the pelvis and head turn at the lumbar and neck joints")
+      ->capture_default_str();
+  cmd->add_option("--trunk-bend-limit", cli->trunk_bend_deg,
+                  "Lumbar and neck flexion and lateral bending limit, deg (the turn about the long axis keeps the model's range)")
       ->capture_default_str();
   cmd->add_option("--midline-crossing", o.midline_crossing,
                   "Swim chains: the arm's elbow and wrist may cross the torso's midline by this much, m (< 0 = any)")

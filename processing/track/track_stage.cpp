@@ -307,10 +307,13 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     throw InputError(options.hulls_dir, "", "no frame_NNNNNN.points.ply (or .ply) files in the frame range");
 
   Chain chain = ChainByName(options.chain, model);
+  bool jointed_ends = false;
   if (options.match_pelvis_head && options.chain.rfind("swim", 0) == 0) {
+    jointed_ends = options.pelvis_head_joints && model.FindSegment("torso") >= 0;
     for (const char* name : {"pelvis", "head"}) {
       const int s = model.FindSegment(name);
       if (s >= 0) chain.matched[s] = true;
+      if (s >= 0 && options.pelvis_head_joints) chain.active[s] = true;
     }
   }
   ::swimcap::track::IcpOptions icp_options = options.icp;
@@ -352,6 +355,8 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
   ::swimcap::track::TrackerOptions tracker_options = options.tracker;
   if (options.chain.rfind("swim", 0) == 0) tracker_options.partial_reacquire = true;
+  // A jointed pelvis is nearer the model root than the torso, which stays the anchor.
+  if (jointed_ends) tracker_options.anchor = model.FindSegment("torso");
   if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0) {
     tracker_options.workspace =
         ::swimcap::track::SwimArmWorkspace(model, options.chain != "swim-left", options.midline_crossing);

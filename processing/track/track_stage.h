@@ -51,6 +51,12 @@ struct TrackStageOptions {
   /// Swim chains: also match the pelvis and the head (rigid passengers of the torso), so
   /// the torso's slide along its own long axis is pinned by the body's ends.
   bool match_pelvis_head = false;
+  /// Swim chains, with match_pelvis_head: the pelvis and head turn at the lumbar and neck
+  /// joints (active links within IcpOptions::trunk_angle_limits) instead of riding rigid
+  /// with the torso. A crawl rolls the pelvis about +-16 deg and the head about +-24 deg
+  /// relative to the torso; held rigid, their points rolled the torso up to 17 deg the
+  /// wrong way (the shoulder 40-60 mm off).
+  bool pelvis_head_joints = false;
   /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline toward
   /// the other side, m (track::Workspace); < 0 = no limit.
   double midline_crossing = 0.15;

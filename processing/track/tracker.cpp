@@ -84,6 +84,11 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
     if (icp_.chain().matched[s] && (icp_.chain().active[s] || static_cast<int>(s) == icp_.chain().root))
       proximal_depth_ = std::min(proximal_depth_, depth_[s]);
   }
+  if (options_.anchor >= 0) {
+    if (options_.anchor >= static_cast<int>(segments.size()) || !icp_.chain().matched[options_.anchor])
+      throw std::invalid_argument("TrackerOptions: anchor must be a matched segment of the chain");
+    proximal_depth_ = std::max(proximal_depth_, depth_[options_.anchor]);
+  }
   for (const auto& pose : options_.reacquire_poses) {
     if (pose.world_from_segment.size() != segments.size() || !IsFinite(pose))
       throw std::invalid_argument("TrackerOptions: a re-acquisition pose has the wrong size or is not finite");

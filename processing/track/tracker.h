@@ -126,6 +126,10 @@ struct TrackerOptions {
   /// from the previous frame is doubtful (retried; the least moved kept), m and rad: a
   /// swimmer's trunk moves 1-8 cm per frame at 25 Hz (0.25-2 m/s).
   double max_anchor_step = 0.12;
+  /// The anchor segment when it is not the chain's matched moving segment nearest the
+  /// model root (< 0): every matched moving segment up to its anatomical depth anchors
+  /// (the swim chain's torso with a jointed pelvis: pelvis and torso).
+  int anchor = -1;
   double max_anchor_turn = 0.35;  // 20 deg
 };
 

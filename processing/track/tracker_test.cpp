@@ -372,6 +372,31 @@ TEST(Tracker, AnchorLostWhenTheTorsoHasNoDataOrJumped) {
   EXPECT_TRUE(fitter.AnchorLost(fit));
 }
 
+// With the pelvis jointed (nearer the model root than the torso) the torso stays the
+// anchor when TrackerOptions::anchor names it: a torso without data is an anchor lost,
+// while without the option only the pelvis anchors. An anchor outside the matched chain
+// is refused.
+TEST(Tracker, TorsoStaysTheAnchorOfAChainWithAJointedPelvis) {
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, base] = setup;
+  Chain chain = base;
+  for (int s : {body::kPelvis, body::kHead}) chain.active[s] = chain.matched[s] = true;
+  ArticulatedIcp icp(track_model, chain);
+  const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
+  const PointSet data = testing::SampleData(model, truth, chain.matched, 11);
+  TrackerOptions options;
+  options.anchor = body::kTorso;
+  VisibilityFitter fitter(icp, options);
+  FitResult fit = fitter.Fit(data, truth);
+  EXPECT_FALSE(fitter.AnchorLost(fit));
+  fit.segments[body::kTorso].data_points = 3;
+  EXPECT_TRUE(fitter.AnchorLost(fit));
+  VisibilityFitter pelvis_anchored(icp, TrackerOptions{});
+  EXPECT_FALSE(pelvis_anchored.AnchorLost(fit));
+  options.anchor = body::kLeftHand;  // a passenger
+  EXPECT_THROW(VisibilityFitter(icp, options), std::invalid_argument);
+}
+
 TEST(Tracker, ConstantVelocityPredictionExtrapolatesALink) {
   body::FrontCrawlMotion swim;
   const TrackModel track_model = BuildTrackModel(swim.model());
