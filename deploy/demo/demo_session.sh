@@ -77,6 +77,7 @@ if [ "$netns" = 1 ]; then
   node_port=7700; clock_port=7701; ctl_port=7703
   trigger_port() { echo 7702; }
   in_ns() { local ns=${p}$1; shift; ip netns exec "$ns" "$@"; }
+  exec_in_ns() { local ns=${p}$1; shift; exec ip netns exec "$ns" "$@"; }
   echo "demo session: network namespaces ${p}srv, ${p}n1..n3 on $subnet.0/24 (one bridge; UDP broadcast triggers)"
 else
   base=$(( 21000 + run * 10 ))
@@ -85,6 +86,7 @@ else
   node_port=$((base + 5)); clock_port=$((base + 6)); ctl_port=$((base + 7))
   trigger_port() { echo $((base + $1)); }
   in_ns() { shift; "$@"; }
+  exec_in_ns() { shift; exec "$@"; }
   echo "demo session: NOTE no network namespaces (not root): server and nodes run on loopback ports of this host"
 fi
 ctl() { in_ns srv "$ctl_exe" --port "$ctl_port" --token-file "$out/token" "$@"; }
@@ -133,9 +135,11 @@ rm -rf "$out/prerender" "$out"/prerender-*.toml
 # 2. Server and nodes; the world epoch 6 s ahead (nodes start and sync their clocks for
 #    4.5 s; the take is scheduled at scene time $take_scene s in step 3).
 epoch=$(python3 -c 'import time; print(time.clock_gettime_ns(time.CLOCK_MONOTONIC) + 6_000_000_000)')
-in_ns srv "$server" --session net --node-output-root "$out/nodes" --log-dir "$out/server" --bind "$server_addr" \
+# `exec`: the background job is the server itself, so cleanup's kill reaches it (a
+# function run in the background is a subshell, and its child outlived the demo).
+(exec_in_ns srv "$server" --session net --node-output-root "$out/nodes" --log-dir "$out/server" --bind "$server_addr" \
   --node-port "$node_port" --clock-port "$clock_port" --control-port "$ctl_port" "${triggers[@]}" --key "$key" \
-  --token-file "$out/token" --stop-ack-timeout-ms 4000 >>"$out/server.log" 2>&1 &
+  --token-file "$out/token" --stop-ack-timeout-ms 4000 >>"$out/server.log" 2>&1) &
 pids+=($!)
 for _ in $(seq 50); do ctl status >/dev/null 2>&1 && break; sleep 0.1; done
 i=0
