@@ -107,6 +107,10 @@ void RegisterTrackCommands(CLI::App& app) {
   cmd->add_flag("--pelvis-head-joints,!--rigid-pelvis-head", o.pelvis_head_joints,
                 "Swim chains with --match-pelvis-head: the pelvis and head turn at the lumbar and neck joints")
       ->capture_default_str();
+  cmd->add_option("--start-check-frame", o.start_check_frame,
+                  "Automatic start: start again at this frame of the range and, when that start puts the torso "
+                  "elsewhere and explains the data better, track the frames before it backward from there (0 = off)")
+      ->capture_default_str();
   cmd->add_option("--trunk-bend-limit", cli->trunk_bend_deg,
                   "Lumbar and neck flexion and lateral bending limit, deg (the turn about the long axis keeps the model's range)")
       ->capture_default_str();

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <numbers>
 #include <regex>
 #include <thread>
@@ -42,6 +43,8 @@ void TrackStageOptions::Check() const {
   if (std::isnan(midline_crossing)) throw OptionsError("midline-crossing", "must be a number");
   if (!(min_elbow_angle >= 0 && min_elbow_angle < 180)) throw OptionsError("min-elbow-angle", "must be in [0, 180)");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
+  if (start_check_frame < 0) throw OptionsError("start-check-frame", "must be >= 0");
+  if (!(start_check_gain >= 0)) throw OptionsError("start-check-gain", "must be >= 0");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
   if (tracker.reacquire_backoff < 0) throw OptionsError("reacquire-backoff", "must be >= 0");
   if (tracker.reacquire_prescreen < 0) throw OptionsError("reacquire-prescreen", "must be >= 0");
@@ -195,9 +198,10 @@ namespace {
 body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, const ArticulatedIcp& icp,
                               const std::string& chain_name, const PointSet& data,
                               const ::swimcap::track::TrackerOptions& tracker_options, const Eigen::Vector3d& up,
-                              std::FILE* log) {
+                              std::FILE* log, double* score_out = nullptr) {
   // Every candidate's fit searches the same data: one tree.
-  if (!data.index) return AutomaticStart(track_model, icp, chain_name, IndexPoints(data), tracker_options, up, log);
+  if (!data.index)
+    return AutomaticStart(track_model, icp, chain_name, IndexPoints(data), tracker_options, up, log, score_out);
   const body::BodyModel& model = *track_model.body;
   Eigen::Vector3d data_mean;
   Eigen::Matrix3d data_axes;
@@ -274,6 +278,7 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
     }
   }
   if (candidates == 0) throw InputError("track", "automatic start", "no candidate posture is prone (check the world's up axis)");
+  if (score_out) *score_out = best_score;
   if (log)
     std::fprintf(log, "track: automatic start: %d candidates, best explained residual score %.1f mm\n", candidates,
                  1e3 * best_score);
@@ -367,34 +372,34 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       tracker_options.reacquire_poses.push_back(body::ForwardKinematics(model, posture));
     }
   }
-  ::swimcap::track::SequenceTracker tracker(icp, tracker_options);
   double total_ms = 0, total_rms = 0;
-  for (const auto& [frame, path] : frames) {
+  // One frame's fit and how it was made, written in frame order.
+  struct FrameOut {
+    int frame = 0;
+    FitResult fit;
+    int attempts = 1;
+    double ms = 0;
+    std::size_t points = 0;
+  };
+  auto load = [&](const std::string& path) {
     const PointSet all = ReadPointSet(path);
     if (all.points_in_world.empty()) throw InputError(path, "", "empty hull point set (nothing to track)");
-    const auto t0 = std::chrono::steady_clock::now();
-    const PointSet data = ::swimcap::track::SubsampleGrid(
+    PointSet data = ::swimcap::track::SubsampleGrid(
         observed ? ::swimcap::track::CropToVolume(all, *options.volume, options.volume_margin) : all, options.data_spacing);
     if (data.points_in_world.empty())
       throw InputError(path, "", "no hull point inside the tracking volume less its margin (is the volume the hulls' own?)");
-    FitResult fit;
-    if (summary.frames == 0) {
-      const body::BodyPose start = options.init_pose_path.empty()
-                                       ? AutomaticStart(track_model, icp, options.chain, data, tracker_options, options.up.normalized(), log)
-                                       : ReadPoseCsv(options.init_pose_path, model);
-      fit = tracker.Next(data, &start);
-    } else {
-      fit = tracker.Next(data);
-    }
-    if (tracker.last_attempts() > 1) ++summary.retried;
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-
+    return data;
+  };
+  auto write = [&](const FrameOut& r) {
+    const int frame = r.frame;
+    const FitResult& fit = r.fit;
+    if (r.attempts > 1) ++summary.retried;
     std::string lost, kept, unseen;
     for (std::size_t s = 0; s < model.segments.size(); ++s) {
       const Rigid3& w = fit.pose.world_from_segment[s];
-      const Eigen::Vector3d r = w.RotationVector();
-      poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", frame, model.segments[s].name, r.x(),
-                           r.y(), r.z(), w.translation.x(), w.translation.y(), w.translation.z());
+      const Eigen::Vector3d rv = w.RotationVector();
+      poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", frame, model.segments[s].name, rv.x(),
+                           rv.y(), rv.z(), w.translation.x(), w.translation.y(), w.translation.z());
       const auto& sf = fit.segments[s];
       fits << fmt::format("{},{},{},{:.3f},{},{},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0,
                           1e3 * sf.rms, sf.correspondences, sf.lost ? 1 : 0, sf.kept_prediction ? 1 : 0,
@@ -408,9 +413,9 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
                             j.point_in_world.z());
     }
     const bool low_confidence = fit.non_finite || !kept.empty();
-    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{},{},{:.2f}\n", frame, data.points_in_world.size(),
-                         fit.iterations, fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0,
-                         tracker.last_attempts(), unseen, ms);
+    track << fmt::format("{},{},{},{},{:.3f},{},{},{},{},{},{:.2f}\n", frame, r.points, fit.iterations,
+                         fit.converged ? 1 : 0, 1e3 * fit.rms, lost, kept, low_confidence ? 1 : 0, r.attempts, unseen,
+                         r.ms);
     if (!unseen.empty()) ++summary.out_of_view;
     if (low_confidence) {
       ++summary.low_confidence;
@@ -423,17 +428,101 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       if (log) std::fprintf(log, "track: frame %d: lost fit of %s\n", frame, lost.c_str());
     }
     ++summary.frames;
-    total_ms += ms;
+    total_ms += r.ms;
     total_rms += fit.rms;
     progress.Advance();
+  };
+  auto elapsed_ms = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  auto score = [&](const PointSet& data, const FitResult& fit) {  // as AutomaticStart ranks its candidates
+    int lost = 0;
+    for (const auto& s : fit.segments) lost += s.lost ? 1 : 0;
+    return icp.Explain(data, fit.pose).rms + 0.01 * lost;
+  };
+  const std::vector<std::pair<int, std::string>> ordered(frames.begin(), frames.end());
+  const bool automatic = options.init_pose_path.empty();
+  const std::size_t check_at = static_cast<std::size_t>(options.start_check_frame);
+  const bool check = automatic && check_at > 0 && check_at < ordered.size();
+  const int torso = model.FindSegment("torso") >= 0 ? model.FindSegment("torso") : chain.root;
+  auto tracker = std::make_unique<::swimcap::track::SequenceTracker>(icp, tracker_options);
+  int searches = 0, reacquired = 0;  // of trackers whose fits were discarded or finished
+  std::vector<FrameOut> held;        // the frames before check_at, until the check
+  for (std::size_t k = 0; k < ordered.size(); ++k) {
+    const auto& [frame, path] = ordered[k];
+    const PointSet data = IndexPoints(load(path));
+    const auto t0 = std::chrono::steady_clock::now();
+    FrameOut r{frame, {}, 1, 0, data.points_in_world.size()};
+    if (k == 0) {
+      const body::BodyPose start = automatic ? AutomaticStart(track_model, icp, options.chain, data, tracker_options,
+                                                              options.up.normalized(), log)
+                                             : ReadPoseCsv(options.init_pose_path, model);
+      r.fit = tracker->Next(data, &start);
+    } else {
+      r.fit = tracker->Next(data);
+    }
+    r.attempts = tracker->last_attempts();
+    r.ms = elapsed_ms(t0);
+    if (check && k < check_at) {
+      held.push_back(std::move(r));
+      continue;
+    }
+    if (check && k == check_at) {
+      // The second opinion: a fresh automatic start on this frame.
+      const auto t1 = std::chrono::steady_clock::now();
+      double second_score = 0;
+      const body::BodyPose second = AutomaticStart(track_model, icp, options.chain, data, tracker_options,
+                                                   options.up.normalized(), nullptr, &second_score);
+      const double tracked_score = score(data, r.fit);
+      const double apart = (second.world_from_segment[torso].translation - r.fit.pose.world_from_segment[torso].translation).norm();
+      if (second_score + options.start_check_gain < tracked_score && apart > tracker_options.max_anchor_step) {
+        if (log)
+          std::fprintf(log,
+                       "track: frame %d: the automatic start there explains the data better (%.1f against %.1f mm) with "
+                       "the torso %.0f mm away: frames %d-%d tracked again backward from it\n",
+                       frame, 1e3 * second_score, 1e3 * tracked_score, 1e3 * apart, ordered.front().first,
+                       ordered[k - 1].first);
+        summary.restarted = true;
+        searches += tracker->reacquire_searches();
+        reacquired += tracker->reacquired();
+        // Backward: this frame from the new start, then the earlier frames in reverse.
+        ::swimcap::track::SequenceTracker back(icp, tracker_options);
+        back.Next(data, &second);
+        std::vector<FrameOut> earlier;
+        for (std::size_t b = k; b-- > 0;) {
+          const PointSet d = IndexPoints(load(ordered[b].second));
+          const auto tb = std::chrono::steady_clock::now();
+          FrameOut e{ordered[b].first, back.Next(d), 1, 0, d.points_in_world.size()};
+          e.attempts = back.last_attempts();
+          e.ms = elapsed_ms(tb);
+          earlier.push_back(std::move(e));
+        }
+        searches += back.reacquire_searches();
+        reacquired += back.reacquired();
+        for (auto it = earlier.rbegin(); it != earlier.rend(); ++it) write(*it);
+        // Forward from the new start.
+        tracker = std::make_unique<::swimcap::track::SequenceTracker>(icp, tracker_options);
+        r.fit = tracker->Next(data, &second);
+        r.attempts = tracker->last_attempts();
+      } else {
+        if (log)
+          std::fprintf(log, "track: frame %d: the start checked (a new start there %.1f mm, the tracked fit %.1f mm, "
+                       "torso %.0f mm apart)\n", frame, 1e3 * second_score, 1e3 * tracked_score, 1e3 * apart);
+        for (const FrameOut& h : held) write(h);
+      }
+      held.clear();
+      r.ms += elapsed_ms(t1);
+    }
+    write(r);
   }
+  for (const FrameOut& h : held) write(h);  // a range too short for the check
   progress.Finish();
   WriteOrThrow(poses, poses_path);
   WriteOrThrow(joints, joints_path);
   WriteOrThrow(fits, fit_path);
   WriteOrThrow(track, track_path);
-  summary.reacquire_searches = tracker.reacquire_searches();
-  summary.reacquired = tracker.reacquired();
+  summary.reacquire_searches = searches + tracker->reacquire_searches();
+  summary.reacquired = reacquired + tracker->reacquired();
   summary.mean_ms_per_frame = total_ms / summary.frames;
   summary.mean_rms_mm = 1e3 * total_rms / summary.frames;
   return summary;

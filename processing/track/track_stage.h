@@ -73,6 +73,16 @@ struct TrackStageOptions {
   /// chains: only prone candidates are tried (the pool rigs' world has z up, water
   /// surface z = 0).
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  /// Automatic start only: a second opinion at this frame (position in the frame range;
+  /// 0 = none). The automatic start is run again there; when its placement explains that
+  /// frame's data better than the tracked fit by start_check_gain (the explained RMS, + 10 mm
+  /// per lost segment) and puts the torso more than TrackerOptions::max_anchor_step away, the
+  /// first frame's start was wrong: the frames before are tracked backward from the new
+  /// start and the rest forward. One take's first hull held the arm reaching forward, and
+  /// its start put the torso 0.25 m ahead for 17 sets; a start on any of its frames 3-10 was
+  /// right.
+  int start_check_frame = 8;
+  double start_check_gain = 0.003;  ///< m
   int first_frame = -1;  ///< frames [first, last] only; -1 = no bound
   int last_frame = -1;
   int workers = 0;  ///< ICP threads; 0 = hardware threads (at most 8)
@@ -107,6 +117,7 @@ struct TrackStageSummary {
   int out_of_view = 0;            ///< frames with a chain segment out of view (tracker.h)
   int reacquire_searches = 0;     ///< re-acquisition searches (tracker.h)
   int reacquired = 0;             ///< ... of them accepted
+  bool restarted = false;         ///< the second opinion (start_check_frame) replaced the start
   double mean_rms_mm = 0;         ///< mean data-to-model RMS over frames, mm
   double mean_ms_per_frame = 0;   ///< fitting time only (no file I/O)
 };

@@ -257,6 +257,52 @@ TEST(TrackStage, AutomaticStartOnTheFirstFramesOfASimTake) {
   }
 }
 
+// The start checked at a later frame (TrackStageOptions::start_check_frame): the first
+// hull is the body 1 s later, 0.25 m further along (a start misled by its first hull, as
+// one demo take's was by the arm reaching forward), so the automatic start and the frames
+// tracked from it sit ahead of the truth. The automatic start on frame 8 disagrees, and the
+// frames before it are tracked again backward from it: they follow the truth. Without the
+// check they stay ahead.
+TEST(TrackStage, ALaterStartReplacesAFirstStartMisledByItsHull) {
+  TempDir dir;
+  SimTake take;
+  const int frames = 10;
+  take.WriteHulls(dir.path / "hulls", frames, Milliseconds(300));
+  SimTake later;
+  later.WriteHulls(dir.path / "later", 1, Milliseconds(1300));
+  fs::copy_file(dir.path / "later" / "frame_000000.points.ply", dir.path / "hulls" / "frame_000000.points.ply",
+                fs::copy_options::overwrite_existing);
+  auto lumbar_errors = [&](int check_frame, bool& restarted) {
+    TrackStageOptions options;
+    options.hulls_dir = (dir.path / "hulls").string();
+    options.out_dir = (dir.path / fmt::format("track{}", check_frame)).string();
+    options.workers = 1;
+    options.volume = *take.rig.volume;
+    options.match_pelvis_head = options.pelvis_head_joints = true;
+    options.start_check_frame = check_frame;
+    restarted = RunTrackStage(options, nullptr).restarted;
+    const auto ours = ReadJoints(fs::path(options.out_dir) / "joints.csv");
+    std::vector<double> errors;
+    for (int f = 1; f < frames; ++f) {
+      for (const auto& j : take.motion->Joints(take.times[static_cast<std::size_t>(f)])) {
+        if (j.name == "lumbar") errors.push_back((ours.at("lumbar")[static_cast<std::size_t>(f)] - j.point_in_world).norm());
+      }
+    }
+    return errors;
+  };
+  bool restarted = false;
+  const std::vector<double> checked = lumbar_errors(8, restarted);
+  EXPECT_TRUE(restarted);
+  for (std::size_t i = 0; i < checked.size(); ++i) {
+    std::printf("  frame %zu lumbar %.1f mm (start checked at frame 8)\n", i + 1, 1e3 * checked[i]);
+    EXPECT_LT(checked[i], 0.02) << "frame " << i + 1;
+  }
+  const std::vector<double> unchecked = lumbar_errors(0, restarted);
+  EXPECT_FALSE(restarted);
+  std::printf("  frame 1 lumbar %.1f mm without the check\n", 1e3 * unchecked.front());
+  EXPECT_GT(unchecked.front(), 0.1);
+}
+
 TEST(TrackStage, BadInputNamesTheFile) {
   TempDir dir;
   TrackStageOptions options;
