@@ -361,7 +361,12 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   ::swimcap::track::TrackerOptions tracker_options = options.tracker;
   if (options.chain.rfind("swim", 0) == 0) tracker_options.partial_reacquire = true;
   // A jointed pelvis is nearer the model root than the torso, which stays the anchor.
-  if (jointed_ends) tracker_options.anchor = model.FindSegment("torso");
+  if (jointed_ends) {
+    tracker_options.anchor = model.FindSegment("torso");
+    for (const char* name : {"pelvis", "head"}) {
+      if (const int s = model.FindSegment(name); s >= 0) tracker_options.reacquire_turning.push_back(s);
+    }
+  }
   if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0) {
     tracker_options.workspace =
         ::swimcap::track::SwimArmWorkspace(model, options.chain != "swim-left", options.midline_crossing);

@@ -97,6 +97,12 @@ VisibilityFitter::VisibilityFitter(const ArticulatedIcp& icp, TrackerOptions opt
   for (std::size_t s = 0; s < segments.size(); ++s)
     if (segments[s].parent >= 0) children_[segments[s].parent].push_back(static_cast<int>(s));
   limited_.assign(segments.size(), false);
+  turning_.assign(segments.size(), false);
+  for (int s : options_.reacquire_turning) {
+    if (s < 0 || s >= static_cast<int>(segments.size()))
+      throw std::invalid_argument("TrackerOptions: reacquire_turning names no segment of the model");
+    turning_[static_cast<std::size_t>(s)] = true;
+  }
   hinge_.assign(segments.size(), false);
   const Workspace& w = options_.workspace;
   if (w.segment >= 0) {
@@ -490,7 +496,7 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
       }
       const Rigid3 shift = fit.pose.world_from_segment[s] * current.pose.world_from_segment[s].Inverse();
       visible_ok = !f.lost && f.data_points >= Threshold(s) &&
-                   body::LogSO3(NearestRotation(shift.rotation)).norm() <= options_.reacquire_max_rotation &&
+                   (turning_[s] || body::LogSO3(NearestRotation(shift.rotation)).norm() <= options_.reacquire_max_rotation) &&
                    (fit.pose.world_from_segment[s].translation - current.pose.world_from_segment[s].translation).norm() <=
                        options_.reacquire_max_translation;
     }

@@ -97,6 +97,10 @@ struct TrackerOptions {
   /// (rad, m): re-acquisition adds segments, it does not re-place the visible part.
   double reacquire_max_rotation = 0.26;  // 15 deg
   double reacquire_max_translation = 0.05;
+  /// ... except the turn of these segments (the swim chain's jointed pelvis and head: a
+  /// candidate's fit turns them about their weakly seen long axes, and with the bound one
+  /// demo take's arm was never re-acquired at its second entry, 28 sets out of view).
+  std::vector<int> reacquire_turning;
   /// Re-acquisition may return some of the out-of-view segments (those nearest the
   /// visible part that fit) and leave the rest out of view. On for the swim chains (an
   /// arm whose hand is past the volume's end: the demo take's torso and shoulder stay
@@ -183,6 +187,7 @@ class VisibilityFitter {
   bool OutsideWorkspace(const body::BodyPose& pose, int s) const;
   std::vector<bool> limited_;  ///< per segment: in options_.workspace.limited
   std::vector<bool> hinge_;    ///< per segment: in options_.workspace.hinges
+  std::vector<bool> turning_;  ///< per segment: in options_.reacquire_turning
   std::vector<std::vector<int>> children_;  ///< anatomical children of each segment
   std::map<std::vector<bool>, std::unique_ptr<ArticulatedIcp>> solvers_;
 };

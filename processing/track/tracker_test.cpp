@@ -395,6 +395,11 @@ TEST(Tracker, TorsoStaysTheAnchorOfAChainWithAJointedPelvis) {
   EXPECT_FALSE(pelvis_anchored.AnchorLost(fit));
   options.anchor = body::kLeftHand;  // a passenger
   EXPECT_THROW(VisibilityFitter(icp, options), std::invalid_argument);
+  options.anchor = body::kTorso;
+  options.reacquire_turning = {body::kPelvis, body::kHead};
+  EXPECT_NO_THROW(VisibilityFitter(icp, options));
+  options.reacquire_turning = {body::kHumanoidSegmentCount};
+  EXPECT_THROW(VisibilityFitter(icp, options), std::invalid_argument);
 }
 
 TEST(Tracker, ConstantVelocityPredictionExtrapolatesALink) {
