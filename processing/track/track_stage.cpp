@@ -187,6 +187,14 @@ std::map<std::int64_t, body::BodyPose> ReadPoseSequenceCsv(const std::string& pa
 
 namespace {
 
+// How well a fit explains a frame's data, as the automatic start ranks its candidates:
+// the whole body's explained RMS (ArticulatedIcp::Explain) + 10 mm per lost segment, m.
+double StartScore(const ArticulatedIcp& icp, const PointSet& data, const FitResult& fit) {
+  int lost = 0;
+  for (const auto& s : fit.segments) lost += s.lost ? 1 : 0;
+  return icp.Explain(data, fit.pose).rms + 0.01 * lost;
+}
+
 // Automatic first-frame start: every template posture, its surface principal axes put
 // on the hull's in the 4 right-handed sign choices, a short fit each (with the
 // out-of-view handling: an arm above the water is not fitted); the candidate whose whole
@@ -268,9 +276,7 @@ body::BodyPose AutomaticStart(const ::swimcap::track::TrackModel& track_model, c
       for (auto& w : start.world_from_segment) w = move * w;
       const FitResult fit = fitter.Fit(data, start);
       ++candidates;
-      int lost = 0;
-      for (const auto& s : fit.segments) lost += s.lost ? 1 : 0;
-      const double score = coarse.Explain(data, fit.pose).rms + 0.01 * lost;
+      const double score = StartScore(coarse, data, fit);
       if (score < best_score) {
         best_score = score;
         best = fit.pose;
@@ -440,11 +446,6 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   auto elapsed_ms = [](std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   };
-  auto score = [&](const PointSet& data, const FitResult& fit) {  // as AutomaticStart ranks its candidates
-    int lost = 0;
-    for (const auto& s : fit.segments) lost += s.lost ? 1 : 0;
-    return icp.Explain(data, fit.pose).rms + 0.01 * lost;
-  };
   const std::vector<std::pair<int, std::string>> ordered(frames.begin(), frames.end());
   const bool automatic = options.init_pose_path.empty();
   const std::size_t check_at = static_cast<std::size_t>(options.start_check_frame);
@@ -478,7 +479,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       double second_score = 0;
       const body::BodyPose second = AutomaticStart(track_model, icp, options.chain, data, tracker_options,
                                                    options.up.normalized(), nullptr, &second_score);
-      const double tracked_score = score(data, r.fit);
+      const double tracked_score = StartScore(icp, data, r.fit);
       const double apart = (second.world_from_segment[torso].translation - r.fit.pose.world_from_segment[torso].translation).norm();
       if (second_score + options.start_check_gain < tracked_score && apart > tracker_options.max_anchor_step) {
         if (log)
