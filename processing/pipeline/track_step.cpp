@@ -40,12 +40,15 @@ Eigen::AlignedBox3d TrackVolume(const StageContext& ctx) {
 nlohmann::json TrackOptionsJson(const StageContext& ctx) {
   const TrackStageOptions& t = ctx.options->track;
   const Eigen::AlignedBox3d v = TrackVolume(ctx);
+  const track::TrackStageOptions defaults;
   return {{"chain", t.chain}, {"init", t.init}, {"samples_per_m2", t.samples_per_m2},
           {"max_iterations", t.max_iterations}, {"match_pelvis_head", t.match_pelvis_head},
           {"pelvis_head_joints", t.pelvis_head_joints},
           {"reacquire_backoff", t.reacquire_backoff}, {"reacquire_prescreen", t.reacquire_prescreen},
           {"midline_crossing", t.midline_crossing},
           {"min_elbow_angle", t.min_elbow_angle},
+          // Not pipeline keys, the track stage's defaults: a record made before them is redone.
+          {"start_check_frame", defaults.start_check_frame}, {"hand_lost_rms", defaults.hand_lost_rms},
           {"volume", {v.min().x(), v.min().y(), v.min().z(), v.max().x(), v.max().y(), v.max().z()}}};
 }
 

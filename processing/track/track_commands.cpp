@@ -95,6 +95,9 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--lost-rms", o.icp.lost_rms, "A segment lost its fit above this residual RMS, m")
       ->capture_default_str();
+  cmd->add_option("--hand-lost-rms", o.hand_lost_rms,
+                  "Swim chains: the tracked hand lost its fit above this residual RMS, m (0 = --lost-rms)")
+      ->capture_default_str();
   cmd->add_flag("--out-of-view,!--no-out-of-view", o.tracker.out_of_view,
                 "Segments no data reaches are flagged out of view, not fitted, and re-acquired when seen again")
       ->capture_default_str();

@@ -41,6 +41,7 @@ void TrackStageOptions::Check() const {
   if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
   if (std::isnan(midline_crossing)) throw OptionsError("midline-crossing", "must be a number");
+  if (!(hand_lost_rms >= 0) || !std::isfinite(hand_lost_rms)) throw OptionsError("hand-lost-rms", "must be >= 0");
   if (!(min_elbow_angle >= 0 && min_elbow_angle < 180)) throw OptionsError("min-elbow-angle", "must be in [0, 180)");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (start_check_frame < 0) throw OptionsError("start-check-frame", "must be >= 0");
@@ -401,6 +402,11 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       throw InputError(path, "", "no hull point inside the tracking volume less its margin (is the volume the hulls' own?)");
     return data;
   };
+  // The swim arm's hand is reported lost above hand_lost_rms; the tracker's own decisions
+  // (retries, re-acquisition, start scores) keep icp.lost_rms (see the option).
+  const int reported_hand = options.chain.rfind("swim", 0) == 0 && options.hand_lost_rms > 0
+                                ? model.FindSegment(options.chain == "swim-left" ? "left_hand" : "right_hand")
+                                : -1;
   auto write = [&](const FrameOut& r) {
     const int frame = r.frame;
     const FitResult& fit = r.fit;
@@ -412,11 +418,13 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       poses << fmt::format("{},{},{:.12f},{:.12f},{:.12f},{:.9f},{:.9f},{:.9f}\n", frame, model.segments[s].name, rv.x(),
                            rv.y(), rv.z(), w.translation.x(), w.translation.y(), w.translation.z());
       const auto& sf = fit.segments[s];
+      const bool segment_lost = sf.lost || (static_cast<int>(s) == reported_hand && sf.matched && !sf.out_of_view &&
+                                            sf.rms > options.hand_lost_rms);
       fits << fmt::format("{},{},{},{:.3f},{},{},{},{}\n", frame, model.segments[s].name, sf.matched ? 1 : 0,
-                          1e3 * sf.rms, sf.correspondences, sf.lost ? 1 : 0, sf.kept_prediction ? 1 : 0,
+                          1e3 * sf.rms, sf.correspondences, segment_lost ? 1 : 0, sf.kept_prediction ? 1 : 0,
                           sf.out_of_view ? 1 : 0);
       if (sf.out_of_view) unseen += (unseen.empty() ? "" : ";") + model.segments[s].name;
-      if (sf.lost) lost += (lost.empty() ? "" : ";") + model.segments[s].name;
+      if (segment_lost) lost += (lost.empty() ? "" : ";") + model.segments[s].name;
       if (sf.kept_prediction) kept += (kept.empty() ? "" : ";") + model.segments[s].name;
     }
     for (const auto& j : body::JointCentresInWorld(model, fit.pose)) {

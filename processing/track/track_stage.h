@@ -13,7 +13,8 @@
 //                simulator's segments.csv with the frame number in place of the time
 //   joints.csv   frame,joint,x,y,z                 joint centres in the world, m
 //   fit.csv      frame,segment,matched,rms_mm,correspondences,lost,kept,out_of_view
-//                residual per segment (data-to-model RMS), the lost-fit flag,
+//                residual per segment (data-to-model RMS), the lost-fit flag (also the
+//                swim arm's hand above hand_lost_rms),
 //                whether the segment kept its predicted pose (too few correspondences
 //                or a non-finite solve; such a segment is also lost) and whether it was
 //                out of view (no data reached it: not fitted, its pose is a carried
@@ -57,6 +58,13 @@ struct TrackStageOptions {
   /// relative to the torso; held rigid, their points rolled the torso up to 17 deg the
   /// wrong way (the shoulder 40-60 mm off).
   bool pelvis_head_joints = false;
+  /// Swim chains: the tracked arm's hand is reported lost (fit.csv, track.csv) when its
+  /// residual RMS exceeds this, m, instead of icp.lost_rms (0 = icp.lost_rms). The hull
+  /// wraps a tracked hand within 9-15 mm; at the arm's exit from the water the hand settles
+  /// on the hull below the surfacing hand (30-38 mm, the wrist 80-330 mm off) and was
+  /// reported as tracked. The tracker's own decisions (retries, re-acquisition, start
+  /// scores) keep icp.lost_rms: with the hand lost at 30 mm there, the elbow tracked worse.
+  double hand_lost_rms = 0.03;
   /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline toward
   /// the other side, m (track::Workspace); < 0 = no limit.
   double midline_crossing = 0.15;

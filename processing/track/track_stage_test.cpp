@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numbers>
+#include <iterator>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -52,7 +54,10 @@ struct SimTake {
     motion = std::move(*m);
   }
 
-  void WriteHulls(const fs::path& dir, int frames, Duration start, int damage = -1) {
+  // `phantom_below_hand` (m, 0 = none): from frame 1 on, the hull also holds a column of
+  // that height under the right hand (a tube of radius 4 cm from 6 cm below the hand's
+  // centre down), as the hull holds one under the swim arm's hand where it leaves the water.
+  void WriteHulls(const fs::path& dir, int frames, Duration start, int damage = -1, double phantom_below_hand = 0) {
     hull::HullOptions options;
     options.threads = 1;
     const hull::Carver carver(rig, options);
@@ -72,7 +77,30 @@ struct SimTake {
       body::Mesh points;
       points.vertices = mesh.vertices;
       points.normals = mesh.normals;
+      if (phantom_below_hand > 0 && f >= 1) AddColumnBelowHand(solid, phantom_below_hand, points);
       ASSERT_TRUE(body::WritePlyFile(points, (dir / fmt::format("frame_{:06}.points.ply", f)).string()));
+    }
+  }
+
+  static void AddColumnBelowHand(const body::PosedPrimitives& solid, double height, body::Mesh& points) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (const auto& c : solid.capsules) {
+      if (c.segment == body::kRightHand) sum += 0.5 * (c.a_in_world + c.b_in_world), ++n;
+    }
+    for (const auto& e : solid.ellipsoids) {
+      if (e.segment == body::kRightHand) sum += e.centre_in_world, ++n;
+    }
+    ASSERT_GT(n, 0) << "no right-hand primitive";
+    const Eigen::Vector3d centre = sum / n;
+    const double radius = 0.04;
+    for (double dz = 0.06; dz <= 0.06 + height; dz += 0.005) {
+      for (int k = 0; k < 50; ++k) {
+        const double a = 2 * std::numbers::pi * k / 50;
+        const Eigen::Vector3d normal(std::cos(a), std::sin(a), 0);
+        points.vertices.push_back(centre + radius * normal - Eigen::Vector3d(0, 0, dz));
+        points.normals.push_back(normal);
+      }
     }
   }
 
@@ -222,6 +250,57 @@ TEST(TrackStage, HandMissingFromTheHullIsFlaggedOutOfView) {
   for (const auto& r : track.records) EXPECT_EQ(r.fields[static_cast<std::size_t>(unseen)], "right_hand");
 }
 
+// Robustness: where the swim arm leaves the water the hull holds a column under the hand,
+// and the hand settles on it, its wrist far below the true one. Its residual (30-38 mm
+// on the demo takes, 9-15 mm when tracked) is under icp.lost_rms (40 mm, which the upper
+// arm's armpit needs); the hand is reported lost above hand_lost_rms (30 mm) instead, and
+// the reported flag alone changes: the tracker's fits stay the same.
+TEST(TrackStage, AHandOnAColumnOfHullBelowItIsReportedLost) {
+  TempDir dir;
+  SimTake take;
+  take.WriteHulls(dir.path / "hulls", 3, Milliseconds(300), -1, 0.16);
+  take.WriteInit(dir.path / "init.csv");
+  auto run = [&](const char* name, double hand_lost_rms) {
+    TrackStageOptions options;
+    options.hulls_dir = (dir.path / "hulls").string();
+    options.out_dir = (dir.path / name).string();
+    options.init_pose_path = (dir.path / "init.csv").string();
+    options.workers = 1;
+    options.volume = take.rig.volume;
+    options.hand_lost_rms = hand_lost_rms;
+    return RunTrackStage(options, nullptr);
+  };
+  const TrackStageSummary flagged = run("flagged", 0.03);
+  const TrackStageSummary plain = run("plain", 0);
+  auto hand_rows = [&](const char* name) {
+    const CsvTable fit =
+        ReadCsvFile((dir.path / name / "fit.csv").string(),
+                    {"frame", "segment", "matched", "rms_mm", "correspondences", "lost", "kept", "out_of_view"});
+    std::vector<std::pair<double, bool>> rows;  // residual mm, lost
+    for (const auto& r : fit.records) {
+      if (r.fields[1] == "right_hand") rows.emplace_back(fit.Number(r, 3), fit.Number(r, 5) != 0);
+    }
+    return rows;
+  };
+  const auto with = hand_rows("flagged"), without = hand_rows("plain");
+  ASSERT_EQ(with.size(), 3u);
+  ASSERT_EQ(without.size(), 3u);
+  for (std::size_t f = 0; f < with.size(); ++f) {
+    std::printf("  frame %zu: hand residual %.1f mm, lost %d (at 30 mm) / %d (at 40 mm)\n", f, with[f].first,
+                with[f].second ? 1 : 0, without[f].second ? 1 : 0);
+    EXPECT_EQ(with[f].first, without[f].first) << "frame " << f;  // the same fit
+    EXPECT_EQ(with[f].second, with[f].first > 30) << "frame " << f;
+    EXPECT_EQ(without[f].second, without[f].first > 40) << "frame " << f;
+  }
+  EXPECT_LT(with[0].first, 20);  // no column in frame 0
+  EXPECT_FALSE(with[0].second);
+  for (std::size_t f = 1; f < with.size(); ++f) EXPECT_TRUE(with[f].second) << "frame " << f << ": the column";
+  EXPECT_EQ(flagged.diverged, plain.diverged + (without[1].second ? 0 : 1) + (without[2].second ? 0 : 1));
+  std::ifstream a(dir.path / "flagged" / "poses.csv"), b(dir.path / "plain" / "poses.csv");
+  const std::string poses_a((std::istreambuf_iterator<char>(a)), {}), poses_b((std::istreambuf_iterator<char>(b)), {});
+  EXPECT_EQ(poses_a, poses_b);
+}
+
 // Automatic first-frame initialisation (no --init) on a sim take's first frames: the
 // prone crawl templates on the hull's principal axes. Measured here (2 frames at 300 ms,
 // pool6, exact silhouettes): right shoulder 141-168, elbow 90-105, wrist 74-97 mm off
@@ -325,6 +404,15 @@ TEST(TrackStage, BadInputNamesTheFile) {
   }
   options.chain = "octopus";
   EXPECT_THROW(RunTrackStage(options, nullptr), OptionsError);
+  options.chain = "swim-right";
+  options.hand_lost_rms = -0.01;
+  try {
+    RunTrackStage(options, nullptr);
+    ADD_FAILURE() << "negative hand-lost-rms accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_NE(std::string(e.what()).find("hand-lost-rms"), std::string::npos) << e.what();
+  }
+  options.hand_lost_rms = 0.03;
 
   const body::BodyModel model = body::DefaultHumanoid();
   std::ofstream(dir.path / "pose.csv") << "segment,rx,ry,rz,tx,ty,tz\npelvis,0,0,0,0,0,0\ntentacle,0,0,0,0,0,0\n";
