@@ -48,7 +48,8 @@ nlohmann::json TrackOptionsJson(const StageContext& ctx) {
           {"midline_crossing", t.midline_crossing},
           {"min_elbow_angle", t.min_elbow_angle},
           // Not pipeline keys, the track stage's defaults: a record made before them is redone.
-          {"start_check_frame", defaults.start_check_frame}, {"hand_lost_rms", defaults.hand_lost_rms},
+          {"start_check_frame", defaults.start_check_frame}, {"start_check_step", defaults.start_check_step},
+          {"hand_lost_rms", defaults.hand_lost_rms}, {"motion_prior", defaults.motion_prior},
           {"volume", {v.min().x(), v.min().y(), v.min().z(), v.max().x(), v.max().y(), v.max().z()}}};
 }
 

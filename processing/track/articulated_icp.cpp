@@ -311,6 +311,8 @@ void IcpOptions::Check() const {
   if (!(shoulder_translation_limit >= 0)) throw OptionsError("shoulder_translation_limit", "must be >= 0");
   if (!(translation_stiffness >= 0)) throw OptionsError("translation_stiffness", "must be >= 0");
   if (!(joint_limit_stiffness >= 0)) throw OptionsError("joint_limit_stiffness", "must be >= 0");
+  if (!(start_stiffness >= 0) || !std::isfinite(start_stiffness))
+    throw OptionsError("start_stiffness", "must be finite and >= 0");
   if (!(convergence_translation > 0)) throw OptionsError("convergence_translation", "must be > 0");
   if (threads < 1 || threads > 64) throw OptionsError("threads", "must be in [1, 64]");
   if (coarse_stride < 1) throw OptionsError("coarse_stride", "must be >= 1");
@@ -636,6 +638,18 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     throw std::invalid_argument("ArticulatedIcp::Fit: pose has the wrong number of segments");
   }
   if (!IsFinite(initial)) throw std::invalid_argument("ArticulatedIcp::Fit: start pose is not finite");
+  // The start prior's links (both segments flagged) and their turn at the start.
+  std::vector<std::optional<Matrix3d>> start_turn(n);
+  if (options_.start_stiffness > 0) {
+    const auto flagged = [&](int s) {
+      return static_cast<std::size_t>(s) < options_.start_segments.size() && options_.start_segments[s];
+    };
+    for (int s = 0; s < n; ++s) {
+      const int p = tree_parent_[s];
+      if (p < 0 || unknown_of_[s] < 0 || !flagged(s) || !flagged(p)) continue;
+      start_turn[s] = initial.world_from_segment[p].rotation.transpose() * initial.world_from_segment[s].rotation;
+    }
+  }
   const bool data_normals = data.normals_in_world.size() == data.points_in_world.size();
   const bool use_d2m = options_.matching != Matching::kModelToData;
   const bool use_m2d = options_.matching != Matching::kDataToModel;
@@ -869,6 +883,16 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
         if (h) {
           h->block<3, 3>(u + 3, u + 3) += ks * Matrix3d::Identity();
           g->segment<3>(u + 3) += ks * slip;
+        }
+        // Start prior: the turn away from the start's link, d e / d w_s = I.
+        if (start_turn[s]) {
+          const Vector3d error = body::LogSO3(child.rotation * (parent.rotation * *start_turn[s]).transpose());
+          const double kp = options_.start_stiffness;
+          cost += kp * error.squaredNorm();
+          if (h) {
+            h->block<3, 3>(u, u) += kp * Matrix3d::Identity();
+            g->segment<3>(u) += kp * error;
+          }
         }
         // Joint limits: rotation error to the clipped rotation, d e / d w_s = I.
         if (!angle_limited_[s]) continue;

@@ -113,6 +113,13 @@ struct IcpOptions {
   double max_clip_rotation = 0.1;
   double translation_stiffness = 30;  ///< spring weight on slip, per (slip / limit)
   double joint_limit_stiffness = 30;  ///< penalty weight per radian outside the limits
+  /// A prior on the start: weight per squared radian of a link's turn away from its turn
+  /// in the start pose, for each link whose two segments are both flagged in
+  /// start_segments (per model segment; the swim arm's upper arm, forearm and hand: its
+  /// elbow and wrist). The tracker starts a frame at the constant-velocity prediction and
+  /// a re-acquisition at a template posture. 0 = none.
+  double start_stiffness = 0;
+  std::vector<bool> start_segments;
   /// Stop when, over one whole iteration, no segment's joint centre or surface-point
   /// centre moved more than this, m.
   double convergence_translation = 5e-5;

@@ -409,6 +409,73 @@ TEST(ArticulatedIcp, SharedDataIndexGivesTheSameFitAndAStaleOneIsIgnored) {
   EXPECT_GT(std::abs(fresh.rms - icp.Fit(indexed, start).rms), 1e-4);
 }
 
+// The start prior (IcpOptions::start_stiffness) on the swim arm's elbow and wrist: hull
+// points of a forearm and hand 40 deg further bent at the elbow than the start (the true
+// ones gone: a phantom of the arm) draw the fit there without it, and with the track
+// stage's weight the elbow turns away from the start by less; the shoulder, not flagged,
+// is left to the data. With exact data and a start 10 deg off at the elbow and wrist (a
+// prediction that lags a fast arm), the prior costs a few millimetres.
+TEST(ArticulatedIcp, TheStartPriorHoldsTheElbowAndWristNearTheirStart) {
+  body::FrontCrawlMotion swim;
+  const auto& model = swim.model();
+  const TrackModel track_model = BuildTrackModel(model, kSparse);
+  const Chain chain = Chain::SwimArm(model);
+  const Posture truth = swim.PostureAt(Milliseconds(500));
+  const BodyPose truth_pose = body::ForwardKinematics(model, truth);
+  Posture ghost = truth;
+  ghost.joint_rotations[body::kRightForearm] =
+      ghost.joint_rotations[body::kRightForearm] * body::ExpSO3(Eigen::Vector3d::UnitX() * 40 * M_PI / 180);
+  std::vector<bool> body_only = chain.matched, arm_end(chain.matched.size(), false);
+  body_only[body::kRightForearm] = body_only[body::kRightHand] = false;
+  arm_end[body::kRightForearm] = arm_end[body::kRightHand] = true;
+  PointSet data = SampleData(model, truth_pose, body_only, 31);
+  const PointSet phantom = SampleData(model, body::ForwardKinematics(model, ghost), arm_end, 32);
+  data.points_in_world.insert(data.points_in_world.end(), phantom.points_in_world.begin(), phantom.points_in_world.end());
+  data.normals_in_world.insert(data.normals_in_world.end(), phantom.normals_in_world.begin(), phantom.normals_in_world.end());
+  auto options = [&](double stiffness) {
+    IcpOptions o;
+    o.threads = 1;
+    o.start_stiffness = stiffness;
+    o.start_segments.assign(model.segments.size(), false);
+    for (int s : {body::kRightUpperArm, body::kRightForearm, body::kRightHand}) o.start_segments[s] = true;
+    return o;
+  };
+  const double prior = 0.00025;  // TrackStageOptions::motion_prior
+  auto elbow_turn = [&](const BodyPose& pose) {  // away from the start's (the truth's) elbow, deg
+    const Eigen::Matrix3d a = truth_pose.world_from_segment[body::kRightUpperArm].rotation.transpose() *
+                              truth_pose.world_from_segment[body::kRightForearm].rotation;
+    const Eigen::Matrix3d b = pose.world_from_segment[body::kRightUpperArm].rotation.transpose() *
+                              pose.world_from_segment[body::kRightForearm].rotation;
+    return body::LogSO3(b * a.transpose()).norm() * 180 / M_PI;
+  };
+  const FitResult free = ArticulatedIcp(track_model, chain, options(0)).Fit(data, truth_pose);
+  const FitResult held = ArticulatedIcp(track_model, chain, options(prior)).Fit(data, truth_pose);
+  std::printf("phantom 40 deg: elbow turned %.1f deg without the prior, %.1f deg with it\n", elbow_turn(free.pose),
+              elbow_turn(held.pose));
+  EXPECT_GT(elbow_turn(free.pose), 25);
+  EXPECT_LT(elbow_turn(held.pose), 0.5 * elbow_turn(free.pose));
+
+  // Exact data, the start 10 deg off at the elbow and wrist.
+  const PointSet exact = SampleData(model, truth_pose, chain.matched, 33);
+  Posture lagging = truth;
+  for (int s : {body::kRightForearm, body::kRightHand})
+    lagging.joint_rotations[s] = lagging.joint_rotations[s] * body::ExpSO3(Eigen::Vector3d::UnitX() * 10 * M_PI / 180);
+  const BodyPose lag = body::ForwardKinematics(model, lagging);
+  const FitResult exact_free = ArticulatedIcp(track_model, chain, options(0)).Fit(exact, lag);
+  const FitResult exact_held = ArticulatedIcp(track_model, chain, options(prior)).Fit(exact, lag);
+  const double e_free = MaxJointError(model, exact_free.pose, truth_pose, kArmJoints);
+  const double e_held = MaxJointError(model, exact_held.pose, truth_pose, kArmJoints);
+  std::printf("start 10 deg off: arm joints within %.1f mm without the prior, %.1f mm with it\n", 1e3 * e_free,
+              1e3 * e_held);
+  EXPECT_LT(e_free, 0.003);
+  EXPECT_LT(e_held, 0.008);
+  // Nothing flagged, nothing held: the same fit as without the prior.
+  IcpOptions unflagged = options(prior);
+  unflagged.start_segments.clear();
+  const FitResult same = ArticulatedIcp(track_model, chain, unflagged).Fit(exact, lag);
+  EXPECT_EQ(MaxJointError(model, same.pose, exact_free.pose, {}), 0);
+}
+
 TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   body::FrontCrawlMotion swim;
   const TrackModel track_model = BuildTrackModel(swim.model(), kSparse);
@@ -418,6 +485,9 @@ TEST(ArticulatedIcp, RejectsBadOptionsAndInput) {
   IcpOptions bad_bend;
   bad_bend.trunk_bend_limit = -0.1;
   EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad_bend), processing::OptionsError);
+  IcpOptions bad_prior;
+  bad_prior.start_stiffness = -1e-4;
+  EXPECT_THROW(ArticulatedIcp(track_model, Chain::FullBody(swim.model()), bad_prior), processing::OptionsError);
   ArticulatedIcp icp(track_model, Chain::FullBody(swim.model()));
   EXPECT_THROW(icp.Fit(PointSet{}, swim.PoseAt(Duration{0})), std::invalid_argument);
   BodyPose not_finite = swim.PoseAt(Duration{0});

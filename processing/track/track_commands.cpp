@@ -93,6 +93,10 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--joint-limits,!--no-joint-limits", o.icp.joint_angle_limits, "Clinical joint-angle limits")
       ->capture_default_str();
+  cmd->add_option("--motion-prior", o.motion_prior,
+                  "Swim chains: weight per squared radian of the elbow's and wrist's turn away from the fit's "
+                  "start (the constant-velocity prediction, or a re-acquisition's template posture; 0 = none)")
+      ->capture_default_str();
   cmd->add_option("--lost-rms", o.icp.lost_rms, "A segment lost its fit above this residual RMS, m")
       ->capture_default_str();
   cmd->add_option("--hand-lost-rms", o.hand_lost_rms,

@@ -41,11 +41,13 @@ void TrackStageOptions::Check() const {
   if (workers < 0 || workers > 64) throw OptionsError("workers", "must be in [0, 64]");
   if (!(data_spacing >= 0)) throw OptionsError("data-spacing", "must be >= 0");
   if (std::isnan(midline_crossing)) throw OptionsError("midline-crossing", "must be a number");
+  if (!(motion_prior >= 0) || !std::isfinite(motion_prior)) throw OptionsError("motion-prior", "must be >= 0");
   if (!(hand_lost_rms >= 0) || !std::isfinite(hand_lost_rms)) throw OptionsError("hand-lost-rms", "must be >= 0");
   if (!(min_elbow_angle >= 0 && min_elbow_angle < 180)) throw OptionsError("min-elbow-angle", "must be in [0, 180)");
   if (!up.allFinite() || !(up.norm() > 1e-9)) throw OptionsError("up", "must be a finite non-zero direction");
   if (start_check_frame < 0) throw OptionsError("start-check-frame", "must be >= 0");
   if (!(start_check_gain >= 0)) throw OptionsError("start-check-gain", "must be >= 0");
+  if (!(start_check_step >= 0) || !std::isfinite(start_check_step)) throw OptionsError("start-check-step", "must be >= 0");
   if (tracker.min_visible_points < 1) throw OptionsError("min-visible-points", "must be >= 1");
   if (tracker.reacquire_backoff < 0) throw OptionsError("reacquire-backoff", "must be >= 0");
   if (tracker.reacquire_prescreen < 0) throw OptionsError("reacquire-prescreen", "must be >= 0");
@@ -329,6 +331,14 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     }
   }
   ::swimcap::track::IcpOptions icp_options = options.icp;
+  if (options.chain.rfind("swim", 0) == 0 && options.motion_prior > 0) {
+    const std::string side = options.chain == "swim-left" ? "left_" : "right_";
+    icp_options.start_stiffness = options.motion_prior;
+    icp_options.start_segments.assign(model.segments.size(), false);
+    for (const char* name : {"upper_arm", "forearm", "hand"}) {
+      if (const int s = model.FindSegment(side + name); s >= 0) icp_options.start_segments[s] = true;
+    }
+  }
   icp_options.threads = options.workers > 0 ? options.workers
                                             : std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 8);
   std::optional<Eigen::AlignedBox3d> observed;
@@ -489,19 +499,48 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
                                                    options.up.normalized(), nullptr, &second_score);
       const double tracked_score = StartScore(icp, data, r.fit);
       const double apart = (second.world_from_segment[torso].translation - r.fit.pose.world_from_segment[torso].translation).norm();
-      if (second_score + options.start_check_gain < tracked_score && apart > tracker_options.max_anchor_step) {
-        if (log)
+      const bool replace = second_score + options.start_check_gain < tracked_score && apart > tracker_options.max_anchor_step;
+      // A start that was wrong but from which the tracking found the body by this frame:
+      // the torso's steps so far are not those of a swimmer (one slid 0.25 m back onto the
+      // body over frames 1-7 while its steps at the truth vary by a few mm).
+      std::vector<Eigen::Vector3d> steps;
+      for (std::size_t i = 1; i <= held.size(); ++i) {
+        const FitResult& a = held[i - 1].fit;
+        const FitResult& b = i < held.size() ? held[i].fit : r.fit;
+        steps.push_back(b.pose.world_from_segment[torso].translation - a.pose.world_from_segment[torso].translation);
+      }
+      Eigen::Vector3d median_step = Eigen::Vector3d::Zero();
+      for (int axis = 0; axis < 3; ++axis) {
+        std::vector<double> v;
+        for (const auto& st : steps) v.push_back(st[axis]);
+        std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+        median_step[axis] = v[v.size() / 2];
+      }
+      double uneven = 0;
+      for (const auto& st : steps) uneven = std::max(uneven, (st - median_step).norm());
+      const bool slid = options.start_check_step > 0 && uneven > options.start_check_step;
+      if (replace || slid) {
+        if (log && replace)
           std::fprintf(log,
                        "track: frame %d: the automatic start there explains the data better (%.1f against %.1f mm) with "
                        "the torso %.0f mm away: frames %d-%d tracked again backward from it\n",
                        frame, 1e3 * second_score, 1e3 * tracked_score, 1e3 * apart, ordered.front().first,
                        ordered[k - 1].first);
+        if (log && !replace)
+          std::fprintf(log,
+                       "track: frame %d: the torso's steps since the start differ by up to %.0f mm: frames %d-%d tracked "
+                       "again backward from %s\n",
+                       frame, 1e3 * uneven, ordered.front().first, ordered[k - 1].first,
+                       second_score + options.start_check_gain < tracked_score ? "a new start there" : "its fit");
         summary.restarted = true;
         searches += tracker->reacquire_searches();
         reacquired += tracker->reacquired();
-        // Backward: this frame from the new start, then the earlier frames in reverse.
+        // Backward: this frame from the new start (or its tracked fit), then the earlier
+        // frames in reverse.
+        const bool from_second = second_score + options.start_check_gain < tracked_score;
+        const body::BodyPose from = from_second ? second : r.fit.pose;
         ::swimcap::track::SequenceTracker back(icp, tracker_options);
-        back.Next(data, &second);
+        back.Next(data, &from);
         std::vector<FrameOut> earlier;
         for (std::size_t b = k; b-- > 0;) {
           const PointSet d = IndexPoints(load(ordered[b].second));
@@ -514,14 +553,17 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
         searches += back.reacquire_searches();
         reacquired += back.reacquired();
         for (auto it = earlier.rbegin(); it != earlier.rend(); ++it) write(*it);
-        // Forward from the new start.
-        tracker = std::make_unique<::swimcap::track::SequenceTracker>(icp, tracker_options);
-        r.fit = tracker->Next(data, &second);
-        r.attempts = tracker->last_attempts();
+        // Forward from the new start (from this frame's fit, the forward tracking goes on).
+        if (from_second) {
+          tracker = std::make_unique<::swimcap::track::SequenceTracker>(icp, tracker_options);
+          r.fit = tracker->Next(data, &second);
+          r.attempts = tracker->last_attempts();
+        }
       } else {
         if (log)
           std::fprintf(log, "track: frame %d: the start checked (a new start there %.1f mm, the tracked fit %.1f mm, "
-                       "torso %.0f mm apart)\n", frame, 1e3 * second_score, 1e3 * tracked_score, 1e3 * apart);
+                       "torso %.0f mm apart, its steps within %.0f mm)\n", frame, 1e3 * second_score, 1e3 * tracked_score,
+                       1e3 * apart, 1e3 * uneven);
         for (const FrameOut& h : held) write(h);
       }
       held.clear();

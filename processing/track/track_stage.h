@@ -65,6 +65,11 @@ struct TrackStageOptions {
   /// reported as tracked. The tracker's own decisions (retries, re-acquisition, start
   /// scores) keep icp.lost_rms: with the hand lost at 30 mm there, the elbow tracked worse.
   double hand_lost_rms = 0.03;
+  /// Swim chains: a prior on the arm's elbow and wrist (IcpOptions::start_stiffness, per
+  /// squared radian of their turn away from the fit's start): a frame's fit starts at the constant-velocity prediction, a re-acquisition at a
+  /// template posture. The hull's phantoms above the arm in the pull and under it at the
+  /// exit had drawn the forearm and hand 90-470 mm off for 2-4 sets per stroke; 0 = none.
+  double motion_prior = 0.00025;
   /// Swim chains: how far the arm's elbow and wrist may cross the torso's midline toward
   /// the other side, m (track::Workspace); < 0 = no limit.
   double midline_crossing = 0.15;
@@ -91,6 +96,11 @@ struct TrackStageOptions {
   /// right.
   int start_check_frame = 8;
   double start_check_gain = 0.003;  ///< m
+  /// ... and when the torso's steps from the first frame to start_check_frame differ from
+  /// their median by more than this (m; 0 = not checked), those frames are tracked again
+  /// backward from that frame's fit: a wrong start the tracking recovered from by then (the
+  /// arm's motion prior brings the body back within a few frames).
+  double start_check_step = 0.05;
   int first_frame = -1;  ///< frames [first, last] only; -1 = no bound
   int last_frame = -1;
   int workers = 0;  ///< ICP threads; 0 = hardware threads (at most 8)

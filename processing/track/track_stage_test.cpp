@@ -413,6 +413,12 @@ TEST(TrackStage, BadInputNamesTheFile) {
     EXPECT_NE(std::string(e.what()).find("hand-lost-rms"), std::string::npos) << e.what();
   }
   options.hand_lost_rms = 0.03;
+  options.motion_prior = -1;
+  EXPECT_THROW(RunTrackStage(options, nullptr), OptionsError);
+  options.motion_prior = 0.00025;
+  options.start_check_step = std::nan("");
+  EXPECT_THROW(RunTrackStage(options, nullptr), OptionsError);
+  options.start_check_step = 0.05;
 
   const body::BodyModel model = body::DefaultHumanoid();
   std::ofstream(dir.path / "pose.csv") << "segment,rx,ry,rz,tx,ty,tz\npelvis,0,0,0,0,0,0\ntentacle,0,0,0,0,0,0\n";
