@@ -412,8 +412,9 @@ TEST(ArticulatedIcp, SharedDataIndexGivesTheSameFitAndAStaleOneIsIgnored) {
 // The start prior (IcpOptions::start_stiffness) on the swim arm's elbow and wrist: hull
 // points of a forearm and hand 40 deg further bent at the elbow than the start (the true
 // ones gone: a phantom of the arm) draw the fit there without it, and with the track
-// stage's weight the elbow turns away from the start by less than half as far. With exact data and a start 10 deg off at the elbow and wrist (a
-// prediction that lags a fast arm), the prior costs a few millimetres.
+// stage's weight the elbow turns away from the start by less than half as far. With
+// exact data and a start 10 deg off at the elbow and wrist (a prediction that lags a fast
+// arm), the prior costs a few millimetres.
 TEST(ArticulatedIcp, TheStartPriorHoldsTheElbowAndWristNearTheirStart) {
   body::FrontCrawlMotion swim;
   const auto& model = swim.model();
