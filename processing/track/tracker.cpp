@@ -517,6 +517,15 @@ bool VisibilityFitter::Reacquire(const PointSet& data, FitResult& current, int m
       (ok ? returned : missing) += 1;
     }
     if (returned == 0 || (missing > 0 && !options_.partial_reacquire)) continue;
+    // The chain's end (the swim arm's hand) stays out of view while its parent returns
+    // only where it cannot be seen: mostly outside the carving volume (a hand past the
+    // volume's end). A hand in the water that does not fit says its returned forearm is in
+    // the wrong place: on the hull's phantom under the arm, one set after the exit (two
+    // demo takes' elbows 344-472 mm off, unflagged).
+    const int end = base.root;
+    if (!visible[end] && !back[end] && parent[end] >= 0 && back[parent[end]] && !visible[parent[end]] &&
+        after.outside_observed[end] <= options_.max_outside_fraction)
+      continue;
     double explained = after.rms;
     if (missing > 0) {  // refit with only the returned ones; the others ride along
       fit = SolverFor(back, false).Fit(data, fit.pose);

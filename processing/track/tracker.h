@@ -102,10 +102,13 @@ struct TrackerOptions {
   /// demo take's arm was never re-acquired at its second entry, 28 sets out of view).
   std::vector<int> reacquire_turning;
   /// Re-acquisition may return some of the out-of-view segments (those nearest the
-  /// visible part that fit) and leave the rest out of view. On for the swim chains (an
-  /// arm whose hand is past the volume's end: the demo take's torso and shoulder stay
-  /// within 5 / 45 mm with it, 78 mm / half coverage without); off for gait, where it
-  /// cost the sim gait test 0.5 deg of hip flexion.
+  /// visible part that fit) and leave the rest out of view; the chain's end (the swim
+  /// arm's hand) only when it lies mostly outside the carving volume (max_outside_fraction)
+  /// at the candidate's pose, since a hand in the water that does not fit says its forearm
+  /// returned on a phantom. On for the swim chains (an arm whose hand is past the volume's
+  /// end: the demo take's torso and shoulder stay within 5 / 45 mm with it, 78 mm / half
+  /// coverage without); off for gait, where it cost the sim gait test 0.5 deg of hip
+  /// flexion.
   bool partial_reacquire = false;
   /// Screening: every re-acquisition start is first fitted for this many iterations and
   /// only the reacquire_candidates best (by explained RMS) are fitted in full and tested

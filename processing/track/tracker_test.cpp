@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include <Eigen/Geometry>
@@ -246,6 +247,70 @@ TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
   no_rule.max_outside_fraction = 1;
   VisibilityFitter plain(icp, no_rule);
   EXPECT_FALSE(plain.Fit(data, truth).segments[body::kRightHand].out_of_view);
+}
+
+// Partial re-acquisition: the forearm's points are back but the hand's are not. With the
+// hand in the water (inside the carving volume) at the candidate's pose, a hand that does
+// not fit says the forearm is on the wrong data (the hull's phantom under the arm just
+// after the exit): nothing returns. With the hand past the volume's end, the forearm
+// returns alone and the hand stays out of view.
+TEST(Tracker, AForearmReturnsWithoutItsHandOnlyWhenTheHandCannotBeSeen) {
+  const SwimArmSetup setup;
+  const auto& [swim, model, track_model, chain] = setup;
+  const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
+  TrackerOptions options;
+  options.partial_reacquire = true;
+  auto samples = [&](const std::optional<Eigen::AlignedBox3d>& box, bool forearm) {
+    PointSet data;
+    for (const auto& s : body::SampleSurface(body::Pose(model, truth), {.points_per_square_metre = 6000, .seed = 9})) {
+      if (!chain.matched[s.segment] || s.segment == body::kRightHand) continue;
+      if (!forearm && s.segment == body::kRightForearm) continue;
+      if (box && !box->contains(s.point_in_world)) continue;
+      data.points_in_world.push_back(s.point_in_world);
+      data.normals_in_world.push_back(s.normal_in_world);
+    }
+    return data;
+  };
+  auto reacquire = [&](const ArticulatedIcp& icp, const std::optional<Eigen::AlignedBox3d>& box) {
+    VisibilityFitter fitter(icp, options);
+    FitResult fit = fitter.Fit(samples(box, false), truth);  // forearm and hand out of view
+    EXPECT_TRUE(fit.segments[body::kRightForearm].out_of_view);
+    EXPECT_TRUE(fit.segments[body::kRightHand].out_of_view);
+    fitter.Reacquire(samples(box, true), fit);
+    return fit;
+  };
+  {
+    const ArticulatedIcp icp(track_model, chain);
+    const FitResult fit = reacquire(icp, std::nullopt);
+    EXPECT_TRUE(fit.segments[body::kRightForearm].out_of_view) << "returned without its hand in the water";
+    EXPECT_TRUE(fit.segments[body::kRightHand].out_of_view);
+  }
+  {
+    // The carving box ends 30 % into the hand (as in SegmentMostlyOutsideTheVolumeIsOutOfView).
+    const Rigid3& hand = truth.world_from_segment[body::kRightHand];
+    const Eigen::Vector3d along = hand.translation - truth.world_from_segment[body::kRightForearm].translation;
+    int axis = 0;
+    along.cwiseAbs().maxCoeff(&axis);
+    const double sign = along[axis] > 0 ? 1 : -1;
+    std::vector<double> coordinate;
+    for (std::size_t i = 0; i < track_model.segment.size(); ++i) {
+      if (track_model.segment[i] == body::kRightHand)
+        coordinate.push_back(sign * (hand * track_model.point_in_segment[i])[axis]);
+    }
+    std::sort(coordinate.begin(), coordinate.end());
+    Eigen::AlignedBox3d box(Eigen::Vector3d::Constant(-10), Eigen::Vector3d::Constant(10));
+    (sign > 0 ? box.max() : box.min())[axis] = sign * coordinate[coordinate.size() * 3 / 10];
+    IcpOptions icp_options;
+    icp_options.observed = box;
+    const ArticulatedIcp icp(track_model, chain, icp_options);
+    const FitResult fit = reacquire(icp, box);
+    EXPECT_FALSE(fit.segments[body::kRightForearm].out_of_view) << "not returned with its hand past the volume's end";
+    EXPECT_TRUE(fit.segments[body::kRightHand].out_of_view);
+    EXPECT_LT((fit.pose.world_from_segment[body::kRightForearm].translation -
+               truth.world_from_segment[body::kRightForearm].translation)
+                  .norm(),
+              0.01);
+  }
 }
 
 // The swim arm's workspace: an arm swung across the body (the wrist mirrored through the
