@@ -43,6 +43,25 @@ PointSet ArmSamples(const SwimArmSetup& setup, const body::BodyPose& pose, std::
   return data;
 }
 
+// A carving box that ends 30 % into the right hand at `truth`: the plane across the world
+// axis the hand points along (the hand past the volume's end).
+Eigen::AlignedBox3d BoxEndingInTheHand(const SwimArmSetup& setup, const body::BodyPose& truth) {
+  const Rigid3& hand = truth.world_from_segment[body::kRightHand];
+  const Eigen::Vector3d along = hand.translation - truth.world_from_segment[body::kRightForearm].translation;
+  int axis = 0;
+  along.cwiseAbs().maxCoeff(&axis);
+  const double sign = along[axis] > 0 ? 1 : -1;
+  std::vector<double> coordinate;
+  for (std::size_t i = 0; i < setup.track_model.segment.size(); ++i) {
+    if (setup.track_model.segment[i] == body::kRightHand)
+      coordinate.push_back(sign * (hand * setup.track_model.point_in_segment[i])[axis]);
+  }
+  std::sort(coordinate.begin(), coordinate.end());
+  Eigen::AlignedBox3d box(Eigen::Vector3d::Constant(-10), Eigen::Vector3d::Constant(10));
+  (sign > 0 ? box.max() : box.min())[axis] = sign * coordinate[coordinate.size() * 3 / 10];
+  return box;
+}
+
 // A short crawl sequence of surface samples (no hull): 16 frames at 25 Hz (0.64 s, the
 // downsweep and insweep of the right arm), the hand-rooted swim chain initialized from the
 // ground truth of frame 0, then tracked.
@@ -207,20 +226,7 @@ TEST(Tracker, SegmentMostlyOutsideTheVolumeIsOutOfView) {
   const SwimArmSetup setup;
   const auto& [swim, model, track_model, chain] = setup;
   const body::BodyPose truth = swim.PoseAt(Milliseconds(360));
-  // The world axis the hand points along, and the plane across it at 30 % of the hand.
-  const Rigid3& hand = truth.world_from_segment[body::kRightHand];
-  const Eigen::Vector3d along = hand.translation - truth.world_from_segment[body::kRightForearm].translation;
-  int axis = 0;
-  along.cwiseAbs().maxCoeff(&axis);
-  const double sign = along[axis] > 0 ? 1 : -1;
-  std::vector<double> coordinate;
-  for (std::size_t i = 0; i < track_model.segment.size(); ++i) {
-    if (track_model.segment[i] == body::kRightHand) coordinate.push_back(sign * (hand * track_model.point_in_segment[i])[axis]);
-  }
-  std::sort(coordinate.begin(), coordinate.end());
-  const double cut = coordinate[coordinate.size() * 3 / 10];
-  Eigen::AlignedBox3d box(Eigen::Vector3d::Constant(-10), Eigen::Vector3d::Constant(10));
-  (sign > 0 ? box.max() : box.min())[axis] = sign * cut;
+  const Eigen::AlignedBox3d box = BoxEndingInTheHand(setup, truth);
   IcpOptions options;
   options.observed = box;
   ArticulatedIcp icp(track_model, chain, options);
@@ -286,20 +292,7 @@ TEST(Tracker, AForearmReturnsWithoutItsHandOnlyWhenTheHandCannotBeSeen) {
     EXPECT_TRUE(fit.segments[body::kRightHand].out_of_view);
   }
   {
-    // The carving box ends 30 % into the hand (as in SegmentMostlyOutsideTheVolumeIsOutOfView).
-    const Rigid3& hand = truth.world_from_segment[body::kRightHand];
-    const Eigen::Vector3d along = hand.translation - truth.world_from_segment[body::kRightForearm].translation;
-    int axis = 0;
-    along.cwiseAbs().maxCoeff(&axis);
-    const double sign = along[axis] > 0 ? 1 : -1;
-    std::vector<double> coordinate;
-    for (std::size_t i = 0; i < track_model.segment.size(); ++i) {
-      if (track_model.segment[i] == body::kRightHand)
-        coordinate.push_back(sign * (hand * track_model.point_in_segment[i])[axis]);
-    }
-    std::sort(coordinate.begin(), coordinate.end());
-    Eigen::AlignedBox3d box(Eigen::Vector3d::Constant(-10), Eigen::Vector3d::Constant(10));
-    (sign > 0 ? box.max() : box.min())[axis] = sign * coordinate[coordinate.size() * 3 / 10];
+    const Eigen::AlignedBox3d box = BoxEndingInTheHand(setup, truth);
     IcpOptions icp_options;
     icp_options.observed = box;
     const ArticulatedIcp icp(track_model, chain, icp_options);
