@@ -869,6 +869,14 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
     // --- cost and normal equations with fixed pairs
     auto prior_cost = [&](const BodyPose& pose, Eigen::MatrixXd* h, Eigen::VectorXd* g) {
       double cost = 0;
+      // A residual k^(1/2) * r on the 3 unknowns at `at` whose derivative there is I.
+      auto spring = [&](int at, double k, const Vector3d& r) {
+        cost += k * r.squaredNorm();
+        if (h) {
+          h->block<3, 3>(at, at) += k * Matrix3d::Identity();
+          g->segment<3>(at) += k * r;
+        }
+      };
       for (int s : order_) {
         const int p = tree_parent_[s];
         if (p < 0 || unknown_of_[s] < 0) continue;
@@ -878,21 +886,11 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
         // Slip spring: residual sqrt(k) * slip / limit; d slip / d v_s = I.
         const double limit = std::max(slip_limit_[s], 1e-4);
         const double ks = options_.translation_stiffness / (limit * limit);
-        const Vector3d slip = child * joint_in_child_[s] - parent * joint_in_parent_[s];
-        cost += ks * slip.squaredNorm();
-        if (h) {
-          h->block<3, 3>(u + 3, u + 3) += ks * Matrix3d::Identity();
-          g->segment<3>(u + 3) += ks * slip;
-        }
+        spring(u + 3, ks, child * joint_in_child_[s] - parent * joint_in_parent_[s]);
         // Start prior: the turn away from the start's link, d e / d w_s = I.
         if (start_turn[s]) {
-          const Vector3d error = body::LogSO3(child.rotation * (parent.rotation * *start_turn[s]).transpose());
-          const double kp = options_.start_stiffness;
-          cost += kp * error.squaredNorm();
-          if (h) {
-            h->block<3, 3>(u, u) += kp * Matrix3d::Identity();
-            g->segment<3>(u) += kp * error;
-          }
+          spring(u, options_.start_stiffness,
+                 body::LogSO3(child.rotation * (parent.rotation * *start_turn[s]).transpose()));
         }
         // Joint limits: rotation error to the clipped rotation, d e / d w_s = I.
         if (!angle_limited_[s]) continue;
@@ -913,12 +911,7 @@ FitResult ArticulatedIcp::Fit(const PointSet& data, const BodyPose& initial, int
                                              : Matrix3d(parent.rotation * target_joint);
         const Vector3d error = body::LogSO3(child.rotation * target.transpose());
         if (!trunk_[s] && error.norm() > options_.max_clip_rotation) continue;
-        const double kj = options_.joint_limit_stiffness;
-        cost += kj * error.squaredNorm();
-        if (h) {
-          h->block<3, 3>(u, u) += kj * Matrix3d::Identity();
-          g->segment<3>(u) += kj * error;
-        }
+        spring(u, options_.joint_limit_stiffness, error);
       }
       return cost;
     };
