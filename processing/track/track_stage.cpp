@@ -198,6 +198,24 @@ double StartScore(const ArticulatedIcp& icp, const PointSet& data, const FitResu
   return icp.Explain(data, fit.pose).rms + 0.01 * lost;
 }
 
+// The largest distance of a step of `path` (consecutive positions) from the median step
+// (per axis); 0 with fewer than two steps.
+double LargestStepDeviation(const std::vector<Eigen::Vector3d>& path) {
+  if (path.size() < 3) return 0;
+  std::vector<Eigen::Vector3d> steps;
+  for (std::size_t i = 1; i < path.size(); ++i) steps.push_back(path[i] - path[i - 1]);
+  Eigen::Vector3d median = Eigen::Vector3d::Zero();
+  for (int axis = 0; axis < 3; ++axis) {
+    std::vector<double> v;
+    for (const auto& step : steps) v.push_back(step[axis]);
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    median[axis] = v[v.size() / 2];
+  }
+  double largest = 0;
+  for (const auto& step : steps) largest = std::max(largest, (step - median).norm());
+  return largest;
+}
+
 // Automatic first-frame start: every template posture, its surface principal axes put
 // on the hull's in the 4 right-handed sign choices, a short fit each (with the
 // out-of-view handling: an arm above the water is not fitted); the candidate whose whole
@@ -321,8 +339,10 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     throw InputError(options.hulls_dir, "", "no frame_NNNNNN.points.ply (or .ply) files in the frame range");
 
   Chain chain = ChainByName(options.chain, model);
+  const bool swim = options.chain.rfind("swim", 0) == 0;
+  const std::string side = options.chain == "swim-left" ? "left_" : "right_";  // the swim arm's
   bool jointed_ends = false;
-  if (options.match_pelvis_head && options.chain.rfind("swim", 0) == 0) {
+  if (options.match_pelvis_head && swim) {
     jointed_ends = options.pelvis_head_joints && model.FindSegment("torso") >= 0;
     for (const char* name : {"pelvis", "head"}) {
       const int s = model.FindSegment(name);
@@ -331,8 +351,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
     }
   }
   ::swimcap::track::IcpOptions icp_options = options.icp;
-  if (options.chain.rfind("swim", 0) == 0 && options.motion_prior > 0) {
-    const std::string side = options.chain == "swim-left" ? "left_" : "right_";
+  if (swim && options.motion_prior > 0) {
     icp_options.start_stiffness = options.motion_prior;
     icp_options.start_segments.assign(model.segments.size(), false);
     for (const char* name : {"upper_arm", "forearm", "hand"}) {
@@ -376,7 +395,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   TrackStageSummary summary;
   ProgressBar progress("track", static_cast<long>(frames.size()), log);
   ::swimcap::track::TrackerOptions tracker_options = options.tracker;
-  if (options.chain.rfind("swim", 0) == 0) tracker_options.partial_reacquire = true;
+  if (swim) tracker_options.partial_reacquire = true;
   // A jointed pelvis is nearer the model root than the torso, which stays the anchor.
   if (jointed_ends) {
     tracker_options.anchor = model.FindSegment("torso");
@@ -384,7 +403,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
       if (const int s = model.FindSegment(name); s >= 0) tracker_options.reacquire_turning.push_back(s);
     }
   }
-  if (options.chain.rfind("swim", 0) == 0 && options.midline_crossing >= 0) {
+  if (swim && options.midline_crossing >= 0) {
     tracker_options.workspace =
         ::swimcap::track::SwimArmWorkspace(model, options.chain != "swim-left", options.midline_crossing);
     tracker_options.workspace.min_fold = options.min_elbow_angle * std::numbers::pi / 180;
@@ -414,9 +433,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
   };
   // The swim arm's hand is reported lost above hand_lost_rms; the tracker's own decisions
   // (retries, re-acquisition, start scores) keep icp.lost_rms (see the option).
-  const int reported_hand = options.chain.rfind("swim", 0) == 0 && options.hand_lost_rms > 0
-                                ? model.FindSegment(options.chain == "swim-left" ? "left_hand" : "right_hand")
-                                : -1;
+  const int reported_hand = swim && options.hand_lost_rms > 0 ? model.FindSegment(side + "hand") : -1;
   auto write = [&](const FrameOut& r) {
     const int frame = r.frame;
     const FitResult& fit = r.fit;
@@ -499,25 +516,15 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
                                                    options.up.normalized(), nullptr, &second_score);
       const double tracked_score = StartScore(icp, data, r.fit);
       const double apart = (second.world_from_segment[torso].translation - r.fit.pose.world_from_segment[torso].translation).norm();
-      const bool replace = second_score + options.start_check_gain < tracked_score && apart > tracker_options.max_anchor_step;
+      const bool better = second_score + options.start_check_gain < tracked_score;
+      const bool replace = better && apart > tracker_options.max_anchor_step;
       // A start that was wrong but from which the tracking found the body by this frame:
       // the torso's steps so far are not those of a swimmer (one slid 0.25 m back onto the
       // body over frames 1-7 while its steps at the truth vary by a few mm).
-      std::vector<Eigen::Vector3d> steps;
-      for (std::size_t i = 1; i <= held.size(); ++i) {
-        const FitResult& a = held[i - 1].fit;
-        const FitResult& b = i < held.size() ? held[i].fit : r.fit;
-        steps.push_back(b.pose.world_from_segment[torso].translation - a.pose.world_from_segment[torso].translation);
-      }
-      Eigen::Vector3d median_step = Eigen::Vector3d::Zero();
-      for (int axis = 0; axis < 3; ++axis) {
-        std::vector<double> v;
-        for (const auto& st : steps) v.push_back(st[axis]);
-        std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-        median_step[axis] = v[v.size() / 2];
-      }
-      double uneven = 0;
-      for (const auto& st : steps) uneven = std::max(uneven, (st - median_step).norm());
+      std::vector<Eigen::Vector3d> torso_path;
+      for (const FrameOut& h : held) torso_path.push_back(h.fit.pose.world_from_segment[torso].translation);
+      torso_path.push_back(r.fit.pose.world_from_segment[torso].translation);
+      const double uneven = LargestStepDeviation(torso_path);
       const bool slid = options.start_check_step > 0 && uneven > options.start_check_step;
       if (replace || slid) {
         if (log && replace)
@@ -531,14 +538,13 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
                        "track: frame %d: the torso's steps since the start differ by up to %.0f mm: frames %d-%d tracked "
                        "again backward from %s\n",
                        frame, 1e3 * uneven, ordered.front().first, ordered[k - 1].first,
-                       second_score + options.start_check_gain < tracked_score ? "a new start there" : "its fit");
+                       better ? "a new start there" : "its fit");
         summary.restarted = true;
         searches += tracker->reacquire_searches();
         reacquired += tracker->reacquired();
         // Backward: this frame from the new start (or its tracked fit), then the earlier
         // frames in reverse.
-        const bool from_second = second_score + options.start_check_gain < tracked_score;
-        const body::BodyPose from = from_second ? second : r.fit.pose;
+        const body::BodyPose from = better ? second : r.fit.pose;
         ::swimcap::track::SequenceTracker back(icp, tracker_options);
         back.Next(data, &from);
         std::vector<FrameOut> earlier;
@@ -554,7 +560,7 @@ TrackStageSummary RunTrackStage(const TrackStageOptions& options, std::FILE* log
         reacquired += back.reacquired();
         for (auto it = earlier.rbegin(); it != earlier.rend(); ++it) write(*it);
         // Forward from the new start (from this frame's fit, the forward tracking goes on).
-        if (from_second) {
+        if (better) {
           tracker = std::make_unique<::swimcap::track::SequenceTracker>(icp, tracker_options);
           r.fit = tracker->Next(data, &second);
           r.attempts = tracker->last_attempts();
