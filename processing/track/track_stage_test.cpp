@@ -129,6 +129,15 @@ struct SimTake {
   }
 };
 
+// The stage over `dir`/hulls into `dir`/`out`, on one thread (the tests' outputs are exact).
+TrackStageOptions StageOptions(const TempDir& dir, const std::string& out) {
+  TrackStageOptions options;
+  options.hulls_dir = (dir.path / "hulls").string();
+  options.out_dir = (dir.path / out).string();
+  options.workers = 1;
+  return options;
+}
+
 std::map<std::string, std::vector<Eigen::Vector3d>> ReadJoints(const fs::path& path) {
   const CsvTable table = ReadCsvFile(path.string(), {"frame", "joint", "x", "y", "z"});
   std::map<std::string, std::vector<Eigen::Vector3d>> out;
@@ -149,11 +158,8 @@ TEST(TrackStage, SimSwimHullsJointCentresAgainstGroundTruth) {
   take.WriteHulls(dir.path / "hulls", frames, Milliseconds(300));
   take.WriteInit(dir.path / "init.csv");
   take.WriteReference(dir.path / "truth.csv");
-  TrackStageOptions options;
-  options.hulls_dir = (dir.path / "hulls").string();
-  options.out_dir = (dir.path / "track").string();
+  TrackStageOptions options = StageOptions(dir, "track");
   options.init_pose_path = (dir.path / "init.csv").string();
-  options.workers = 1;
   options.volume = take.rig.volume;  // as the pipeline does: the box the hulls were carved in
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
   EXPECT_EQ(summary.frames, frames);
@@ -222,11 +228,8 @@ TEST(TrackStage, HandMissingFromTheHullIsFlaggedOutOfView) {
   SimTake take;
   take.WriteHulls(dir.path / "hulls", 2, Milliseconds(300), body::kRightHand);
   take.WriteInit(dir.path / "init.csv");
-  TrackStageOptions options;
-  options.hulls_dir = (dir.path / "hulls").string();
-  options.out_dir = (dir.path / "track").string();
+  TrackStageOptions options = StageOptions(dir, "track");
   options.init_pose_path = (dir.path / "init.csv").string();
-  options.workers = 1;
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
   EXPECT_EQ(summary.out_of_view, 2);
   EXPECT_EQ(summary.diverged, 0);
@@ -261,11 +264,8 @@ TEST(TrackStage, AHandOnAColumnOfHullBelowItIsReportedLost) {
   take.WriteHulls(dir.path / "hulls", 3, Milliseconds(300), -1, 0.16);
   take.WriteInit(dir.path / "init.csv");
   auto run = [&](const char* name, double hand_lost_rms) {
-    TrackStageOptions options;
-    options.hulls_dir = (dir.path / "hulls").string();
-    options.out_dir = (dir.path / name).string();
+    TrackStageOptions options = StageOptions(dir, name);
     options.init_pose_path = (dir.path / "init.csv").string();
-    options.workers = 1;
     options.volume = take.rig.volume;
     options.hand_lost_rms = hand_lost_rms;
     return RunTrackStage(options, nullptr);
@@ -314,10 +314,7 @@ TEST(TrackStage, AutomaticStartOnTheFirstFramesOfASimTake) {
   SimTake take;
   const int frames = 2;
   take.WriteHulls(dir.path / "hulls", frames, Milliseconds(300));
-  TrackStageOptions options;
-  options.hulls_dir = (dir.path / "hulls").string();
-  options.out_dir = (dir.path / "track").string();
-  options.workers = 1;
+  TrackStageOptions options = StageOptions(dir, "track");
   const TrackStageSummary summary = RunTrackStage(options, nullptr);
   EXPECT_EQ(summary.frames, frames);
   const auto ours = ReadJoints(dir.path / "track" / "joints.csv");
@@ -352,10 +349,7 @@ TEST(TrackStage, ALaterStartReplacesAFirstStartMisledByItsHull) {
   fs::copy_file(dir.path / "later" / "frame_000000.points.ply", dir.path / "hulls" / "frame_000000.points.ply",
                 fs::copy_options::overwrite_existing);
   auto lumbar_errors = [&](int check_frame, bool& restarted) {
-    TrackStageOptions options;
-    options.hulls_dir = (dir.path / "hulls").string();
-    options.out_dir = (dir.path / fmt::format("track{}", check_frame)).string();
-    options.workers = 1;
+    TrackStageOptions options = StageOptions(dir, fmt::format("track{}", check_frame));
     options.volume = *take.rig.volume;
     options.match_pelvis_head = options.pelvis_head_joints = true;
     options.start_check_frame = check_frame;
